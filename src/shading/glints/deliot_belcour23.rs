@@ -97,7 +97,7 @@
 //! unbiased and does not clamp a cell's contribution).
 
 use super::footprint::{floor_f32, floor_f64, pow2_f32, pow2_f64};
-use super::random::{normal_quantile, open_unit, pcg4d, unit};
+use super::random::{normal_quantile, open_unit, pcg4d, pcg4d_x4, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::quad::F4;
 use crate::shading::brdf::d_beckmann_aniso;
@@ -440,22 +440,21 @@ fn eval_cell(lane: &Lane, key: [u32; 2], cell: [u32; 2], law: &CountLaw, n_cell:
     let (fx, fy) = (floor_f32(bx), floor_f32(by));
     let (tx, ty) = (bx - fx, by - fy);
     let (ix, iy) = (fx as i32, fy as i32);
+    // The four bins' hashes at once (structure of arrays, lane k = bin k).
+    let (x1, y1) = (ix.wrapping_add(1) as u32, iy.wrapping_add(1) as u32);
+    let (x0, y0) = (ix as u32, iy as u32);
+    let r = pcg4d_x4([[x0, x1, x0, x1], [y0, y0, y1, y1], [ch[2]; 4], [ch[3]; 4]]);
+    let weights = [
+        (1.0 - tx) * (1.0 - ty),
+        tx * (1.0 - ty),
+        (1.0 - tx) * ty,
+        tx * ty,
+    ];
     let mut sum = 0.0;
-    for (dx, dy, w) in [
-        (0, 0, (1.0 - tx) * (1.0 - ty)),
-        (1, 0, tx * (1.0 - ty)),
-        (0, 1, (1.0 - tx) * ty),
-        (1, 1, tx * ty),
-    ] {
-        let r = pcg4d([
-            ix.wrapping_add(dx) as u32,
-            iy.wrapping_add(dy) as u32,
-            ch[2],
-            ch[3],
-        ]);
-        let g = law.gate(open_unit(r[0]));
+    for (k, w) in weights.into_iter().enumerate() {
+        let g = law.gate(open_unit(r[0][k]));
         if g > 0.0 {
-            sum += w * g * law.count_given_hit(table_normal(table, r[1]));
+            sum += w * g * law.count_given_hit(table_normal(table, r[1][k]));
         }
     }
     sum / n_cell

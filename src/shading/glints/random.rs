@@ -32,6 +32,41 @@ pub fn pcg4d(v: [u32; 4]) -> [u32; 4] {
     v
 }
 
+/// [`pcg4d`] of four inputs at once, in structure-of-arrays form: `v[c][l]` is
+/// component `c` of input `l`, and so is the result. The same integer operations lane
+/// by lane (so the same bits), written as loops over the four lanes so that the
+/// compiler can keep each step in one SIMD register.
+#[inline]
+pub(crate) fn pcg4d_x4(mut v: [[u32; 4]; 4]) -> [[u32; 4]; 4] {
+    for c in v.iter_mut() {
+        for x in c.iter_mut() {
+            *x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        }
+    }
+    for round in 0..2 {
+        if round == 1 {
+            for c in v.iter_mut() {
+                for x in c.iter_mut() {
+                    *x ^= *x >> 16;
+                }
+            }
+        }
+        for l in 0..4 {
+            v[0][l] = v[0][l].wrapping_add(v[1][l].wrapping_mul(v[3][l]));
+        }
+        for l in 0..4 {
+            v[1][l] = v[1][l].wrapping_add(v[2][l].wrapping_mul(v[0][l]));
+        }
+        for l in 0..4 {
+            v[2][l] = v[2][l].wrapping_add(v[0][l].wrapping_mul(v[1][l]));
+        }
+        for l in 0..4 {
+            v[3][l] = v[3][l].wrapping_add(v[1][l].wrapping_mul(v[2][l]));
+        }
+    }
+    v
+}
+
 /// A signed integer coordinate as hash input (two's complement bits).
 #[inline]
 pub fn bits(i: i32) -> u32 {
@@ -122,6 +157,25 @@ mod tests {
         // Known quantiles.
         assert!((normal_quantile(0.975) - 1.959_964).abs() < 1e-4);
         assert!((normal_quantile(0.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn pcg4d_x4_is_pcg4d_lane_by_lane() {
+        let mut h = 1u32;
+        for _ in 0..10_000 {
+            let mut v = [[0u32; 4]; 4];
+            for c in v.iter_mut() {
+                for x in c.iter_mut() {
+                    h = pcg(h);
+                    *x = h;
+                }
+            }
+            let r = pcg4d_x4(v);
+            for l in 0..4 {
+                let one = pcg4d([v[0][l], v[1][l], v[2][l], v[3][l]]);
+                assert_eq!(one, [r[0][l], r[1][l], r[2][l], r[3][l]]);
+            }
+        }
     }
 
     #[test]
