@@ -196,12 +196,15 @@ impl Footprint {
             let lo = [c[0] - 0.5 * w[0], c[1] - 0.5 * w[1]];
             let hi = [c[0] + 0.5 * w[0], c[1] + 0.5 * w[1]];
             // Cells overlapping [lo, hi] along an axis, and the 1D overlap weight.
+            // `x / 2^L` is `x * 2^-L` exactly (both round the same real number), and
+            // a multiplication is several times cheaper than an f64 division.
+            let inv_size = pow2_f64(-level);
             let first = [
-                floor_f64(lo[0] / size) as i64,
-                floor_f64(lo[1] / size) as i64,
+                floor_f64(lo[0] * inv_size) as i64,
+                floor_f64(lo[1] * inv_size) as i64,
             ];
             let count = |a: usize| {
-                let n = floor_f64(hi[a] / size) as i64 - first[a] + 1;
+                let n = floor_f64(hi[a] * inv_size) as i64 - first[a] + 1;
                 n.clamp(0, MAX_CELLS as i64) as usize
             };
             let overlap = |a: usize, i: i64| {
