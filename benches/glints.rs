@@ -2,7 +2,10 @@
 //!
 //! ```text
 //! cargo bench --bench glints -- --warm-up-time 1 --measurement-time 3
-//! cargo bench --bench glints -- zk16/fullscreen      # one kernel on one scene
+//! cargo bench --bench glints -- fullscreen/zk16      # one kernel on one scene
+//! # instruction counts (noise-free), one pass of one kernel over one scene's quads:
+//! GLINT_BENCH_ONCE=fullscreen/zk16 valgrind --tool=callgrind --collect-atstart=no \
+//!     --toggle-collect='*run_once*' target/release/deps/glints-HASH
 //! ```
 //!
 //! Each scene of `scenes/glints/` that needs only this repository (fullscreen,
@@ -18,7 +21,7 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
+use criterion::{criterion_group, Criterion, SamplingMode, Throughput};
 use quadraster::quad::{Quad, V4};
 use quadraster::raster::PipelineState;
 use quadraster::render::{self, ObjectShader};
@@ -53,9 +56,11 @@ fn capture(stem: &str) -> Vec<(GlintParams, GlintInput)> {
         let found = &found;
         Box::new(move |q: &Quad| {
             let keep = (q.x / 2 + 7 * (q.y / 2)) % KEEP_ONE_IN == 0;
-            if let (true, Some(p), Some((input, _))) = (keep, params, sh.glint_probe(q)) {
-                let key = (i, q.primitive_id, q.y, q.x);
-                found.lock().unwrap().push((key, p, input));
+            if let (true, Some(p)) = (keep, params) {
+                if let Some((input, _)) = sh.glint_probe(q) {
+                    let key = (i, q.primitive_id, q.y, q.x);
+                    found.lock().unwrap().push((key, p, input));
+                }
             }
             V4::default()
         })
@@ -68,6 +73,43 @@ fn capture(stem: &str) -> Vec<(GlintParams, GlintInput)> {
     v.into_iter().map(|(_, p, i)| (p, i)).collect()
 }
 
+/// Every quad once through the kernel, with an FNV-1a hash of the output bits: the
+/// unit of `GLINT_BENCH_ONCE` (not inlined, so callgrind can count it alone).
+#[inline(never)]
+fn run_once(method: GlintMethod, quads: &[(GlintParams, GlintInput)]) -> u64 {
+    let ndf = method.ndf();
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for (p, input) in quads {
+        let o = ndf.evaluate(p, std::hint::black_box(input));
+        for l in 0..4 {
+            for w in [o.d.0[l].to_bits(), o.cells[l], o.level.0[l].to_bits()] {
+                h = (h ^ w as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
+const METHODS: [(&str, GlintMethod); 2] = [
+    ("zk16", GlintMethod::ZirrKaplanyan16),
+    ("db23", GlintMethod::DeliotBelcour23),
+];
+
+/// `GLINT_BENCH_ONCE=scene/method`: one pass of `run_once`, for instruction counts.
+fn once(which: &str) {
+    let (stem, name) = which
+        .split_once('/')
+        .expect("GLINT_BENCH_ONCE=scene/method");
+    let method = METHODS
+        .iter()
+        .find(|m| m.0 == name)
+        .expect("method zk16 or db23")
+        .1;
+    let quads = capture(stem);
+    let h = run_once(method, &quads);
+    println!("{stem}/{name}: {} quads, output hash {h:016x}", quads.len());
+}
+
 fn bench_glints(c: &mut Criterion) {
     for stem in SCENES {
         let quads = capture(stem);
@@ -78,24 +120,20 @@ fn bench_glints(c: &mut Criterion) {
             .measurement_time(Duration::from_secs(3))
             .sampling_mode(SamplingMode::Flat)
             .throughput(Throughput::Elements(quads.len() as u64));
-        for (name, method) in [
-            ("zk16", GlintMethod::ZirrKaplanyan16),
-            ("db23", GlintMethod::DeliotBelcour23),
-        ] {
-            let ndf = method.ndf();
-            g.bench_function(name, |b| {
-                b.iter(|| {
-                    let mut sum = 0.0f32;
-                    for (p, input) in &quads {
-                        sum += ndf.evaluate(p, std::hint::black_box(input)).d.0[0];
-                    }
-                    sum
-                })
-            });
+        for (name, method) in METHODS {
+            g.bench_function(name, |b| b.iter(|| run_once(method, &quads)));
         }
         g.finish();
     }
 }
 
 criterion_group!(benches, bench_glints);
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(which) = std::env::var("GLINT_BENCH_ONCE") {
+        once(&which);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
