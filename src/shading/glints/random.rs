@@ -51,18 +51,14 @@ pub(crate) fn pcg4d_x4(mut v: [[u32; 4]; 4]) -> [[u32; 4]; 4] {
                 }
             }
         }
-        for l in 0..4 {
-            v[0][l] = v[0][l].wrapping_add(v[1][l].wrapping_mul(v[3][l]));
-        }
-        for l in 0..4 {
-            v[1][l] = v[1][l].wrapping_add(v[2][l].wrapping_mul(v[0][l]));
-        }
-        for l in 0..4 {
-            v[2][l] = v[2][l].wrapping_add(v[0][l].wrapping_mul(v[1][l]));
-        }
-        for l in 0..4 {
-            v[3][l] = v[3][l].wrapping_add(v[1][l].wrapping_mul(v[2][l]));
-        }
+        // `a + b * c` lane by lane.
+        let mad = |a: [u32; 4], b: [u32; 4], c: [u32; 4]| -> [u32; 4] {
+            std::array::from_fn(|l| a[l].wrapping_add(b[l].wrapping_mul(c[l])))
+        };
+        v[0] = mad(v[0], v[1], v[3]);
+        v[1] = mad(v[1], v[2], v[0]);
+        v[2] = mad(v[2], v[0], v[1]);
+        v[3] = mad(v[3], v[1], v[2]);
     }
     v
 }
