@@ -19,6 +19,13 @@
 //! `N` is a real number of trials (a cell may hold billions of microdetails) and is
 //! treated as `floor(N)`; callers that want a fractional expected count round it
 //! stochastically first.
+//!
+//! Speed: `Binomial` prepares the per-`p` part (`log1p(-q)`, `q / (1 - q)`) and
+//! `Trials` the per-`N` part (`(1 - q)^N` or the normal's deviation), so a caller that
+//! draws many cells with one `p` (a Zirr-Kaplanyan lane) pays the f64 `log1p` once a
+//! lane and the f64 `exp` once a `(level, N)`; [`binomial`] is the two in a row, the
+//! same operations in the same order, so every result is bit-identical to the one-shot
+//! form (`tests/glint_kernels_exact.rs` pins 200 000 draws).
 
 use super::footprint::floor_f32;
 use super::random::normal_quantile;

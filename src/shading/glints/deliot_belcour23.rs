@@ -95,6 +95,21 @@
 //!
 //! Not used from [`GlintParams`]: `size_variation` and `dynamic_range` (the method is
 //! unbiased and does not clamp a cell's contribution).
+//!
+//! # Speed (bit-identical)
+//!
+//! A grid whose count law cannot hit (`q = 0`: zero weight, as merged isotropic
+//! vertices and the Kuhn split's zero-fraction vertex are, or `p = 0`) adds exactly
+//! `+-0` per cell to a sum that is never `-0`, so its cells are counted but not hashed;
+//! `log1p(-p)` of [`hit_moments`] is taken once a lane for its four grids; the normal
+//! table is fetched once a lane; `floor` and `2^L` use the exact libm-free forms of
+//! the footprint module; the four slope bins' hashes are one structure-of-arrays
+//! `pcg4d`. `tests/glint_kernels_exact.rs` pins every output bit against commit
+//! e55dfc0. Callgrind, one pass over the sampled quads of `benches/glints.rs`
+//! (`GLINT_BENCH_ONCE=SCENE/db23`), instructions before -> after: fullscreen 416.7M ->
+//! 337.7M (-19%), snow_terrain 539.1M -> 446.2M (-17%), car_grooves 207.0M -> 168.2M
+//! (-19%). Most of what is left is hashing, inherent to the method: 5 `pcg4d` a cell,
+//! 60 a lane (over a third of the instructions); libm is under 8%.
 
 use super::footprint::{floor_f32, floor_f64, pow2_f32, pow2_f64};
 use super::random::{normal_quantile, open_unit, pcg4d, pcg4d_x4, unit};

@@ -33,6 +33,14 @@
 //! caller falls back to the smooth NDF (which is what a huge footprint converges to).
 //! Cell indices are computed in `f64` and saturate, so no loop depends on an unbounded
 //! index range.
+//!
+//! Speed: baseline x86-64 has no `roundss`, so `f32::floor`/`f64::floor` are libm calls;
+//! `floor_f32`, `floor_i32` and `floor_f64` give the same bits from a truncating
+//! conversion (tested against libm over a million bit patterns and every edge), and
+//! `2^L` is built from its exponent bits (`pow2_f64`, tested against `exp2` for every
+//! level). Dividing by a cell size `2^L` is multiplying by `2^-L` (the same real
+//! number, so the same rounding), and the overlaps across the long axis are computed
+//! once a level instead of once a cell.
 
 use glam::Vec2;
 

@@ -5,7 +5,9 @@
 //! whose result depends on the platform's `sin`; here every random number comes from
 //! integer arithmetic (PCG hashes, Jarzynski & Olano 2020, "Hash Functions for GPU
 //! Rendering", JCGT 9(3)), so a glint is the same bits everywhere. Floats are made
-//! from the top 24 bits, which an `f32` holds exactly.
+//! from the top 24 bits, which an `f32` holds exactly. `pcg4d_x4` is four `pcg4d`
+//! in structure-of-arrays form (Deliot-Belcour's four slope bins), the same integer
+//! operations lane by lane, so a SIMD build can keep each step in one register.
 
 /// The PCG hash of one 32-bit value (Jarzynski & Olano 2020, `pcg`).
 #[inline]

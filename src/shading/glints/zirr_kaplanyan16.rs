@@ -58,6 +58,31 @@
 //! bright child tends to make a bright parent as the level changes.
 //! The bin's random offset and the stochastic rounding of `N` come from a hash of the
 //! same coordinates.
+//!
+//! # Speed (bit-identical)
+//!
+//! The math above is evaluated exactly as written (it is also ported to WGSL), but
+//! nothing is computed twice and nothing is computed whose result is provably zero:
+//!
+//! * per quad: the [`Biscale`] widths and the size variation's `exp(sigma^2) - 1`;
+//! * per lane: `Omega`, the bin coordinates before the offset, `D_g(h)`, `p`, `h.z
+//!   Omega`, the dynamic-range clamp and the binomial's `log1p(-q)` (`LaneDraw`);
+//! * per level: the expected count, its whole and fractional parts, and the prepared
+//!   binomial of each of the two possible `N` (`(1 - q)^N` is one f64 `exp`,
+//!   `LevelDraw`);
+//! * skipped: every draw of a lane with `p = 0` (all `D_c = 0`: only the weights are
+//!   summed), and the bin and its hash for a cell with `N = 0` (the binomial never
+//!   reads its uniform); the `sigma_k` of the last count is reused;
+//! * `floor` (a libm call on baseline x86-64) is an exact truncation-based form.
+//!
+//! `tests/glint_kernels_exact.rs` pins every output bit against the kernel as it was
+//! before (commit e55dfc0). Measured with callgrind, one pass over the sampled quads of
+//! `benches/glints.rs` (`GLINT_BENCH_ONCE=SCENE/zk16`, see that file), instructions
+//! before -> after: fullscreen (sand) 265.8M -> 185.2M (-30%), snow_terrain (snow)
+//! 438.9M -> 293.6M (-33%), car_grooves (brushed metal) 172.9M -> 95.7M (-45%).
+//! What is left is the footprint's per-level setup (f64 cell ranges and overlaps, ~4 to
+//! 10 cells a lane in these scenes), two `pcg4d` a cell and, for the cells that
+//! reflect, the size variation's `erfinv` and `exp`; libm is under 10% of it.
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
