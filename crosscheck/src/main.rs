@@ -1,17 +1,22 @@
 //! `crosscheck SCENE [--out DIR] [--width W --height H]`: quadraster against wgpu, as a table.
-//! `crosscheck bench SCENE... [--width W --height H --iterations N]`: frame times of both.
+//! `crosscheck bench [--table] [SCENE...] [--width W --height H --iterations N --out DIR]`:
+//! frame times of both, quadraster's stage breakdown and peak heap (`perf.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 use clap::Parser;
 use image::{Rgb, RgbImage};
-use quadraster::render::{self, RenderOptions};
 use quadraster::resolve::tone_map_8bit;
 
-use crosscheck::gpu::{GpuContext, MODE_SHADED};
-use crosscheck::{frame, Rendered};
+use crosscheck::gpu::GpuContext;
+use crosscheck::Rendered;
+
+mod perf;
+
+/// Counts heap bytes so the bench can report quadraster's peak (`perf::HeapMark`).
+#[global_allocator]
+static HEAP: perf::CountingAlloc = perf::CountingAlloc;
 
 #[derive(Parser)]
 #[command(
@@ -35,20 +40,39 @@ struct CheckArgs {
 #[derive(Parser)]
 #[command(
     name = "crosscheck bench",
-    about = "Frame time of quadraster against wgpu"
+    about = "Frame time of quadraster against wgpu, stage breakdown and peak heap (see perf.rs)"
 )]
 struct BenchArgs {
-    /// Scene files.
-    #[arg(required = true)]
+    /// Scene files (with --table: added after the table's).
     scenes: Vec<PathBuf>,
+    /// The ten scenes of the talk's table, scenes/perf/*.toml, in its order.
+    #[arg(long)]
+    table: bool,
     #[arg(long, default_value_t = 1920)]
     width: u32,
     #[arg(long, default_value_t = 1080)]
     height: u32,
-    /// Timed frames per side (after warm-up); the median is reported.
-    #[arg(long, default_value_t = 10)]
+    /// Rounds, each timing every side once, after a warm-up; medians are reported.
+    #[arg(long, default_value_t = 3)]
     iterations: usize,
+    /// Write perf.md and perf.csv here.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
+
+/// The talk's table (GTX 980, 1080p, anisotropy 16x), each scene isotropic then grazing.
+const TABLE: [&str; 10] = [
+    "fullscreen",
+    "fullscreen_grazing",
+    "snow",
+    "snow_grazing",
+    "dress",
+    "dress_grazing",
+    "car_grooves",
+    "car_grooves_grazing",
+    "sponza",
+    "sponza_grazing",
+];
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
@@ -251,68 +275,105 @@ fn write_images(dir: &Path, r: &Rendered) -> Result<(), String> {
     Ok(())
 }
 
-fn median(mut v: Vec<Duration>) -> Duration {
-    v.sort();
-    v[v.len() / 2]
+/// The CPU's model name from /proc/cpuinfo, for the header.
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
 }
 
 fn bench(args: BenchArgs) -> Result<ExitCode, String> {
-    let gpu = gpu()?;
-    let n = args.iterations.max(1);
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    println!("wgpu adapter: {}", gpu.adapter_info());
-    println!(
-        "{}x{}, median of {n} frames after warm-up, {threads} CPU threads; base-colour textures off on both sides.",
-        args.width, args.height
-    );
-    println!(
-        "quadraster: render::render of the colour view (frame context, vertex stage, clip, setup, \
-         binning, raster + shading, resolve to a row-major float image), rayon default pool."
-    );
-    println!(
-        "wgpu: GpuContext::time_frame(MODE_SHADED): encode + render pass + copy to buffer + submit \
-         + map + wait + copy out (meshes uploaded once, outside the timing); lavapipe uses its own threads."
-    );
-    println!();
-    println!("| scene | triangles | quadraster (ms) | wgpu (ms) | quadraster / wgpu |");
-    println!("|---|---|---|---|---|");
-    for path in &args.scenes {
-        let scene = frame::untextured(&crosscheck::load_scene(
-            path,
-            Some(args.width),
-            Some(args.height),
-        )?);
-        let tris: usize = scene.objects.iter().map(|o| o.mesh.triangle_count()).sum();
-        let opts = RenderOptions::default();
-        for _ in 0..2 {
-            render::render(&scene, &opts).map_err(|e| e.to_string())?;
-        }
-        let cpu = median(
-            (0..n)
-                .map(|_| {
-                    let t = Instant::now();
-                    let r = render::render(&scene, &opts).map_err(|e| e.to_string())?;
-                    let e = t.elapsed();
-                    std::hint::black_box(r);
-                    Ok(e)
-                })
-                .collect::<Result<Vec<_>, String>>()?,
-        );
-        let ctx = render::frame_context(&scene).map_err(|e| e.to_string())?;
-        let f = frame::gpu_frame(&ctx);
-        let wg = gpu
-            .time_frame(&f, MODE_SHADED, n)
-            .map_err(|e| e.to_string())?;
-        let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        println!(
-            "| {} | {tris} | {:.1} | {:.1} | {:.2} |",
-            path.display(),
-            ms(cpu),
-            ms(wg),
-            ms(cpu) / ms(wg)
-        );
+    let mut scenes: Vec<PathBuf> = Vec::new();
+    if args.table {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/perf");
+        scenes.extend(TABLE.iter().map(|s| dir.join(format!("{s}.toml"))));
     }
-    println!();
-    println!("Ratio below 1: quadraster faster.");
+    scenes.extend(args.scenes.iter().cloned());
+    if scenes.is_empty() {
+        return Err("bench: give scene files or --table".into());
+    }
+    if !perf::counting_installed() {
+        return Err("bench: the counting allocator is not installed".into());
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let gpu = gpu()?;
+    let opts = perf::BenchOptions {
+        width: args.width,
+        height: args.height,
+        rounds: args.iterations.max(1),
+    };
+    // rayon's default pool: RAYON_NUM_THREADS, else one thread per logical core.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(cores);
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(str::to_string))
+        .unwrap_or_else(|| "?".into());
+    let header = format!(
+        "{}x{}, median of {} interleaved rounds after a warm-up; {} ({} logical cores, load \
+         average {load} at the start); quadraster on {threads} rayon threads; wgpu adapter: {} \
+         (LP_NUM_THREADS={}). quadraster: frame context, vertex, clip, setup, binning, raster \
+         + shade, resolve to a float image (render::render's colour view); wgpu: draw + \
+         readback of the shaded mode. Base-colour textures off on both sides; peak MB = the \
+         scene's mesh data + quadraster's peak heap above it during the frame.",
+        opts.width,
+        opts.height,
+        opts.rounds,
+        cpu_model(),
+        cores,
+        gpu.adapter_info(),
+        std::env::var("LP_NUM_THREADS").unwrap_or_else(|_| "unset".into()),
+    );
+    println!("{header}\n");
+    let mut outcomes = Vec::new();
+    for path in &scenes {
+        let o = perf::bench_scene(&gpu, path, &opts)?;
+        match &o {
+            perf::Outcome::Row(r) => println!(
+                "{} ({}): {} triangles, quadraster {:.1} ms, lavapipe {:.1} ms, ratio {:.2}, \
+                 peak {:.0} MB{}",
+                r.name,
+                r.view,
+                r.triangles,
+                r.quadraster_ms,
+                r.lavapipe_ms,
+                r.ratio(),
+                r.peak_mb(),
+                r.not_same
+                    .as_ref()
+                    .map_or(String::new(), |w| format!(" (not the same work: {w})"))
+            ),
+            perf::Outcome::Skipped { path, reason } => {
+                println!("skipped {}: {reason}", path.display())
+            }
+        }
+        outcomes.push(o);
+    }
+    let md = perf::markdown(&outcomes, &header);
+    println!("\n{md}\nRatio below 1: quadraster faster.");
+    if let Some(dir) = &args.out {
+        let rows: Vec<perf::Row> = outcomes
+            .iter()
+            .filter_map(|o| match o {
+                perf::Outcome::Row(r) => Some((**r).clone()),
+                _ => None,
+            })
+            .collect();
+        perf::write_atomically(&dir.join("perf.md"), &md)?;
+        perf::write_atomically(&dir.join("perf.csv"), &perf::csv(&rows))?;
+        println!("wrote {} and perf.csv", dir.join("perf.md").display());
+    }
     Ok(ExitCode::SUCCESS)
 }
