@@ -292,6 +292,11 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
     let mut scenes: Vec<PathBuf> = Vec::new();
     if args.table {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/perf");
+        // Shown relative to the working directory where it is inside it.
+        let dir = match (dir.canonicalize(), std::env::current_dir()) {
+            (Ok(d), Ok(cwd)) => d.strip_prefix(&cwd).map(Path::to_path_buf).unwrap_or(d),
+            _ => dir,
+        };
         scenes.extend(TABLE.iter().map(|s| dir.join(format!("{s}.toml"))));
     }
     scenes.extend(args.scenes.iter().cloned());
