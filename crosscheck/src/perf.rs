@@ -669,6 +669,36 @@ mod tests {
     }
 
     #[test]
+    fn perf_scene_headers_state_their_triangle_counts() {
+        // The scenes that need ../shared are checked where it is present; the others
+        // always.
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/perf");
+        let mut checked = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().and_then(|x| x.to_str()) != Some("toml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap();
+            let first = text.lines().take(2).collect::<Vec<_>>().join(" ");
+            let stated: usize = first
+                .split('(')
+                .nth(1)
+                .and_then(|r| r.split(" triangles").next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("{}: no '(N triangles)' in {first:?}", p.display()));
+            match load(&p, 64, 36).unwrap() {
+                Ok(s) => {
+                    assert_eq!(triangle_count(&s), stated, "{}", p.display());
+                    checked += 1;
+                }
+                Err(why) => assert!(why.contains("../shared"), "{why}"),
+            }
+        }
+        assert!(checked >= 6, "{checked}");
+    }
+
+    #[test]
     fn views_and_names_come_from_the_file_name() {
         assert_eq!(
             view_of(Path::new("a/sponza_grazing.toml")),
