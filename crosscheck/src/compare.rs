@@ -401,7 +401,42 @@ pub struct Colour {
     /// Largest per-pixel filter term ([`crate::cpu::render_filter_bound`]) relative to
     /// the colour.
     pub max_filter_rel: f32,
+    /// Pixels of glint materials, compared apart (see [`Glint`]); the fields above
+    /// are over the other pixels.
+    pub glint: Glint,
 }
+
+/// The shaded colour of glint materials: the same tolerance as smooth materials, but a
+/// discrete draw (a cell's half-vector bin, its binomial count) flips where the two
+/// sides' rounding puts an input on the other side of a step, and the cell's
+/// contribution then jumps; such pixels are counted against [`GLINT_OVER_TOL_RATE`],
+/// [`GLINT_LSB_RATE`] and [`GLINT_MEAN_REL`].
+#[derive(Clone, Debug, Default)]
+pub struct Glint {
+    pub pixels: usize,
+    pub over_tol: usize,
+    pub max_abs: f32,
+    pub mean_abs: f64,
+    /// Mean of the colour (max channel) over the pixels, for [`GLINT_MEAN_REL`].
+    pub mean_colour: f64,
+    pub max_lsb: u8,
+    pub off_by_one: usize,
+    pub off_by_more: usize,
+    /// Pixels whose sum of cell counts at the first light differs (mode 10): a draw
+    /// flipped, or a cell was visited on one side only.
+    pub count_differs: usize,
+    /// Pixels whose number of visited cells differs (mode 10).
+    pub cells_differ: usize,
+}
+
+/// Glint pixels over the smooth-colour tolerance allowed, as a fraction (see
+/// `tests/glints.rs` and the README for the measurement it is derived from).
+pub const GLINT_OVER_TOL_RATE: f64 = 0.02;
+/// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction.
+pub const GLINT_LSB_RATE: f64 = 0.005;
+/// Mean absolute colour difference over glint pixels allowed, relative to their mean
+/// colour.
+pub const GLINT_MEAN_REL: f64 = 1e-3;
 
 /// Relative sensitivity of the shaded colour to n.h for GGX alpha `alpha`: D = a2 /
 /// (pi t^2) with t = (n.h)^2 (a2 - 1) + 1 >= a2 has d(ln D)/d(n.h) <= 4 / a2; the rest
@@ -682,6 +717,7 @@ pub fn compare(
         ..Default::default()
     };
     let (mut sum_abs, mut sum_rel) = (0f64, 0f64);
+    let (mut glint_abs, mut glint_colour) = (0f64, 0f64);
     for i in 0..(w * h) as usize {
         if !(cc[i] && gc[i]) {
             continue;
@@ -699,7 +735,7 @@ pub fn compare(
         // GGX D's n.h sensitivity for the material's alpha; a filter only widens alpha
         // (A >= the material's alpha^2), so the unfiltered alpha bounds it.
         let sens = colour_sensitivity(material.roughness);
-        let (mut abs, mut rel, mut ratio, mut lsb) = (0f32, 0f32, 0f32, 0u8);
+        let (mut abs, mut rel, mut ratio, mut lsb, mut mag_max) = (0f32, 0f32, 0f32, 0u8, 0f32);
         for c in 0..3 {
             let d = (a[c] - b[c]).abs();
             let d = if d.is_nan() { f32::INFINITY } else { d };
@@ -707,6 +743,7 @@ pub fn compare(
             // Relative to the larger value, floored at the 8-bit step near black
             // (1 / (255 * 12.92)): smaller absolute differences are invisible.
             let mag = a[c].abs().max(b[c].abs()).max(3e-4);
+            mag_max = mag_max.max(mag);
             rel = rel.max(d / mag);
             let shift = SNAP + ANCHOR_ULPS * EPS * extent[i];
             // The reference's fwidth is a finite difference over a pixel, which misses
@@ -719,6 +756,21 @@ pub fn compare(
             let tol = VALUE_ULPS * EPS * sens * mag + shift * grad + filter;
             ratio = ratio.max(d / tol);
             lsb = lsb.max(tone_map_8bit(a[c], 1.0).abs_diff(tone_map_8bit(b[c], 1.0)));
+        }
+        if material.glints.is_some() {
+            let g = &mut colour.glint;
+            g.pixels += 1;
+            glint_abs += abs as f64;
+            glint_colour += mag_max as f64;
+            g.max_abs = g.max_abs.max(abs);
+            g.over_tol += (ratio > 1.0) as usize;
+            g.max_lsb = g.max_lsb.max(lsb);
+            g.off_by_one += (lsb == 1) as usize;
+            g.off_by_more += (lsb > 1) as usize;
+            let (pa, pb) = (cpu[10][i], gpu[10][i]);
+            g.count_differs += (pa[1] != pb[1]) as usize;
+            g.cells_differ += (pa[2] != pb[2]) as usize;
+            continue;
         }
         colour.pixels += 1;
         sum_abs += abs as f64;
@@ -739,6 +791,10 @@ pub fn compare(
                 colour.off_by_more_at.push((x, y));
             }
         }
+    }
+    if colour.glint.pixels > 0 {
+        colour.glint.mean_abs = glint_abs / colour.glint.pixels as f64;
+        colour.glint.mean_colour = glint_colour / colour.glint.pixels as f64;
     }
     if colour.pixels > 0 {
         colour.mean_abs = sum_abs / colour.pixels as f64;
@@ -820,6 +876,29 @@ impl Report {
                 &c.off_by_more_at[..c.off_by_more_at.len().min(20)]
             ));
         }
+        let g = &c.glint;
+        if g.pixels > 0 {
+            let allowed = (GLINT_OVER_TOL_RATE * g.pixels as f64).ceil() as usize;
+            if g.over_tol > allowed {
+                out.push(format!(
+                    "glint colour: {} of {} pixels over the smooth-colour tolerance, allowed {allowed} ({GLINT_OVER_TOL_RATE})",
+                    g.over_tol, g.pixels
+                ));
+            }
+            let allowed = budget(GLINT_LSB_RATE, g.pixels);
+            if g.off_by_more > allowed {
+                out.push(format!(
+                    "glint 8-bit colour: {} of {} pixels off by more than 1 LSB (max {}), allowed {allowed} ({GLINT_LSB_RATE})",
+                    g.off_by_more, g.pixels, g.max_lsb
+                ));
+            }
+            if g.mean_abs > GLINT_MEAN_REL * g.mean_colour {
+                out.push(format!(
+                    "glint colour: mean abs difference {:.3e} over {GLINT_MEAN_REL} of the mean colour {:.3e}",
+                    g.mean_abs, g.mean_colour
+                ));
+            }
+        }
         out
     }
 }
@@ -841,8 +920,7 @@ impl fmt::Display for Report {
         writeln!(f, "wgpu adapter: {}", self.adapter)?;
         writeln!(
             f,
-            "Base-colour textures off on both sides (the WGSL has no sampler); glints off on \
-             both sides (not ported: glint materials shade their smooth NDF)."
+            "Base-colour textures off on both sides (the WGSL has no sampler)."
         )?;
         writeln!(f)?;
         let c = &self.coverage;
@@ -948,6 +1026,33 @@ impl fmt::Display for Report {
              {} px left out where the quads chose different tangent-frame branches.",
             k.max_filter_rel, k.branch_differs
         )?;
+        let g = &k.glint;
+        if g.pixels > 0 {
+            writeln!(
+                f,
+                "Glint colour ({} px): {} ({:.3}%) over the smooth-colour tolerance (allowed {:.1}%); \
+                 mean abs {:.2e} ({:.2e} of the mean colour {:.3e}, allowed {:.0e}), max abs {:.2e}; \
+                 8-bit: max {} LSB, {} off by 1, {} ({:.3}%) off by more (allowed {:.1}%); \
+                 first light: count sum differs at {} px ({:.3}%), cells visited at {}.",
+                g.pixels,
+                g.over_tol,
+                100.0 * g.over_tol as f64 / g.pixels as f64,
+                100.0 * GLINT_OVER_TOL_RATE,
+                g.mean_abs,
+                g.mean_abs / g.mean_colour.max(f64::MIN_POSITIVE),
+                g.mean_colour,
+                GLINT_MEAN_REL,
+                g.max_abs,
+                g.max_lsb,
+                g.off_by_one,
+                g.off_by_more,
+                100.0 * g.off_by_more as f64 / g.pixels as f64,
+                100.0 * GLINT_LSB_RATE,
+                g.count_differs,
+                100.0 * g.count_differs as f64 / g.pixels as f64,
+                g.cells_differ
+            )?;
+        }
         let fails = self.failures();
         writeln!(f)?;
         if fails.is_empty() {

@@ -1,18 +1,23 @@
-//! The nine debug modes of `shader.wgsl`, rendered by quadraster: per-object shaders that
+//! The debug modes of `shader.wgsl`, rendered by quadraster: per-object shaders that
 //! pack exactly what the WGSL packs, drawn with `render::draw_scene` into targets cleared
-//! to zero (as the wgpu side clears its colour attachment).
+//! to zero (as the wgpu side clears its colour attachment). The shaded modes take the
+//! tangent frame as quadraster's `FragmentShader::shade` does (mesh tangents where the
+//! draw has them) and keep the material's glints.
 
 use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
 use quadraster::raster::PipelineState;
 use quadraster::render::{self, FrameContext};
 use quadraster::shading::brdf::f_schlick;
 use quadraster::shading::frame::normalize_or;
+use quadraster::shading::glints::footprint::Footprint;
+use quadraster::shading::glints::zirr_kaplanyan16::{cell_draw, evaluate_lane, Biscale, MIN_COS};
+use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
 use quadraster::shading::specular_aa::quad_tangent_frame;
 use quadraster::shading::standard::{StandardShader, Surface};
 use quadraster::target::Target;
 use quadraster::views::half_vector;
 
-use crate::gpu::MODE_COUNT;
+use crate::gpu::{GlintSample, MODE_COUNT};
 
 /// What mode `mode` writes for one quad; the channel layout is the WGSL's `fs_main`.
 fn pack(mode: u32, q: &Quad, ctx: &FrameContext<'_>, shader: &StandardShader<'_>) -> V4 {
@@ -50,10 +55,11 @@ fn pack(mode: u32, q: &Quad, ctx: &FrameContext<'_>, shader: &StandardShader<'_>
             V4::new(x.ddy_fine(), y.ddy_fine(), x.ddx_coarse(), y.ddy_coarse())
         }
         8 => {
-            // radiance: the general path's frame is quad_tangent_frame(s.normal), the
-            // branch from the quad's sum of n.z, which alpha carries there (as the
+            // radiance: the general path's fallback frame is quad_tangent_frame(s.normal),
+            // the branch from the quad's sum of n.z, which alpha carries there (as the
             // WGSL's); 1 on the original path.
-            let c: V3 = shader.radiance(&s);
+            let (t, b) = StandardShader::tangent_frame(q, &s);
+            let c: V3 = shader.radiance_in_frame(&s, t, b);
             let branch = if shader.material.is_original() {
                 1.0
             } else {
@@ -61,9 +67,128 @@ fn pack(mode: u32, q: &Quad, ctx: &FrameContext<'_>, shader: &StandardShader<'_>
             };
             c.extend(F4::splat(branch))
         }
-        9 => shader.radiance(&s).fwidth().extend(q.depth.fwidth()),
+        9 => {
+            let (t, b) = StandardShader::tangent_frame(q, &s);
+            let c = shader.radiance_in_frame(&s, t, b);
+            c.fwidth().extend(q.depth.fwidth())
+        }
+        10 => glint_probe(q, shader),
         _ => V4::new(zero, zero, zero, zero),
     }
+}
+
+/// Mode 10: `(D, sum of the cells' counts, cells, level)` at the first light, from
+/// quadraster's `glint_probe` input and the method's own cell loop (`Footprint`,
+/// `cell_draw`), as `zirr_kaplanyan16::evaluate_lane` visits it; zero without glints.
+fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
+    let zero = V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
+    let Some((input, out)) = shader.glint_probe(q) else {
+        return zero;
+    };
+    let Some(g) = shader
+        .material
+        .glints
+        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16)
+    else {
+        return zero;
+    };
+    let GlintInput {
+        uv,
+        duv_dx,
+        duv_dy,
+        h,
+    } = input;
+    let counts = F4(std::array::from_fn(|lane| {
+        count_sum(
+            &g,
+            uv.lane(lane),
+            duv_dx.lane(lane),
+            duv_dy.lane(lane),
+            h.lane(lane),
+        )
+    }));
+    let cells = F4(out.cells.map(|c| c as f32));
+    V4::new(out.d, counts, cells, out.level)
+}
+
+/// The sum of the cells' reflecting counts `zirr_kaplanyan16::evaluate_lane` draws.
+fn count_sum(
+    g: &GlintMaterial,
+    uv: glam::Vec2,
+    dx: glam::Vec2,
+    dy: glam::Vec2,
+    h: glam::Vec3,
+) -> f32 {
+    if !h.is_finite() || h.z <= MIN_COS {
+        return 0.0;
+    }
+    let h = h.normalize();
+    let b = Biscale::new(&g.params);
+    let mut c = 0.0;
+    Footprint::new(uv, dx, dy).for_each_cell(|cell| c += cell_draw(&g.params, &b, &cell, h).count);
+    c
+}
+
+/// quadraster's glint method on one sample: `(D, count sum, cells, level)`, the
+/// layout of [`crate::gpu::GpuContext::eval_glints`].
+pub fn eval_glint(g: &GlintMaterial, s: &GlintSample) -> [f32; 4] {
+    let (uv, dx, dy, h) = (
+        glam::Vec2::from(s.uv),
+        glam::Vec2::from(s.duv_dx),
+        glam::Vec2::from(s.duv_dy),
+        glam::Vec3::from(s.h),
+    );
+    let (d, cells, level) = evaluate_lane(&g.params, uv, dx, dy, h);
+    [d, count_sum(g, uv, dx, dy, h), cells as f32, level]
+}
+
+/// Per pixel, the glint input quadraster's shader builds at the first light
+/// (`StandardShader::glint_probe`) and the object's index, for the pixels of
+/// Zirr & Kaplanyan 2016 glint materials; `None` elsewhere.
+pub fn render_glint_inputs(
+    ctx: &FrameContext<'_>,
+) -> Result<Vec<Option<(usize, GlintSample)>>, quadraster::Error> {
+    let (w, h) = (ctx.scene.width, ctx.scene.height);
+    let state = PipelineState::default();
+    let mut passes = Vec::new();
+    for pass in 0..3 {
+        let mut target = Target::new(w, h, [-1.0; 4]);
+        render::draw_scene(ctx, &mut target, &state, None, |i| {
+            let shader = ctx.standard_shader(ctx.scene.objects[i].material);
+            Box::new(move |q: &Quad| {
+                let none = V4::new(F4::splat(-1.0), F4::ZERO, F4::ZERO, F4::ZERO);
+                let zk = shader
+                    .material
+                    .glints
+                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16);
+                let Some((g, _)) = shader.glint_probe(q).filter(|_| zk) else {
+                    return none;
+                };
+                match pass {
+                    0 => V4::new(g.uv.x, g.uv.y, g.duv_dx.x, g.duv_dx.y),
+                    1 => V4::new(g.duv_dy.x, g.duv_dy.y, g.h.x, g.h.y),
+                    _ => V4::new(F4::splat(i as f32), g.h.z, F4::ZERO, F4::ZERO),
+                }
+            })
+        })?;
+        passes.push(target.resolve_color().pixels);
+    }
+    Ok((0..(w * h) as usize)
+        .map(|i| {
+            let (a, b, c) = (passes[0][i], passes[1][i], passes[2][i]);
+            (c[0] >= 0.0).then(|| {
+                (
+                    c[0] as usize,
+                    GlintSample {
+                        uv: [a[0], a[1]],
+                        duv_dx: [a[2], a[3]],
+                        duv_dy: [b[0], b[1]],
+                        h: [b[2], b[3], c[1]],
+                    },
+                )
+            })
+        })
+        .collect())
 }
 
 /// Geometry behind each pixel, for the tolerances (not compared): `(object index,

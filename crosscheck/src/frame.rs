@@ -30,10 +30,18 @@ pub fn gpu_frame(ctx: &FrameContext<'_>) -> GpuFrame {
             } else {
                 Vec::new()
             };
+            // quadraster's vertex stage carries tangents exactly when the mesh has one
+            // per vertex (`ObjectVertexShader::varying_count`).
+            let tangents = if obj.mesh.tangents.len() == n {
+                obj.mesh.tangents.iter().map(|t| t.to_array()).collect()
+            } else {
+                Vec::new()
+            };
             GpuDraw {
                 positions: obj.mesh.positions.iter().map(|p| p.to_array()).collect(),
                 normals,
                 uvs,
+                tangents,
                 indices: obj.mesh.indices.clone(),
                 mvp: vs.mvp.to_cols_array_2d(),
                 model: vs.model.to_cols_array_2d(),
@@ -56,20 +64,18 @@ pub fn gpu_frame(ctx: &FrameContext<'_>) -> GpuFrame {
 }
 
 /// The material as quadraster's standard shader sees it ([`FrameContext::standard_shader`]):
-/// the original path's uniforms, or the general path's NDF, squared alphas and filter.
-/// Glints are not ported: compare with [`without_glints`].
+/// the original path's uniforms, or the general path's NDF, squared alphas, filter and
+/// glints (with the uv scale their footprint reads).
 pub fn gpu_material(ctx: &FrameContext<'_>, material: usize) -> GpuMaterial {
     let m = &ctx.standard_shader(material).material;
-    assert!(
-        m.glints.is_none(),
-        "glints are not ported to WGSL: compare the scene without_glints"
-    );
     let (at2, ab2) = m.alpha2();
     GpuMaterial {
         general: !m.is_original(),
         ndf: m.ndf,
         alpha2: [at2, ab2],
         specular_aa: m.specular_aa,
+        uv_scale: m.uv_scale.to_array(),
+        glints: m.glints,
         ..GpuMaterial::original(m.base_color.to_array(), m.roughness, m.metallic, m.specular)
     }
 }
@@ -109,8 +115,8 @@ pub fn resized(scene: &Scene, width: Option<u32>, height: Option<u32>) -> Scene 
     s
 }
 
-/// `scene` with glints off in every material (the WGSL does not port them): both sides
-/// then shade the material's smooth NDF.
+/// `scene` with glints off in every material: both sides then shade the material's
+/// smooth NDF (for comparing a glint scene's geometry without its sparkles).
 pub fn without_glints(scene: &Scene) -> Scene {
     let mut s = scene.clone();
     for m in &mut s.materials {

@@ -36,15 +36,19 @@ pub const MODE_SHADED: u32 = 8;
 /// `(fwidthFine(shaded colour).rgb, fwidthFine(frag_coord.z))`: the reference gradients
 /// the cross-check's tolerances scale with.
 pub const MODE_FWIDTH: u32 = 9;
+/// Glints, first light: `(D, sum of the cells' reflecting counts, cells visited, grid
+/// level)` of the glint method (zero for materials without glints). The count sum is
+/// integer-valued: where the two sides differ, a discrete draw flipped.
+pub const MODE_GLINT: u32 = 10;
 /// Number of modes; valid modes are `0..MODE_COUNT`.
-pub const MODE_COUNT: u32 = 10;
+pub const MODE_COUNT: u32 = 11;
 
 const SHADER: &str = include_str!("shader.wgsl");
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const TEXEL_BYTES: u32 = 16;
 /// Per-draw uniforms sit at this stride so one buffer serves all draws via dynamic offsets.
-const DRAW_STRIDE: u64 = 256;
+const DRAW_STRIDE: u64 = 512;
 
 /// GGX/Smith/Schlick material, as quadraster's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,13 +67,49 @@ pub struct GpuMaterial {
     pub alpha2: [f32; 2],
     /// The specular antialiasing filter.
     pub specular_aa: GpuSpecularAa,
+    /// `StandardMaterial::uv_scale`: glints read the footprint of the scaled uv.
+    pub uv_scale: [f32; 2],
+    /// Glints (general path only): the method's `D` replaces the smooth NDF.
+    pub glints: Option<GpuGlints>,
 }
 
 /// The NDF, as the WGSL's `ndf` uniform (quadraster's own type: the two sides cannot
 /// drift apart).
 pub use quadraster::shading::brdf::Ndf as GpuNdf;
+use quadraster::shading::glints::zirr_kaplanyan16::Biscale;
+/// A material's glints (quadraster's own type).
+pub use quadraster::shading::glints::GlintMaterial as GpuGlints;
+use quadraster::shading::glints::GlintMethod;
 /// The specular antialiasing method (quadraster's own type).
 pub use quadraster::shading::specular_aa::SpecularAa as GpuSpecularAa;
+
+/// The `g_*` fields of the WGSL's `Draw` for a material's glints. Per-material
+/// constants are computed here with quadraster's own code (`Biscale::new`, the size
+/// variation's `exp(sigma^2) - 1`), so the two sides start from the same bits; the
+/// shader does the per-pixel work.
+fn glint_uniform(g: Option<&GpuGlints>) -> GlintUniform {
+    let Some(g) = g else {
+        return GlintUniform::zeroed();
+    };
+    let p = &g.params;
+    let b = Biscale::new(p);
+    let sigma = p.size_variation.ln() / 4.0;
+    GlintUniform {
+        method: match g.method {
+            GlintMethod::ZirrKaplanyan16 => 1,
+            GlintMethod::DeliotBelcour23 => 2,
+        },
+        density: p.density.max(0.0),
+        alpha_gx: b.alpha_g[0],
+        alpha_gy: b.alpha_g[1],
+        alpha_m: b.alpha_m,
+        bin: b.alpha_m + p.search_cone.max(0.0),
+        size_variation: p.size_variation,
+        expm1_sigma2: (sigma * sigma).exp() - 1.0,
+        dynamic_range: p.dynamic_range.max(0.0),
+        seed: p.seed,
+    }
+}
 
 /// `(method, param0, param1)` of the WGSL's `Draw` for a filter.
 fn specular_aa_uniform(aa: GpuSpecularAa) -> (u32, f32, f32) {
@@ -102,6 +142,8 @@ impl GpuMaterial {
             ndf: GpuNdf::Ggx,
             alpha2: [roughness * roughness; 2],
             specular_aa: GpuSpecularAa::None,
+            uv_scale: [1.0, 1.0],
+            glints: None,
         }
     }
 }
@@ -114,6 +156,10 @@ pub struct GpuDraw {
     pub normals: Vec<[f32; 3]>,
     /// Empty means all zero.
     pub uvs: Vec<[f32; 2]>,
+    /// Mesh tangents `(xyz, bitangent sign)`, transformed by `model` as quadraster's
+    /// vertex stage does; empty: the shader builds the frame from the normal
+    /// (`quad_tangent_frame`), as quadraster does for meshes without tangents.
+    pub tangents: Vec<[f32; 4]>,
     pub indices: Vec<u32>,
     /// Column-major, as glam's `to_cols_array_2d`.
     pub mvp: [[f32; 4]; 4],
@@ -251,12 +297,32 @@ struct DrawUniform {
     alpha2_b: f32,
     param0: f32,
     param1: f32,
+    // 1: the draw has tangents (location 3).
+    has_tangent: u32,
+    uv_scale: [f32; 2],
+    glint: GlintUniform,
     // Pads to DRAW_STRIDE.
-    _pad: [f32; 3],
+    _pad: [u32; 54],
+}
+
+/// The WGSL's `g_*` fields: 0 none, 1 Zirr & Kaplanyan 2016, 2 Deliot & Belcour 2023.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GlintUniform {
+    method: u32,
+    density: f32,
+    alpha_gx: f32,
+    alpha_gy: f32,
+    alpha_m: f32,
+    bin: f32,
+    size_variation: f32,
+    expm1_sigma2: f32,
+    dynamic_range: f32,
+    seed: u32,
 }
 
 /// WGSL size of `Draw` (its struct rounds up to 16 bytes).
-const DRAW_BINDING_SIZE: u64 = 256;
+const DRAW_BINDING_SIZE: u64 = 304;
 
 const _: () = assert!(std::mem::size_of::<DrawUniform>() as u64 == DRAW_STRIDE);
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == 160);
@@ -270,12 +336,25 @@ pub struct GpuContext {
     bind_group_layout: wgpu::BindGroupLayout,
     pipeline_cull: wgpu::RenderPipeline,
     pipeline_no_cull: wgpu::RenderPipeline,
+    glint_layout: wgpu::BindGroupLayout,
+    glint_pipeline: wgpu::ComputePipeline,
+}
+
+/// One glint evaluation's input for [`GpuContext::eval_glints`]: a lane of quadraster's
+/// `GlintInput` (the scaled uv, its fine derivatives, the tangent-frame half vector).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GlintSample {
+    pub uv: [f32; 2],
+    pub duv_dx: [f32; 2],
+    pub duv_dy: [f32; 2],
+    pub h: [f32; 3],
 }
 
 struct GpuMesh {
     positions: wgpu::Buffer,
     normals: wgpu::Buffer,
     uvs: wgpu::Buffer,
+    tangents: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
     uniform_offset: u32,
@@ -457,6 +536,11 @@ impl GpuContext {
                     step_mode: wgpu::VertexStepMode::Vertex,
                     attributes: &wgpu::vertex_attr_array![2 => Float32x2],
                 }),
+                Some(wgpu::VertexBufferLayout {
+                    array_stride: 16,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &wgpu::vertex_attr_array![3 => Float32x4],
+                }),
             ];
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("crosscheck pipeline"),
@@ -500,6 +584,47 @@ impl GpuContext {
         };
         let pipeline_cull = make_pipeline(Some(wgpu::Face::Back));
         let pipeline_no_cull = make_pipeline(None);
+        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let glint_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("crosscheck glint bgl"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: wgpu::BufferSize::new(DRAW_BINDING_SIZE),
+                    },
+                    count: None,
+                },
+                storage(2, true),
+                storage(3, false),
+            ],
+        });
+        let glint_pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("crosscheck glints"),
+            layout: Some(
+                &device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("crosscheck glint layout"),
+                    bind_group_layouts: &[Some(&glint_layout)],
+                    immediate_size: 0,
+                }),
+            ),
+            module: &shader,
+            entry_point: Some("cs_glint"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Wgpu(e.to_string()));
         }
@@ -511,7 +636,149 @@ impl GpuContext {
             bind_group_layout,
             pipeline_cull,
             pipeline_no_cull,
+            glint_layout,
+            glint_pipeline,
         })
+    }
+
+    /// The WGSL glint method of `material` on given inputs (a compute pass over the
+    /// same `zk16` the fragment shader calls): `(D, sum of the cells' counts, cells
+    /// visited, level)` per sample. With quadraster's own inputs this isolates the
+    /// port from the rasterisers' differences (uv, derivatives, half vector).
+    pub fn eval_glints(
+        &self,
+        material: &GpuMaterial,
+        samples: &[GlintSample],
+    ) -> Result<Vec<[f32; 4]>, GpuError> {
+        if material.glints.is_none() || samples.is_empty() {
+            return Ok(vec![[0.0; 4]; samples.len()]);
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let result = self.eval_glints_inner(material, samples);
+        let err = pollster::block_on(scope.pop());
+        match (result, err) {
+            (_, Some(e)) => Err(GpuError::Wgpu(e.to_string())),
+            (r, None) => r,
+        }
+    }
+
+    fn eval_glints_inner(
+        &self,
+        material: &GpuMaterial,
+        samples: &[GlintSample],
+    ) -> Result<Vec<[f32; 4]>, GpuError> {
+        const GROUP: usize = 64;
+        let groups = samples.len().div_ceil(GROUP);
+        if groups > 65_535 {
+            return Err(GpuError::InvalidFrame(format!(
+                "{} glint samples, at most {}",
+                samples.len(),
+                65_535 * GROUP
+            )));
+        }
+        let uniform = DrawUniform {
+            uv_scale: material.uv_scale,
+            glint: glint_uniform(material.glints.as_ref()),
+            ..DrawUniform::zeroed()
+        };
+        let input: Vec<[f32; 4]> = samples
+            .iter()
+            .flat_map(|s| {
+                [
+                    [s.uv[0], s.uv[1], s.duv_dx[0], s.duv_dx[1]],
+                    [s.duv_dy[0], s.duv_dy[1], s.h[0], s.h[1]],
+                    [s.h[2], 0.0, 0.0, 0.0],
+                ]
+            })
+            .collect();
+        let init = |label, contents: &[u8], usage| {
+            self.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage,
+                })
+        };
+        let ubuf = init(
+            "glint draw",
+            bytemuck::bytes_of(&uniform),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let ibuf = init(
+            "glint in",
+            bytemuck::cast_slice(&input),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let size = (samples.len() * 16) as u64;
+        let obuf = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("glint out"),
+            size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let rbuf = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("glint readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("glint bind group"),
+            layout: &self.glint_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &ubuf,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(DRAW_BINDING_SIZE),
+                    }),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: ibuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: obuf.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("glints"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("glints"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.glint_pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(groups as u32, 1, 1);
+        }
+        encoder.copy_buffer_to_buffer(&obuf, 0, &rbuf, 0, size);
+        self.queue.submit([encoder.finish()]);
+        let slice = rbuf.slice(..);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        wait_idle(&self.device)?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let out = {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
+            data.chunks_exact(16)
+                .map(bytemuck::pod_read_unaligned::<[f32; 4]>)
+                .collect()
+        };
+        rbuf.unmap();
+        Ok(out)
     }
 
     /// The adapter in use.
@@ -674,6 +941,12 @@ impl GpuContext {
                     d.uvs.len()
                 )));
             }
+            if !d.tangents.is_empty() && d.tangents.len() != n {
+                return Err(GpuError::InvalidFrame(format!(
+                    "draw {i}: {} tangents for {n} positions",
+                    d.tangents.len()
+                )));
+            }
             if d.indices.len() % 3 != 0 {
                 return Err(GpuError::InvalidFrame(format!(
                     "draw {i}: {} indices is not a triangle list",
@@ -705,7 +978,10 @@ impl GpuContext {
                 alpha2_b: d.material.alpha2[1],
                 param0,
                 param1,
-                _pad: [0.0; 3],
+                has_tangent: !d.tangents.is_empty() as u32,
+                uv_scale: d.material.uv_scale,
+                glint: glint_uniform(d.material.glints.as_ref()),
+                _pad: [0; 54],
             });
             if d.indices.is_empty() {
                 continue;
@@ -724,6 +1000,13 @@ impl GpuContext {
             } else {
                 &d.uvs
             };
+            let zeros4;
+            let tangents: &[[f32; 4]] = if d.tangents.is_empty() {
+                zeros4 = vec![[0.0f32; 4]; n];
+                &zeros4
+            } else {
+                &d.tangents
+            };
             let vb = |label, contents: &[u8]| {
                 self.device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -736,6 +1019,7 @@ impl GpuContext {
                 positions: vb("positions", bytemuck::cast_slice(&d.positions)),
                 normals: vb("normals", bytemuck::cast_slice(normals)),
                 uvs: vb("uvs", bytemuck::cast_slice(uvs)),
+                tangents: vb("tangents", bytemuck::cast_slice(tangents)),
                 indices: self
                     .device
                     .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -865,6 +1149,7 @@ impl GpuContext {
                 pass.set_vertex_buffer(0, mesh.positions.slice(..));
                 pass.set_vertex_buffer(1, mesh.normals.slice(..));
                 pass.set_vertex_buffer(2, mesh.uvs.slice(..));
+                pass.set_vertex_buffer(3, mesh.tangents.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..mesh.index_count, 0, 0..1);
             }

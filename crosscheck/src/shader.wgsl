@@ -39,6 +39,24 @@ struct Draw {
     // Kaplanyan16: clamp. NormalVariance: sigma2, factor.
     param0: f32,
     param1: f32,
+    // 1: the draw carries mesh tangents (location 3), as quadraster's varyings do.
+    has_tangent: u32,
+    // StandardMaterial::uv_scale: glints read the footprint of the scaled uv.
+    uv_scale: vec2<f32>,
+    // Glints (gpu.rs GlintUniform): method 0 none, 1 Zirr & Kaplanyan 2016; the rest
+    // are per-material constants quadraster's code computed (Biscale::new etc.).
+    g_method: u32,
+    g_density: f32,
+    g_alpha_gx: f32,
+    g_alpha_gy: f32,
+    g_alpha_m: f32,
+    // alpha_m + max(search_cone, 0): the search bin's side.
+    g_bin: f32,
+    g_size_variation: f32,
+    // exp(sigma^2) - 1, sigma = ln(size_variation) / 4.
+    g_expm1_sigma2: f32,
+    g_dynamic_range: f32,
+    g_seed: u32,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -49,6 +67,7 @@ struct VsOut {
     @location(0) world_pos: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
 }
 
 @vertex
@@ -56,6 +75,7 @@ fn vs_main(
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
+    @location(3) tangent: vec4<f32>,
 ) -> VsOut {
     var out: VsOut;
     let p = vec4<f32>(position, 1.0);
@@ -64,6 +84,8 @@ fn vs_main(
     // Not normalized here: quadraster normalizes per fragment.
     out.normal = (draw.normal_matrix * vec4<f32>(normal, 0.0)).xyz;
     out.uv = uv;
+    // Tangents transform with the model matrix (render.rs ObjectVertexShader).
+    out.tangent = vec4<f32>((draw.model * vec4<f32>(tangent.xyz, 0.0)).xyz, tangent.w);
     return out;
 }
 
@@ -136,7 +158,7 @@ fn shade(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
 
 // ---------------------------------------------------------------------------
 // quadraster's general path (`StandardShader::radiance_general`), operation for
-// operation: src/shading/{standard,brdf,specular_aa,frame}.rs. Glints are not ported.
+// operation: src/shading/{standard,brdf,specular_aa,frame}.rs; glints below.
 
 // brdf::MIN_ALPHA2 = 1e-3f32 * 1e-3f32, its square, MAX_ALPHA2 = 100 * 100, as the
 // f32 products Rust computes (not the nearest f32 to 1e-6, 1e-12).
@@ -393,8 +415,416 @@ fn quad_tangent_frame(n: vec3<f32>, quad_nz: f32) -> array<vec3<f32>, 2> {
     return basis_with_sign(n, select(s, own, near_singular));
 }
 
+// ---------------------------------------------------------------------------
+// Glints: src/shading/glints/{random,footprint,binomial,zirr_kaplanyan16}.rs, operation
+// for operation where f32 allows. Three things differ in form, not in value:
+// * the cell loops' f64 (footprint.rs) is exact arithmetic there (a power-of-two
+//   scale, a floor, a difference of two f32s); here the same integers come from
+//   splitting each f32 into a nearest integer and an exact remainder (`Axis`), so
+//   the cells and seeds are bit-identical while |uv| < 2^(31 + level);
+// * the exact binomial's f64 (binomial.rs) is f32 here, with ln(1 - q) from an atanh
+//   series (no log1p in WGSL, and lavapipe's log has an absolute error near 1);
+// * every ln whose argument is a rounded 1 + x (erfinv, the size variation) goes
+//   through that series too (`ln_near_one`), so the value is Rust's ln of the same f32.
+// Integer hashing (pcg4d) is exact u32 arithmetic on both sides.
+
+const G_MIN_LEVEL: i32 = -24;
+const G_MAX_LEVEL: f32 = 24.0;
+const G_MAX_CELLS: u32 = 64u;
+const G_MIN_COS: f32 = 1e-4f;
+const G_MAX_EXPECTED: f32 = 1e30f;
+const G_EXACT_BELOW: f32 = 16.0;
+const G_MAX_EXACT_TERMS: u32 = 96u;
+const F32_MAX: f32 = 3.4028235e38f;
+// 2^-24 and 1 / 2^24.
+const G_MIN_WIDTH: f32 = 5.9604645e-8f;
+
+fn finite(x: f32) -> bool {
+    return abs(x) <= F32_MAX;
+}
+
+// random::pcg4d (Jarzynski & Olano 2020). u32 arithmetic wraps in WGSL.
+fn pcg4d(v0: vec4<u32>) -> vec4<u32> {
+    var v = v0 * 1664525u + vec4<u32>(1013904223u);
+    v.x = v.x + v.y * v.w;
+    v.y = v.y + v.z * v.x;
+    v.z = v.z + v.x * v.y;
+    v.w = v.w + v.y * v.z;
+    v = v ^ (v >> vec4<u32>(16u));
+    v.x = v.x + v.y * v.w;
+    v.y = v.y + v.z * v.x;
+    v.z = v.z + v.x * v.y;
+    v.w = v.w + v.y * v.z;
+    return v;
+}
+
+// random::unit, random::open_unit: exact (24-bit integers times a power of two).
+fn unit(h: u32) -> f32 {
+    return f32(h >> 8u) * (1.0 / 16777216.0);
+}
+
+fn open_unit(h: u32) -> f32 {
+    return (f32(h >> 8u) + 0.5) * (1.0 / 16777216.0);
+}
+
+// ln(1 + x) for x in [-1/2, 1] from atanh: 2 atanh(x / (2 + x)), |z| <= 1/3, 8 terms
+// of z^(2k+1) / (2k+1) (the next is below 2e-9 relative).
+fn log1p_series(x: f32) -> f32 {
+    let z = x / (2.0 + x);
+    let z2 = z * z;
+    var p = 1.0 / 15.0;
+    p = 1.0 / 13.0 + p * z2;
+    p = 1.0 / 11.0 + p * z2;
+    p = 1.0 / 9.0 + p * z2;
+    p = 1.0 / 7.0 + p * z2;
+    p = 1.0 / 5.0 + p * z2;
+    p = 1.0 / 3.0 + p * z2;
+    p = 1.0 + p * z2;
+    return 2.0 * z * p;
+}
+
+// ln(u) to a few ulp of the result: near 1 (where u - 1 is exact, Sterbenz) from the
+// series, elsewhere the built-in (lavapipe's log is accurate relative to the result
+// only away from 1).
+fn ln_near_one(u: f32) -> f32 {
+    if u >= 0.5 && u <= 2.0 {
+        return log1p_series(u - 1.0);
+    }
+    return log(u);
+}
+
+// random::erfinv (Giles 2010, single precision).
+fn erfinv(x: f32) -> f32 {
+    let w0 = -ln_near_one((1.0 - x) * (1.0 + x));
+    var p: f32;
+    if w0 < 5.0 {
+        let w = w0 - 2.5;
+        p = 2.8102264e-8f;
+        p = 3.4327394e-7f + p * w;
+        p = -3.5233877e-6f + p * w;
+        p = -4.3915065e-6f + p * w;
+        p = 0.00021858087f + p * w;
+        p = -0.001253725f + p * w;
+        p = -0.0041776816f + p * w;
+        p = 0.24664073f + p * w;
+        p = 1.5014094f + p * w;
+    } else {
+        let w = sqrt(w0) - 3.0;
+        p = -0.00020021426f;
+        p = 0.00010095056f + p * w;
+        p = 0.0013493432f + p * w;
+        p = -0.0036734285f + p * w;
+        p = 0.0057395077f + p * w;
+        p = -0.0076224613f + p * w;
+        p = 0.0094388705f + p * w;
+        p = 1.001674f + p * w;
+        p = 2.8329768f + p * w;
+    }
+    return p * x;
+}
+
+// random::normal_quantile: sqrt(2) erfinv(2u - 1).
+fn normal_quantile(u: f32) -> f32 {
+    return 1.4142135f * erfinv(2.0 * u - 1.0);
+}
+
+// binomial::exact in f32: pmf (1 - q)^n = exp(n ln(1 - q)) with ln(1 - q) from the
+// series (q <= 1/2), the pmf recurrence and cdf as in Rust.
+fn binomial_exact(n: f32, q: f32, u: f32) -> f32 {
+    var pmf = exp(n * log1p_series(-q));
+    var cdf = pmf;
+    let ratio = q / (1.0 - q);
+    var k = 0.0;
+    var terms = 0u;
+    while u >= cdf && k < n && terms < G_MAX_EXACT_TERMS {
+        pmf = pmf * ((n - k) / (k + 1.0) * ratio);
+        k = k + 1.0;
+        cdf = cdf + pmf;
+        terms = terms + 1u;
+    }
+    return k;
+}
+
+// binomial::binomial: Binomial(n, p) by inversion of u.
+fn binomial(n0: f32, p: f32, u0: f32) -> f32 {
+    let n = select(0.0, floor(max(n0, 0.0)), finite(n0));
+    // p NaN or <= 0.
+    if n <= 0.0 || !(p > 0.0) {
+        return 0.0;
+    }
+    if p >= 1.0 {
+        return n;
+    }
+    let u = select(0.5, clamp(u0, 0.0, 1.0), finite(u0));
+    let flip = !(p <= 0.5);
+    let q = select(p, 1.0 - p, flip);
+    let mean = n * q;
+    var k: f32;
+    if mean < G_EXACT_BELOW {
+        k = binomial_exact(n, q, select(u, 1.0 - u, flip));
+    } else {
+        // 1e-7f32 and 1f32 - 1e-7f32 as Rust rounds them.
+        let uc = clamp(u, 1e-7f, 0.99999988f);
+        let uu = select(uc, 1.0 - uc, flip);
+        let sd = sqrt(mean * (1.0 - q));
+        k = clamp(floor(mean + sd * normal_quantile(uu) + 0.5), 0.0, n);
+    }
+    return select(k, n - k, flip);
+}
+
+// 2^e for e in -126..=127, exact.
+fn pow2(e: i32) -> f32 {
+    return bitcast<f32>(u32(e + 127) << 23u);
+}
+
+// footprint::Footprint::new.
+struct Footprint {
+    center: vec2<f32>,
+    width: vec2<f32>,
+    long_axis: u32,
+    level: f32,
+    valid: bool,
+}
+
+fn footprint(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>) -> Footprint {
+    let dx = select(vec2<f32>(0.0), duv_dx, vec2<bool>(finite(duv_dx.x), finite(duv_dx.y)));
+    let dy = select(vec2<f32>(0.0), duv_dy, vec2<bool>(finite(duv_dy.x), finite(duv_dy.y)));
+    let box_w = max(abs(dx) + abs(dy), vec2<f32>(G_MIN_WIDTH));
+    let long_axis = select(0u, 1u, box_w.y > box_w.x);
+    let long = box_w[long_axis];
+    let iso = max(box_w[1u - long_axis], long / 16.0);
+    var width = box_w;
+    width[1u - long_axis] = iso;
+    let raw_level = log2(iso) + 1.0;
+    var out: Footprint;
+    out.center = uv;
+    out.width = width;
+    out.long_axis = long_axis;
+    out.level = clamp(raw_level, f32(G_MIN_LEVEL), G_MAX_LEVEL);
+    out.valid = finite(uv.x) && finite(uv.y) && finite(raw_level) && raw_level < G_MAX_LEVEL;
+    return out;
+}
+
+// One axis of the box at one level, in cell units: centre c = fc + rc and half width
+// b = fb + rb, fc and fb the nearest integers, rc and rb in [-1/2, 1/2] exact (a float
+// minus its nearest integer is representable). The box is [c - b, c + b]; Rust's
+// `floor((c -+ b) / size)` in f64 is exact, and so is this integer arithmetic.
+struct Axis {
+    fc: i32,
+    rc: f32,
+    fb: i32,
+    rb: f32,
+    first: i32,
+    count: u32,
+}
+
+fn axis(center: f32, width: f32, level: i32) -> Axis {
+    let inv = pow2(-level);
+    let c = center * inv;
+    let b = (0.5 * width) * inv;
+    let fcf = round(c);
+    let fbf = round(b);
+    var a: Axis;
+    a.fc = i32(fcf);
+    a.rc = c - fcf;
+    a.fb = i32(fbf);
+    a.rb = b - fbf;
+    // floor(rc - rb) and floor(rc + rb), both in {-1, 0, 1}, from exact comparisons.
+    let lo = select(select(-1, 0, a.rc >= a.rb), 1, a.rc == 0.5 && a.rb == -0.5);
+    let hi = select(select(-1, 0, a.rc >= -a.rb), 1, a.rc == 0.5 && a.rb == 0.5);
+    a.first = a.fc - a.fb + lo;
+    let last = a.fc + a.fb + hi;
+    a.count = u32(clamp(last - a.first + 1, 0, i32(G_MAX_CELLS)));
+    return a;
+}
+
+// footprint's `overlap(a, i)`: the 1D overlap of cell i with the box over the box
+// width, [max(lo, i), min(hi, i + 1)] relative to i.
+fn overlap(a: Axis, i: i32) -> f32 {
+    let k = a.fc - i;
+    let lo = f32(k - a.fb) + (a.rc - a.rb);
+    let hi = f32(k + a.fb) + (a.rc + a.rb);
+    let w = 2.0 * (f32(a.fb) + a.rb);
+    return max(min(hi, 1.0) - max(lo, 0.0), 0.0) / w;
+}
+
+// zirr_kaplanyan16::coherent: (i as u64) << (level - MIN_LEVEL), folded to 32 bits,
+// with the i64 as two u32 words (i fits in i32 in the domain above).
+fn coherent_id(i: i32, level: i32) -> u32 {
+    let shift = u32(clamp(level - G_MIN_LEVEL, 0, 63));
+    let lo = bitcast<u32>(i);
+    let hi = select(0u, 0xffffffffu, i < 0);
+    if shift == 0u {
+        return lo ^ hi;
+    }
+    if shift < 32u {
+        return (lo << shift) ^ ((hi << shift) | (lo >> (32u - shift)));
+    }
+    return lo << (shift - 32u);
+}
+
+// zirr_kaplanyan16::beckmann.
+fn beckmann_g(h: vec3<f32>, ax: f32, ay: f32) -> f32 {
+    if !(finite(h.x) && finite(h.y) && finite(h.z)) || h.z <= G_MIN_COS {
+        return 0.0;
+    }
+    let z2 = min(h.z * h.z, 1.0);
+    let x = h.x / ax;
+    let y = h.y / ay;
+    let e = (x * x + y * y) / z2;
+    if e > 80.0 {
+        return 0.0;
+    }
+    return exp(-e) / (PI * ax * ay * z2 * z2);
+}
+
+struct CellDraw {
+    d: f32,
+    count: f32,
+}
+
+// zirr_kaplanyan16::cell_draw.
+fn cell_draw(level: i32, ix: i32, iy: i32, h: vec3<f32>) -> CellDraw {
+    let size = pow2(level);
+    let expected = min(draw.g_density * size * size, G_MAX_EXPECTED);
+    let cx = coherent_id(ix, level);
+    let cy = coherent_id(iy, level);
+    let c = pcg4d(vec4<u32>(cx, cy, draw.g_seed, 0x68bc21ebu));
+    // search_bin.
+    let a = draw.g_bin;
+    let s = h.xy / (h.z + 1.0);
+    let s2 = 1.0 + dot(s, s);
+    let omega = 4.0 * a * a / (0.5625 * s2 * s2);
+    let h2 = 0.75 * s / a + vec2<f32>(unit(c.x), unit(c.y));
+    let bx = i32(floor(h2.x));
+    let by = i32(floor(h2.y));
+    let bin = (bitcast<u32>(bx) & 0xffffu) | (bitcast<u32>(by) << 16u);
+    let r = pcg4d(vec4<u32>(cx, cy, draw.g_seed, bin));
+    let whole = floor(expected);
+    let n = whole + select(0.0, 1.0, unit(c.z) < expected - whole);
+    let dg = beckmann_g(h, draw.g_alpha_gx, draw.g_alpha_gy);
+    let p = min(dg * h.z * omega, 1.0);
+    let count = binomial(n, p, open_unit(r.x));
+    let norm = h.z * omega;
+    var out: CellDraw;
+    out.count = count;
+    out.d = 0.0;
+    if expected > 0.0 && count > 0.0 && norm > 0.0 {
+        var m = 1.0;
+        if draw.g_size_variation > 1.0 {
+            let sv2 = ln_near_one(1.0 + draw.g_expm1_sigma2 / count);
+            m = exp(sqrt(sv2) * normal_quantile(open_unit(r.y)) - 0.5 * sv2);
+        }
+        out.d = min(m * count / expected, draw.g_dynamic_range * p) / norm;
+    }
+    return out;
+}
+
+struct GlintOut {
+    d: f32,
+    // Sum of the cells' reflecting counts, cells visited, level (the debug mode).
+    counts: f32,
+    cells: u32,
+    level: f32,
+}
+
+// zirr_kaplanyan16::evaluate_lane with footprint::for_each_cell.
+fn zk16(uv: vec2<f32>, duv_dx: vec2<f32>, duv_dy: vec2<f32>, h0: vec3<f32>) -> GlintOut {
+    let fp = footprint(uv, duv_dx, duv_dy);
+    var out: GlintOut;
+    out.d = 0.0;
+    out.counts = 0.0;
+    out.cells = 0u;
+    out.level = fp.level;
+    if !(finite(h0.x) && finite(h0.y) && finite(h0.z)) || h0.z <= G_MIN_COS {
+        return out;
+    }
+    // glam's normalize: v * (1 / |v|).
+    let h = h0 * (1.0 / sqrt(dot(h0, h0)));
+    var sum = 0.0;
+    var wsum = 0.0;
+    var visited = 0u;
+    if fp.valid {
+        let la = fp.long_axis;
+        let sa = 1u - la;
+        let l0f = floor(fp.level);
+        let f = fp.level - l0f;
+        let l0 = i32(l0f);
+        var full = false;
+        for (var li = 0; li < 2 && !full; li = li + 1) {
+            let level = l0 + li;
+            let lw = select(1.0 - f, f, li == 1);
+            if lw <= 0.0 {
+                continue;
+            }
+            let al = axis(fp.center[la], fp.width[la], level);
+            let as_ = axis(fp.center[sa], fp.width[sa], level);
+            for (var i = 0u; i < al.count && !full; i = i + 1u) {
+                let il = al.first + i32(i);
+                let wl = overlap(al, il);
+                for (var j = 0u; j < as_.count; j = j + 1u) {
+                    if visited >= G_MAX_CELLS {
+                        full = true;
+                        break;
+                    }
+                    let is_ = as_.first + i32(j);
+                    let weight = lw * wl * overlap(as_, is_);
+                    if weight <= 0.0 {
+                        continue;
+                    }
+                    visited = visited + 1u;
+                    var cd: CellDraw;
+                    if la == 0u {
+                        cd = cell_draw(level, il, is_, h);
+                    } else {
+                        cd = cell_draw(level, is_, il, h);
+                    }
+                    sum = sum + weight * cd.d;
+                    wsum = wsum + weight;
+                    out.counts = out.counts + cd.count;
+                }
+            }
+        }
+    }
+    var d: f32;
+    if wsum > 0.0 {
+        d = sum / wsum;
+    } else {
+        d = beckmann_g(h, draw.g_alpha_gx, draw.g_alpha_gy);
+    }
+    out.d = select(0.0, d, finite(d));
+    out.cells = visited;
+    return out;
+}
+
+// GpuContext::eval_glints: zk16 on given inputs (3 vec4 a sample: uv, duv_dx; duv_dy,
+// h.xy; h.z), to compare the port on quadraster's own inputs.
+@group(0) @binding(2) var<storage, read> glint_in: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> glint_out: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn cs_glint(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= arrayLength(&glint_out) {
+        return;
+    }
+    let a = glint_in[3u * i];
+    let b = glint_in[3u * i + 1u];
+    let c = glint_in[3u * i + 2u];
+    let o = zk16(a.xy, a.zw, b.xy, vec3<f32>(b.zw, c.x));
+    glint_out[i] = vec4<f32>(o.d, o.counts, f32(o.cells), o.level);
+}
+
+// The glint footprint: the scaled uv and its fine derivatives (taken by the caller in
+// uniform control flow).
+struct GlintUv {
+    uv: vec2<f32>,
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+}
+
 // StandardShader::radiance_general with the frame t, b.
-fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>, g: GlintUv) -> vec3<f32> {
     let v = normalize_or(frame.eye - world_pos, n);
     let base = draw.base_color;
     let metallic = draw.metallic;
@@ -415,11 +845,20 @@ fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>)
         let a = specular_aa_filter(at2, ab2, h, n, t, b);
         let h_local = vec3<f32>(dot(h, t), dot(h, b), ndh);
         let l_local = vec3<f32>(dot(l, t), dot(l, b), ndl);
+        var d: f32;
+        if draw.g_method == 1u {
+            // GlintInput.h: (h.t, h.b, h.n), n.h not clamped.
+            d = zk16(g.uv, g.dx, g.dy, vec3<f32>(h_local.x, h_local.y, dot(h, n))).d;
+        } else if draw.ndf == 1u {
+            d = d_beckmann_matrix(h_local, a);
+        } else {
+            d = d_ggx_matrix(h_local, a);
+        }
         var spec: f32;
         if draw.ndf == 1u {
-            spec = d_beckmann_matrix(h_local, a) * v_smith_beckmann_matrix(l_local, v_local, a);
+            spec = d * v_smith_beckmann_matrix(l_local, v_local, a);
         } else {
-            spec = d_ggx_matrix(h_local, a) * v_smith_ggx_matrix(l_local, v_local, a);
+            spec = d * v_smith_ggx_matrix(l_local, v_local, a);
         }
         let f = vec3<f32>(f_schlick(f0.x, vdh), f_schlick(f0.y, vdh), f_schlick(f0.z, vdh));
         c = c + (diffuse + f * spec) * inc.e * ndl;
@@ -437,14 +876,52 @@ fn quad_sum(x: f32, dx: f32, dy: f32, dxy: f32, frag: vec4<f32>) -> f32 {
     return 2.0 * row + sy * (2.0 * dy + sx * dxy);
 }
 
+// specular_aa::frame_from_tangent: the mesh tangent made orthogonal to n, the
+// bitangent n x t with the tangent's sign; the fallback where the tangent is degenerate.
+fn frame_from_tangent(n: vec3<f32>, tangent: vec3<f32>, sign: f32, fb: array<vec3<f32>, 2>) -> array<vec3<f32>, 2> {
+    let t0 = tangent - n * dot(n, tangent);
+    let len2 = dot(t0, t0);
+    let ok = len2 > 1e-12f && len2 <= F32_MAX;
+    let t = select(fb[0], normalize_or(t0, fb[0]), ok);
+    let s = select(1.0, -1.0, sign < 0.0);
+    let b = select(fb[1], cross(n, t) * s, ok);
+    return array<vec3<f32>, 2>(t, b);
+}
+
+// StandardShader::tangent_frame: the mesh's tangents where the draw has them, else
+// quad_tangent_frame of the normal (the branch from the quad's sum of n.z).
+fn tangent_frame(n: vec3<f32>, quad_nz: f32, tangent: vec4<f32>) -> array<vec3<f32>, 2> {
+    let fb = quad_tangent_frame(n, quad_nz);
+    if draw.has_tangent == 1u {
+        return frame_from_tangent(n, tangent.xyz, tangent.w, fb);
+    }
+    return fb;
+}
+
 // The shaded colour: the original path or the general one, and the quad's sum of
 // n.z that chose the general path's tangent-frame branch.
-fn radiance(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>, quad_nz: f32) -> vec3<f32> {
+fn radiance(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>, quad_nz: f32, tangent: vec4<f32>, g: GlintUv) -> vec3<f32> {
     if draw.general == 0u {
         return shade(world_pos, n, v);
     }
-    let tb = quad_tangent_frame(n, quad_nz);
-    return shade_general(world_pos, n, tb[0], tb[1]);
+    let tb = tangent_frame(n, quad_nz, tangent);
+    return shade_general(world_pos, n, tb[0], tb[1], g);
+}
+
+// StandardShader::glint_probe: the glint method at the first light (its l, else v).
+fn glint_probe(world_pos: vec3<f32>, n: vec3<f32>, quad_nz: f32, tangent: vec4<f32>, g: GlintUv) -> vec4<f32> {
+    if draw.g_method == 0u {
+        return vec4<f32>(0.0);
+    }
+    let tb = tangent_frame(n, quad_nz, tangent);
+    let v = normalize_or(frame.eye - world_pos, n);
+    var l = v;
+    if frame.light_count > 0u {
+        l = incident(frame.lights[0], world_pos).l;
+    }
+    let h = normalize_or(l + v, n);
+    let o = zk16(g.uv, g.dx, g.dy, vec3<f32>(dot(h, tb[0]), dot(h, tb[1]), dot(h, n)));
+    return vec4<f32>(o.d, o.counts, f32(o.cells), o.level);
 }
 
 @fragment
@@ -478,12 +955,15 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let hpp_dy = dpdyFine(hpp);
     let hpp_dxc = dpdxCoarse(hpp);
     let hpp_dyc = dpdyCoarse(hpp);
+    // The glint footprint (StandardShader::radiance_general's glint_uv).
+    let guv = in.uv * draw.uv_scale;
+    let g = GlintUv(guv, dpdxFine(guv), dpdyFine(guv));
 
     // Mode 9 only: the reference gradients the cross-check's tolerances scale with.
     // frame.mode is uniform, so the derivatives stay in uniform control flow, and the
     // shaded mode pays nothing for them.
     if frame.mode == 9u {
-        let col = radiance(in.world_pos, n_shade, v, quad_nz);
+        let col = radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g);
         return vec4<f32>(fwidthFine(col), fwidthFine(in.clip.z));
     }
 
@@ -516,7 +996,10 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
             // Alpha: 1 on the original path; on the general path the quad's sum of
             // n.z (the tangent frame's branch), compared for sign only.
             let branch = select(1.0, quad_nz, draw.general == 1u);
-            return vec4<f32>(radiance(in.world_pos, n_shade, v, quad_nz), branch);
+            return vec4<f32>(radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g), branch);
+        }
+        case 10u: {
+            return glint_probe(in.world_pos, ng, quad_nz, in.tangent, g);
         }
         default: {
             return vec4<f32>(0.0);
