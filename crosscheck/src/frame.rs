@@ -4,6 +4,7 @@
 use glam::{Mat4, Vec3};
 use quadraster::render::{FrameContext, ObjectVertexShader};
 use quadraster::scene::{Light, Scene};
+use quadraster::shading::glints::GlintMethod;
 
 use crate::gpu::{GpuDraw, GpuFrame, GpuLight, GpuMaterial};
 
@@ -121,6 +122,20 @@ pub fn without_glints(scene: &Scene) -> Scene {
     let mut s = scene.clone();
     for m in &mut s.materials {
         m.glints = None;
+    }
+    s
+}
+
+/// `scene` with the glints of methods the WGSL does not port (Deliot & Belcour 2023)
+/// off: those materials shade their smooth NDF on both sides.
+pub fn without_unported_glints(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    for m in &mut s.materials {
+        if m.glints
+            .is_some_and(|g| g.method != GlintMethod::ZirrKaplanyan16)
+        {
+            m.glints = None;
+        }
     }
     s
 }

@@ -23,9 +23,10 @@ pub struct Rendered {
     pub filter_bound: Vec<[f32; 4]>,
 }
 
-/// Renders every mode of `scene` (base-colour textures dropped) on both sides.
+/// Renders every mode of `scene` (base-colour textures and unported glint methods
+/// dropped, [`frame::without_unported_glints`]) on both sides.
 pub fn render_both(gpu: &GpuContext, scene: &Scene) -> Result<Rendered, String> {
-    let scene = frame::untextured(scene);
+    let scene = frame::without_unported_glints(&frame::untextured(scene));
     let ctx = quadraster::render::frame_context(&scene).map_err(|e| e.to_string())?;
     let frame = frame::gpu_frame(&ctx);
     let modes: Vec<u32> = (0..MODE_COUNT).collect();
