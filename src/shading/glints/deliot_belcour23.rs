@@ -557,22 +557,41 @@ impl GlintNdf for DeliotBelcour23 {
         let (m, ax, ay) = Material::new(params);
         let h = input.h;
         let d = d_beckmann_aniso(h.x, h.y, h.z, ax, ay);
-        let mut out = GlintOutput::default();
-        for i in 0..4 {
-            let (v, level, cells) = eval_lane(
-                &m,
-                [input.uv.x.0[i], input.uv.y.0[i]],
-                [input.duv_dx.x.0[i], input.duv_dx.y.0[i]],
-                [input.duv_dy.x.0[i], input.duv_dy.y.0[i]],
-                [h.x.0[i], h.y.0[i], h.z.0[i]],
-                d.0[i],
-            );
-            out.d.0[i] = v;
-            out.level.0[i] = level;
-            out.cells[i] = cells;
-        }
-        out
+        evaluate_quad(&m, input, d)
     }
+
+    /// `R / D(0)` stays the material's, so `p = R D / D(0)` and `E[D_glint] = smooth`
+    /// wherever `p < 1`.
+    fn evaluate_with_smooth(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: F4,
+    ) -> GlintOutput {
+        let (m, _, _) = Material::new(params);
+        let d = smooth.map(|x| if x.is_finite() && x > 0.0 { x } else { 0.0 });
+        evaluate_quad(&m, input, d)
+    }
+}
+
+/// The four lanes with the smooth `D(h)` of each.
+fn evaluate_quad(m: &Material, input: &GlintInput, d: F4) -> GlintOutput {
+    let h = input.h;
+    let mut out = GlintOutput::default();
+    for i in 0..4 {
+        let (v, level, cells) = eval_lane(
+            m,
+            [input.uv.x.0[i], input.uv.y.0[i]],
+            [input.duv_dx.x.0[i], input.duv_dx.y.0[i]],
+            [input.duv_dy.x.0[i], input.duv_dy.y.0[i]],
+            [h.x.0[i], h.y.0[i], h.z.0[i]],
+            d.0[i],
+        );
+        out.d.0[i] = v;
+        out.level.0[i] = level;
+        out.cells[i] = cells;
+    }
+    out
 }
 
 #[cfg(test)]

@@ -62,6 +62,17 @@ pub struct GlintOutput {
 /// A glint method: a discrete, footprint-aware replacement for the smooth NDF.
 pub trait GlintNdf: Sync {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput;
+
+    /// [`GlintNdf::evaluate`] with the smooth `D_g(h)` of each lane given, in place of
+    /// the one of `params`' roughness: the draws are made so that their expectation is
+    /// `smooth` (NDF filtering). Everything else (cells, seeds, bins)
+    /// is as in `evaluate`.
+    fn evaluate_with_smooth(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: F4,
+    ) -> GlintOutput;
 }
 
 /// Which glint method a material uses.

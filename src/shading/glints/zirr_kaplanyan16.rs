@@ -66,6 +66,7 @@ use super::binomial::binomial;
 use super::footprint::{Cell, Footprint, MIN_LEVEL};
 use super::random::{bits, normal_quantile, open_unit, pcg4d, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
+use crate::quad::F4;
 use crate::shading::brdf::MIN_ALPHA;
 
 /// The method, a unit struct: everything it reads is in [`GlintParams`].
@@ -229,6 +230,18 @@ pub struct CellDraw {
 
 /// One cell's draw for the unit half vector `h` (tangent frame, `h.z > MIN_COS`).
 pub fn cell_draw(params: &GlintParams, b: &Biscale, cell: &Cell, h: Vec3) -> CellDraw {
+    cell_draw_with_smooth(params, b, cell, h, beckmann(h, b.alpha_g[0], b.alpha_g[1]))
+}
+
+/// [`cell_draw`] with the smooth `D_g(h)` given (e.g. NDF-filtered by the caller):
+/// the draw's expectation is then `dg`.
+pub fn cell_draw_with_smooth(
+    params: &GlintParams,
+    b: &Biscale,
+    cell: &Cell,
+    h: Vec3,
+    dg: f32,
+) -> CellDraw {
     let size = (cell.level as f32).exp2();
     let expected = (params.density.max(0.0) * size * size).min(MAX_EXPECTED);
     let (cx, cy) = (coherent(cell.ix, cell.level), coherent(cell.iy, cell.level));
@@ -245,7 +258,6 @@ pub fn cell_draw(params: &GlintParams, b: &Biscale, cell: &Cell, h: Vec3) -> Cel
         } else {
             0.0
         };
-    let dg = beckmann(h, b.alpha_g[0], b.alpha_g[1]);
     let p = (dg * h.z * omega).min(1.0);
     let count = binomial(n, p, open_unit(r[0]));
     let norm = h.z * omega;
@@ -278,42 +290,71 @@ pub fn evaluate_lane(
     duv_dy: Vec2,
     h: Vec3,
 ) -> (f32, u32, f32) {
+    evaluate_lane_with_smooth(params, uv, duv_dx, duv_dy, h, None)
+}
+
+/// [`evaluate_lane`] with the smooth `D_g(h)` given (`None`: the material's Beckmann
+/// `D_g`); a non-finite or negative value counts as 0.
+pub fn evaluate_lane_with_smooth(
+    params: &GlintParams,
+    uv: Vec2,
+    duv_dx: Vec2,
+    duv_dy: Vec2,
+    h: Vec3,
+    smooth: Option<f32>,
+) -> (f32, u32, f32) {
     let fp = Footprint::new(uv, duv_dx, duv_dy);
     if !h.is_finite() || h.z <= MIN_COS {
         return (0.0, 0, fp.level);
     }
     let h = h.normalize();
     let b = Biscale::new(params);
+    let dg = match smooth {
+        None => beckmann(h, b.alpha_g[0], b.alpha_g[1]),
+        Some(d) if d.is_finite() && d > 0.0 => d,
+        Some(_) => 0.0,
+    };
     let (mut sum, mut wsum) = (0.0f32, 0.0f32);
     let cells = fp.for_each_cell(|c| {
-        sum += c.weight * cell_draw(params, &b, &c, h).d;
+        sum += c.weight * cell_draw_with_smooth(params, &b, &c, h, dg).d;
         wsum += c.weight;
     });
-    let d = if wsum > 0.0 {
-        sum / wsum
-    } else {
-        beckmann(h, b.alpha_g[0], b.alpha_g[1])
-    };
+    let d = if wsum > 0.0 { sum / wsum } else { dg };
     (if d.is_finite() { d } else { 0.0 }, cells, fp.level)
 }
 
 impl GlintNdf for ZirrKaplanyan16 {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        let mut out = GlintOutput::default();
-        for i in 0..4 {
-            let (d, cells, level) = evaluate_lane(
-                params,
-                input.uv.lane(i),
-                input.duv_dx.lane(i),
-                input.duv_dy.lane(i),
-                input.h.lane(i),
-            );
-            out.d.0[i] = d;
-            out.cells[i] = cells;
-            out.level.0[i] = level;
-        }
-        out
+        evaluate_quad(params, input, None)
     }
+
+    fn evaluate_with_smooth(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: F4,
+    ) -> GlintOutput {
+        evaluate_quad(params, input, Some(smooth))
+    }
+}
+
+/// The four lanes, each with its given smooth `D_g` or the material's.
+fn evaluate_quad(params: &GlintParams, input: &GlintInput, smooth: Option<F4>) -> GlintOutput {
+    let mut out = GlintOutput::default();
+    for i in 0..4 {
+        let (d, cells, level) = evaluate_lane_with_smooth(
+            params,
+            input.uv.lane(i),
+            input.duv_dx.lane(i),
+            input.duv_dy.lane(i),
+            input.h.lane(i),
+            smooth.map(|s| s.0[i]),
+        );
+        out.d.0[i] = d;
+        out.cells[i] = cells;
+        out.level.0[i] = level;
+    }
+    out
 }
 
 #[cfg(test)]
