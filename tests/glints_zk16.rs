@@ -374,8 +374,11 @@ fn scene_files_ask_for_glints() {
     assert!(e.contains("ice"), "{e}");
     let e = load("glints = \"snow\"\nglint_size_variation = 0.5\n").unwrap_err();
     assert!(e.contains("glint_size_variation"), "{e}");
-    let e = load("glints = \"snow\"\nspecular_aa = \"kaplanyan16\"\n").unwrap_err();
-    assert!(e.contains("specular_aa"), "{e}");
+    // Glints with NDF filtering: accepted, the filter kept, the NDF still Beckmann.
+    let s = load("glints = \"snow\"\nspecular_aa = \"tokuyoshi21\"\n").unwrap();
+    assert_eq!(s.materials[0].specular_aa.name(), "tokuyoshi21");
+    assert!(s.materials[0].glints.is_some());
+    assert_eq!(s.materials[0].ndf, quadraster::shading::brdf::Ndf::Beckmann);
 }
 
 #[test]

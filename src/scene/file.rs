@@ -155,7 +155,8 @@ pub struct MaterialFile {
     /// a preset, `"snow"`, `"sand"`, `"glitter"` or `"brushed-metal"`. Default none.
     /// The preset gives the roughness (the distant lobe `D_g`, Beckmann) unless
     /// `roughness`, `perceptual_roughness` or `anisotropic_roughness` is given; the
-    /// NDF is Beckmann and `specular_aa` must be `"none"`. Glint uv = mesh uv times
+    /// NDF is Beckmann. With `specular_aa`, the filtered lobe is the glints' distant
+    /// lobe, so they converge to the filtered smooth image. Glint uv = mesh uv times
     /// `uv_scale`; densities are per glint-uv unit^2.
     pub glints: Option<GlintPresetName>,
     /// Glints only: the method, `"zirr-kaplanyan16"` (default) or `"deliot-belcour23"`.

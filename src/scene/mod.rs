@@ -456,12 +456,8 @@ impl<'a> Builder<'a> {
             },
         );
         if let Some(g) = &mut glints {
-            if !specular_aa.is_none() {
-                return Err(self.err(
-                    p("specular_aa"),
-                    "glints replace the NDF: give specular_aa = \"none\" with glints",
-                ));
-            }
+            // With specular_aa, the filtered lobe becomes the glints' D_g
+            // (shading::glints::filtered).
             let explicit = m.roughness.is_some()
                 || m.perceptual_roughness.is_some()
                 || m.anisotropic_roughness.is_some();

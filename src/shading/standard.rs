@@ -12,7 +12,11 @@
 //! A material with glints ([`GlintMaterial`]) takes the general path too, with the
 //! glint method's stochastic `D(h)` per light in place of the smooth NDF (from the
 //! fine derivatives of the scaled uv and the half vector in the tangent frame) and
-//! Beckmann visibility.
+//! Beckmann visibility. With a specular antialiasing filter as well, the filtered
+//! roughness (computed as for the smooth lobe) gives both the visibility and the
+//! glints' `D_g`, so the glints converge to the filtered smooth lobe
+//! ([`crate::shading::glints::filtered`]); without one the glint methods run as they
+//! always did.
 //!
 //! A material with a normal map ([`NormalMap`]) takes the general path too: the map,
 //! sampled at the scaled uv with the base colour's sampler, perturbs the normal and the
@@ -318,7 +322,12 @@ impl StandardShader<'_> {
                         duv_dy,
                         h: V3::new(h_local.0, h_local.1, h.dot(n)),
                     };
-                    g.evaluate(&input).d
+                    if m.specular_aa.is_none() {
+                        g.evaluate(&input).d
+                    } else {
+                        // The filtered lobe is the glints' D_g (glints::filtered).
+                        g.evaluate_filtered(&input, m.ndf, &a).d
+                    }
                 }
                 _ => m.ndf.d(h_local, &a),
             };
@@ -368,7 +377,16 @@ impl StandardShader<'_> {
             duv_dy: uv.ddy_fine(),
             h: V3::new(h.dot(t), h.dot(b), h.dot(n)),
         };
-        Some((input, g.evaluate(&input)))
+        let m = &self.material;
+        if m.specular_aa.is_none() {
+            return Some((input, g.evaluate(&input)));
+        }
+        // As the shader: the lobe filtered on this light's half vector is D_g.
+        let (at2, ab2) = m.alpha2();
+        let a = m
+            .specular_aa
+            .filter(F4::splat(at2), F4::splat(ab2), h, n, t, b);
+        Some((input, g.evaluate_filtered(&input, m.ndf, &a)))
     }
 }
 

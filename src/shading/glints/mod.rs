@@ -7,6 +7,7 @@
 
 pub mod binomial;
 pub mod deliot_belcour23;
+pub mod filtered;
 pub mod footprint;
 pub mod random;
 pub mod zirr_kaplanyan16;
@@ -65,7 +66,7 @@ pub trait GlintNdf: Sync {
 
     /// [`GlintNdf::evaluate`] with the smooth `D_g(h)` of each lane given, in place of
     /// the one of `params`' roughness: the draws are made so that their expectation is
-    /// `smooth` (NDF filtering). Everything else (cells, seeds, bins)
+    /// `smooth` (NDF filtering, [`filtered`]). Everything else (cells, seeds, bins)
     /// is as in `evaluate`.
     fn evaluate_with_smooth(
         &self,
