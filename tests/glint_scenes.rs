@@ -1,12 +1,16 @@
 //! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each that
 //! does not need `../shared` loads and renders at 64x36 with both glint methods and no
-//! NaN or infinite value, and a glint scene renders bit-identically on 1 and 2 threads.
+//! NaN or infinite value, a glint scene renders bit-identically on 1 and 2 threads, and
+//! the talk's scenes at 192x108 match their goldens (`golden/glints-*.png`, compared
+//! exactly; `QUADRASTER_UPDATE_GOLDEN=1` writes them).
 
 use std::path::{Path, PathBuf};
 
 use quadraster::render::{render, RenderOptions};
+use quadraster::resolve::to_rgb8;
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
+use quadraster::shading::specular_aa::SpecularAa;
 
 /// The table's scenes that need only this repository (`dress` and `dress_grazing`
 /// need `../shared/meshes/snowden.obj`).
@@ -108,4 +112,71 @@ fn glint_scene_is_deterministic_across_thread_counts() {
             method.name()
         );
     }
+}
+
+/// The talk's glint scenes at 192x108, each golden named `glints-SCENE-METHOD[-FILTER]`
+/// (keep in step with the orphan list of `tests/golden_scenes.rs`): the snow terrain,
+/// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids) and the
+/// full-screen pass with both methods, and the wheel with NDF filtering (the
+/// filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
+const GOLDENS: [(&str, GlintMethod, SpecularAa); 7] = [
+    (
+        "snow_terrain",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::None,
+    ),
+    (
+        "snow_terrain",
+        GlintMethod::DeliotBelcour23,
+        SpecularAa::None,
+    ),
+    (
+        "car_grooves",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::None,
+    ),
+    (
+        "car_grooves",
+        GlintMethod::DeliotBelcour23,
+        SpecularAa::None,
+    ),
+    ("fullscreen", GlintMethod::ZirrKaplanyan16, SpecularAa::None),
+    ("fullscreen", GlintMethod::DeliotBelcour23, SpecularAa::None),
+    (
+        "car_grooves",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+    ),
+];
+
+fn golden_name(stem: &str, method: GlintMethod, aa: SpecularAa) -> String {
+    let m = match method {
+        GlintMethod::ZirrKaplanyan16 => "zk16",
+        GlintMethod::DeliotBelcour23 => "db23",
+    };
+    if aa.is_none() {
+        format!("glints-{stem}-{m}")
+    } else {
+        format!("glints-{stem}-{m}-{}", aa.name())
+    }
+}
+
+#[test]
+fn talk_scenes_match_their_goldens() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+    let mut failures = Vec::new();
+    for (stem, method, aa) in GOLDENS {
+        let mut scene = small(stem, method);
+        scene.width = 192;
+        scene.height = 108;
+        scene.set_specular_aa(aa);
+        let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let name = golden_name(stem, method, aa);
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+            failures.push(e.to_string());
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

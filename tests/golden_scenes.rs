@@ -220,6 +220,19 @@ fn no_orphan_goldens() {
     }
     expected.extend(closeups().into_iter().map(|c| c.0.to_string()));
     expected.extend(study_goldens().into_iter().map(|c| c.0));
+    // Checked by tests/glint_scenes.rs (talk_scenes_match_their_goldens).
+    expected.extend(
+        [
+            "glints-snow_terrain-zk16",
+            "glints-snow_terrain-db23",
+            "glints-car_grooves-zk16",
+            "glints-car_grooves-db23",
+            "glints-fullscreen-zk16",
+            "glints-fullscreen-db23",
+            "glints-car_grooves-zk16-tokuyoshi21",
+        ]
+        .map(String::from),
+    );
     let dir = golden_dir();
     let Ok(entries) = std::fs::read_dir(&dir) else {
         // No golden/ at all: the comparisons above fail with "no golden image".
