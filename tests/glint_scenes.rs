@@ -1,8 +1,9 @@
 //! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each that
 //! does not need `../shared` loads and renders at 64x36 with both glint methods and no
-//! NaN or infinite value, a glint scene renders bit-identically on 1 and 2 threads, and
-//! the talk's scenes at 192x108 match their goldens (`golden/glints-*.png`, compared
-//! exactly; `QUADRASTER_UPDATE_GOLDEN=1` writes them).
+//! NaN or infinite value, a glint scene renders bit-identically on 1, 2 and 16 threads
+//! (with and without NDF filtering), and the talk's scenes at 192x108 match their
+//! goldens (`golden/glints-*.png`, compared exactly; `QUADRASTER_UPDATE_GOLDEN=1`
+//! writes them).
 
 use std::path::{Path, PathBuf};
 
@@ -89,8 +90,15 @@ fn mesh_scenes_have_their_triangle_counts() {
 
 #[test]
 fn glint_scene_is_deterministic_across_thread_counts() {
-    for method in METHODS {
-        let scene = small("snow_terrain_grazing", method);
+    let filters = [
+        SpecularAa::None,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+    ];
+    for (method, aa) in METHODS.into_iter().flat_map(|m| filters.map(|f| (m, f))) {
+        let mut scene = small("snow_terrain_grazing", method);
+        scene.set_specular_aa(aa);
         let bits = |threads| -> Vec<u32> {
             let r = render(
                 &scene,
@@ -106,10 +114,12 @@ fn glint_scene_is_deterministic_across_thread_counts() {
                 .flat_map(|p| p.map(f32::to_bits))
                 .collect()
         };
+        let one = bits(1);
         assert!(
-            bits(1) == bits(2),
-            "{}: 1 and 2 threads differ",
-            method.name()
+            one == bits(2) && one == bits(16),
+            "{} {}: 1, 2 and 16 threads differ",
+            method.name(),
+            aa.name()
         );
     }
 }
