@@ -190,3 +190,28 @@ fn talk_scenes_match_their_goldens() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The brushed sphere at 160x120 with square cells and with cells elongated along the
+/// grooves (`glint_elongated_cells`): `glints-brushed_sphere-zk16-{square,elongated}`
+/// (keep in step with the orphan list of `tests/golden_scenes.rs`).
+#[test]
+fn elongated_cells_match_their_goldens() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+    let mut failures = Vec::new();
+    for (elongated, suffix) in [(false, "square"), (true, "elongated")] {
+        let mut scene = quadraster::scene::load(&path("brushed_sphere")).unwrap();
+        scene.width = 160;
+        scene.height = 120;
+        for m in &mut scene.materials {
+            if let Some(g) = &mut m.glints {
+                g.elongated_cells = elongated;
+            }
+        }
+        let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let name = format!("glints-brushed_sphere-zk16-{suffix}");
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+            failures.push(e.to_string());
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

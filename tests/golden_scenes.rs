@@ -220,7 +220,8 @@ fn no_orphan_goldens() {
     }
     expected.extend(closeups().into_iter().map(|c| c.0.to_string()));
     expected.extend(study_goldens().into_iter().map(|c| c.0));
-    // Checked by tests/glint_scenes.rs (talk_scenes_match_their_goldens).
+    // Checked by tests/glint_scenes.rs (talk_scenes_match_their_goldens,
+    // elongated_cells_match_their_goldens).
     expected.extend(
         [
             "glints-snow_terrain-zk16",
@@ -230,6 +231,8 @@ fn no_orphan_goldens() {
             "glints-fullscreen-zk16",
             "glints-fullscreen-db23",
             "glints-car_grooves-zk16-tokuyoshi21",
+            "glints-brushed_sphere-zk16-square",
+            "glints-brushed_sphere-zk16-elongated",
         ]
         .map(String::from),
     );

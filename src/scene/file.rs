@@ -178,6 +178,10 @@ pub struct MaterialFile {
     /// Glints only: the random seed, so two materials sparkle differently. Default: the
     /// preset's.
     pub glint_seed: Option<u32>,
+    /// Glints only: cells elongated along the grooves of an anisotropic roughness
+    /// (brushed metal), by the ratio of the two alphas, so a sparkle is a streak
+    /// along the groove. Default false (square cells).
+    pub glint_elongated_cells: Option<bool>,
     /// Tangent-space normal map, `RGB = n * 0.5 + 0.5`, read linear (never sRGB) and
     /// decoded to `[-1, 1]` before mip filtering; sampled at the scaled uv with the
     /// base colour's filter. The mesh gets tangents (MikkTSpace-style, from its uvs).

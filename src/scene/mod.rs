@@ -552,6 +552,7 @@ impl<'a> Builder<'a> {
                 ("glint_dynamic_range", m.glint_dynamic_range.is_some()),
                 ("glint_size_variation", m.glint_size_variation.is_some()),
                 ("glint_seed", m.glint_seed.is_some()),
+                ("glint_elongated_cells", m.glint_elongated_cells.is_some()),
             ] {
                 if given {
                     return Err(self.err(p(field), "is only used with glints = \"...\""));
@@ -619,7 +620,9 @@ impl<'a> Builder<'a> {
         if let Some(seed) = m.glint_seed {
             params.seed = seed;
         }
-        Ok(Some(GlintMaterial { method, params }))
+        let mut g = GlintMaterial::new(method, params);
+        g.elongated_cells = m.glint_elongated_cells.unwrap_or(false);
+        Ok(Some(g))
     }
 
     /// The material's specular antialiasing method with its parameters; a parameter

@@ -49,8 +49,10 @@ impl GlintMaterial {
     /// `D_g`.
     pub fn evaluate_filtered(&self, input: &GlintInput, ndf: Ndf, a: &AlphaMatrix) -> GlintOutput {
         let smooth = filtered_smooth(ndf, input.h, a);
-        self.method
-            .ndf()
-            .evaluate_with_smooth(&self.params, input, smooth)
+        let method = self.method.ndf();
+        match self.cell_space(input) {
+            None => method.evaluate_with_smooth(&self.params, input, smooth),
+            Some((params, input)) => method.evaluate_with_smooth(&params, &input, smooth),
+        }
     }
 }

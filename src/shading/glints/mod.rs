@@ -110,11 +110,71 @@ impl GlintMethod {
 pub struct GlintMaterial {
     pub method: GlintMethod,
     pub params: GlintParams,
+    /// Cells elongated along the grooves of an anisotropic material (opt-in, off in
+    /// every preset): see [`GlintMaterial::cell_aspect`].
+    pub elongated_cells: bool,
 }
 
 impl GlintMaterial {
+    /// The material's method and parameters, cells square.
+    pub fn new(method: GlintMethod, params: GlintParams) -> GlintMaterial {
+        GlintMaterial {
+            method,
+            params,
+            elongated_cells: false,
+        }
+    }
+
     /// Evaluates the material's glint NDF.
     pub fn evaluate(&self, input: &GlintInput) -> GlintOutput {
-        self.method.ndf().evaluate(&self.params, input)
+        match self.cell_space(input) {
+            None => self.method.ndf().evaluate(&self.params, input),
+            Some((params, input)) => self.method.ndf().evaluate(&params, &input),
+        }
+    }
+
+    /// With [`GlintMaterial::elongated_cells`] on an anisotropic material, the uv
+    /// axis the grooves run along (0: u, the tangent; 1: v) and the cells' aspect
+    /// ratio, `max(alpha_t, alpha_b) / min(alpha_t, alpha_b)`: brushed metal's normals
+    /// spread across the grooves (the larger alpha), so a groove, one microdetail, is
+    /// long along the other axis. `None` where the cells stay square.
+    pub fn cell_aspect(&self) -> Option<(usize, f32)> {
+        let [at, ab] = self.params.anisotropic_roughness?;
+        if !(self.elongated_cells && at > 0.0 && ab > 0.0) || at == ab {
+            return None;
+        }
+        let (axis, ratio) = if at < ab { (0, ab / at) } else { (1, at / ab) };
+        (ratio.is_finite() && ratio > 1.0).then_some((axis, ratio.min(1e4)))
+    }
+
+    /// The method's input and parameters in cell space, where elongated cells are
+    /// square: uv divided by the aspect `a` along the groove axis, the density times
+    /// `a` (a unit of cell-space area is `a` units of uv area, so a cell holds the
+    /// microdetails of its uv area). The derivatives are *not* divided: the method
+    /// sizes its cells by the footprint as before, so across the grooves a cell is
+    /// footprint-sized and along them `a` times longer, and a sparkle is a streak that
+    /// neighbouring pixels along the groove share. (Dividing them too would make the
+    /// footprint `a` times thinner in cell space and the method would pick `a` times
+    /// finer cells, leaving the streak footprint-long.) The smooth `D_g` and the half
+    /// vector do not change, so neither does the expectation.
+    pub fn cell_space(&self, input: &GlintInput) -> Option<(GlintParams, GlintInput)> {
+        let (axis, a) = self.cell_aspect()?;
+        let k = F4::splat(1.0 / a);
+        let scale = |v: V2| {
+            if axis == 0 {
+                V2::new(v.x * k, v.y)
+            } else {
+                V2::new(v.x, v.y * k)
+            }
+        };
+        let params = GlintParams {
+            density: self.params.density * a,
+            ..self.params
+        };
+        let input = GlintInput {
+            uv: scale(input.uv),
+            ..*input
+        };
+        Some((params, input))
     }
 }
