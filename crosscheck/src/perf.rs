@@ -46,6 +46,8 @@ use quadraster::raster::{DrawStats, PipelineState};
 use quadraster::render::{self, ObjectShader, RenderOptions};
 use quadraster::resolve::{self, Encoding};
 use quadraster::scene::Scene;
+use quadraster::shading::glints::GlintMethod;
+use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::target::{Image, Target};
 
 use crosscheck::frame;
@@ -182,19 +184,16 @@ pub fn wgpu_frame(scene: &Scene) -> Result<(GpuFrame, Option<String>), String> {
     {
         unported.push("normal map not in the WGSL".to_string());
     }
-    let has_glints = used.iter().any(|&i| scene.materials[i].glints.is_some());
-    if has_glints {
-        // gpu_frame asserts on a material it cannot draw; silence that panic's
-        // message, it is the expected answer while glints are not ported.
-        let hook = std::panic::take_hook();
-        std::panic::set_hook(Box::new(|_| {}));
-        let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| frame::gpu_frame(&ctx)));
-        std::panic::set_hook(hook);
-        match f {
-            Ok(f) if unported.is_empty() => return Ok((f, None)),
-            Ok(_) => {}
-            Err(_) => unported.push("glints not in the WGSL: smooth NDF on lavapipe".into()),
-        }
+    // The WGSL ports Zirr & Kaplanyan 2016 glints only, and not their combination
+    // with NDF filtering: anything else is drawn with its smooth NDF on lavapipe.
+    let unported_glints = used.iter().any(|&i| {
+        let m = &scene.materials[i];
+        m.glints.is_some_and(|g| {
+            g.method != GlintMethod::ZirrKaplanyan16 || m.specular_aa != SpecularAa::None
+        })
+    });
+    if unported_glints {
+        unported.push("glints not in the WGSL: smooth NDF on lavapipe".into());
         let smooth = frame::without_glints(scene);
         let ctx = render::frame_context(&smooth).map_err(|e| e.to_string())?;
         return Ok((frame::gpu_frame(&ctx), Some(unported.join("; "))));
@@ -642,15 +641,13 @@ mod tests {
     }
 
     #[test]
-    fn glint_scenes_are_flagged_until_the_wgsl_draws_them() {
+    fn only_ported_glints_count_as_the_same_work() {
+        // Zirr & Kaplanyan 2016 glints are in the WGSL: same work.
         let (_, why) = wgpu_frame(&scene("perf/snow.toml")).unwrap();
-        let ported = std::panic::catch_unwind(|| {
-            let s = scene("perf/snow.toml");
-            let ctx = render::frame_context(&s).unwrap();
-            frame::gpu_frame(&ctx);
-        })
-        .is_ok();
-        assert_eq!(why.is_none(), ported, "{why:?}");
+        assert_eq!(why, None);
+        // Deliot & Belcour 2023 is not: flagged, and drawn with the smooth NDF.
+        let (_, why) = wgpu_frame(&scene("glints/snow_plane_db23.toml")).unwrap();
+        assert!(why.is_some_and(|w| w.contains("glints")));
         let (_, why) = wgpu_frame(&scene("perf/fullscreen.toml")).unwrap();
         assert_eq!(why, None);
     }
