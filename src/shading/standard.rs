@@ -33,9 +33,10 @@
 //! ([`varyings::TANGENT`]), else [`quad_tangent_frame`] built from the normal.
 //!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
-//! original path and the general one (with `quad_tangent_frame`, not mesh tangents;
-//! glints are not ported); a change here must be made there too (the cross-check will
-//! say so if it is not).
+//! original path and the general one (with `quad_tangent_frame` and mesh tangents),
+//! and Zirr & Kaplanyan 2016 glints (not Deliot & Belcour 2023, not glints with NDF
+//! filtering, not normal maps); a change here must be made there too (the cross-check
+//! will say so if it is not).
 
 use glam::{Vec2, Vec3};
 
