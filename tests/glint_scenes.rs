@@ -1,12 +1,17 @@
 //! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each that
 //! does not need `../shared` loads and renders at 64x36 with both glint methods and no
-//! NaN or infinite value, and a glint scene renders bit-identically on 1 and 2 threads.
+//! NaN or infinite value, a glint scene renders bit-identically on 1, 2 and 16 threads
+//! (with and without NDF filtering), and the talk's scenes at 192x108 match their
+//! goldens (`golden/glints-*.png`, compared exactly; `QUADRASTER_UPDATE_GOLDEN=1`
+//! writes them).
 
 use std::path::{Path, PathBuf};
 
 use quadraster::render::{render, RenderOptions};
+use quadraster::resolve::to_rgb8;
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
+use quadraster::shading::specular_aa::SpecularAa;
 
 /// The table's scenes that need only this repository (`dress` and `dress_grazing`
 /// need `../shared/meshes/snowden.obj`).
@@ -85,8 +90,15 @@ fn mesh_scenes_have_their_triangle_counts() {
 
 #[test]
 fn glint_scene_is_deterministic_across_thread_counts() {
-    for method in METHODS {
-        let scene = small("snow_terrain_grazing", method);
+    let filters = [
+        SpecularAa::None,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+    ];
+    for (method, aa) in METHODS.into_iter().flat_map(|m| filters.map(|f| (m, f))) {
+        let mut scene = small("snow_terrain_grazing", method);
+        scene.set_specular_aa(aa);
         let bits = |threads| -> Vec<u32> {
             let r = render(
                 &scene,
@@ -102,10 +114,104 @@ fn glint_scene_is_deterministic_across_thread_counts() {
                 .flat_map(|p| p.map(f32::to_bits))
                 .collect()
         };
+        let one = bits(1);
         assert!(
-            bits(1) == bits(2),
-            "{}: 1 and 2 threads differ",
-            method.name()
+            one == bits(2) && one == bits(16),
+            "{} {}: 1, 2 and 16 threads differ",
+            method.name(),
+            aa.name()
         );
     }
+}
+
+/// The talk's glint scenes at 192x108, each golden named `glints-SCENE-METHOD[-FILTER]`
+/// (keep in step with the orphan list of `tests/golden_scenes.rs`): the snow terrain,
+/// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids) and the
+/// full-screen pass with both methods, and the wheel with NDF filtering (the
+/// filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
+const GOLDENS: [(&str, GlintMethod, SpecularAa); 7] = [
+    (
+        "snow_terrain",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::None,
+    ),
+    (
+        "snow_terrain",
+        GlintMethod::DeliotBelcour23,
+        SpecularAa::None,
+    ),
+    (
+        "car_grooves",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::None,
+    ),
+    (
+        "car_grooves",
+        GlintMethod::DeliotBelcour23,
+        SpecularAa::None,
+    ),
+    ("fullscreen", GlintMethod::ZirrKaplanyan16, SpecularAa::None),
+    ("fullscreen", GlintMethod::DeliotBelcour23, SpecularAa::None),
+    (
+        "car_grooves",
+        GlintMethod::ZirrKaplanyan16,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+    ),
+];
+
+fn golden_name(stem: &str, method: GlintMethod, aa: SpecularAa) -> String {
+    let m = match method {
+        GlintMethod::ZirrKaplanyan16 => "zk16",
+        GlintMethod::DeliotBelcour23 => "db23",
+    };
+    if aa.is_none() {
+        format!("glints-{stem}-{m}")
+    } else {
+        format!("glints-{stem}-{m}-{}", aa.name())
+    }
+}
+
+#[test]
+fn talk_scenes_match_their_goldens() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+    let mut failures = Vec::new();
+    for (stem, method, aa) in GOLDENS {
+        let mut scene = small(stem, method);
+        scene.width = 192;
+        scene.height = 108;
+        scene.set_specular_aa(aa);
+        let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let name = golden_name(stem, method, aa);
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+            failures.push(e.to_string());
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The brushed sphere at 160x120 with square cells and with cells elongated along the
+/// grooves (`glint_elongated_cells`): `glints-brushed_sphere-zk16-{square,elongated}`
+/// (keep in step with the orphan list of `tests/golden_scenes.rs`).
+#[test]
+fn elongated_cells_match_their_goldens() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");
+    let mut failures = Vec::new();
+    for (elongated, suffix) in [(false, "square"), (true, "elongated")] {
+        let mut scene = quadraster::scene::load(&path("brushed_sphere")).unwrap();
+        scene.width = 160;
+        scene.height = 120;
+        for m in &mut scene.materials {
+            if let Some(g) = &mut m.glints {
+                g.elongated_cells = elongated;
+            }
+        }
+        let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+        let name = format!("glints-brushed_sphere-zk16-{suffix}");
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+            failures.push(e.to_string());
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

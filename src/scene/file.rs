@@ -155,7 +155,8 @@ pub struct MaterialFile {
     /// a preset, `"snow"`, `"sand"`, `"glitter"` or `"brushed-metal"`. Default none.
     /// The preset gives the roughness (the distant lobe `D_g`, Beckmann) unless
     /// `roughness`, `perceptual_roughness` or `anisotropic_roughness` is given; the
-    /// NDF is Beckmann and `specular_aa` must be `"none"`. Glint uv = mesh uv times
+    /// NDF is Beckmann. With `specular_aa`, the filtered lobe is the glints' distant
+    /// lobe, so they converge to the filtered smooth image. Glint uv = mesh uv times
     /// `uv_scale`; densities are per glint-uv unit^2.
     pub glints: Option<GlintPresetName>,
     /// Glints only: the method, `"zirr-kaplanyan16"` (default) or `"deliot-belcour23"`.
@@ -177,6 +178,10 @@ pub struct MaterialFile {
     /// Glints only: the random seed, so two materials sparkle differently. Default: the
     /// preset's.
     pub glint_seed: Option<u32>,
+    /// Glints only: cells elongated along the grooves of an anisotropic roughness
+    /// (brushed metal), by the ratio of the two alphas, so a sparkle is a streak
+    /// along the groove. Default false (square cells).
+    pub glint_elongated_cells: Option<bool>,
     /// Tangent-space normal map, `RGB = n * 0.5 + 0.5`, read linear (never sRGB) and
     /// decoded to `[-1, 1]` before mip filtering; sampled at the scaled uv with the
     /// base colour's filter. The mesh gets tangents (MikkTSpace-style, from its uvs).

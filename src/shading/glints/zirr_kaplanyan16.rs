@@ -91,6 +91,7 @@ use super::binomial::{Binomial, Trials};
 use super::footprint::{floor_f32, floor_i32, pow2_f32, Cell, Footprint, MIN_LEVEL};
 use super::random::{bits, normal_quantile, open_unit, pcg4d, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
+use crate::quad::F4;
 use crate::shading::brdf::MIN_ALPHA;
 
 /// The method, a unit struct: everything it reads is in [`GlintParams`].
@@ -254,7 +255,19 @@ pub struct CellDraw {
 
 /// One cell's draw for the unit half vector `h` (tangent frame, `h.z > MIN_COS`).
 pub fn cell_draw(params: &GlintParams, b: &Biscale, cell: &Cell, h: Vec3) -> CellDraw {
-    let lane = LaneDraw::new(params, b, size_variance(params), h);
+    cell_draw_with_smooth(params, b, cell, h, beckmann(h, b.alpha_g[0], b.alpha_g[1]))
+}
+
+/// [`cell_draw`] with the smooth `D_g(h)` given (e.g. NDF-filtered by the caller):
+/// the draw's expectation is then `dg`.
+pub fn cell_draw_with_smooth(
+    params: &GlintParams,
+    b: &Biscale,
+    cell: &Cell,
+    h: Vec3,
+    dg: f32,
+) -> CellDraw {
+    let lane = LaneDraw::new(params, b, size_variance(params), h, dg);
     let mut level = LevelDraw::new(params, cell.level);
     lane.draw(&mut level, cell.ix, cell.iy)
 }
@@ -288,9 +301,8 @@ fn size_variance(params: &GlintParams) -> Option<f32> {
 
 impl LaneDraw {
     #[inline]
-    fn new(params: &GlintParams, b: &Biscale, size_var: Option<f32>, h: Vec3) -> LaneDraw {
+    fn new(params: &GlintParams, b: &Biscale, size_var: Option<f32>, h: Vec3, dg: f32) -> LaneDraw {
         let (omega, h2) = search_bin(b, params, h);
-        let dg = beckmann(h, b.alpha_g[0], b.alpha_g[1]);
         let p = (dg * h.z * omega).min(1.0);
         LaneDraw {
             seed: params.seed,
@@ -400,27 +412,61 @@ pub fn evaluate_lane(
     duv_dy: Vec2,
     h: Vec3,
 ) -> (f32, u32, f32) {
-    let b = Biscale::new(params);
-    lane(params, &b, size_variance(params), uv, duv_dx, duv_dy, h)
+    evaluate_lane_with_smooth(params, uv, duv_dx, duv_dy, h, None)
+}
+
+/// [`evaluate_lane`] with the smooth `D_g(h)` given (`None`: the material's Beckmann
+/// `D_g`); a non-finite or negative value counts as 0.
+pub fn evaluate_lane_with_smooth(
+    params: &GlintParams,
+    uv: Vec2,
+    duv_dx: Vec2,
+    duv_dy: Vec2,
+    h: Vec3,
+    smooth: Option<f32>,
+) -> (f32, u32, f32) {
+    let m = Material::new(params);
+    lane(params, &m, uv, duv_dx, duv_dy, h, smooth)
+}
+
+/// What a quad's lanes share: the material's [`Biscale`] and size variance.
+struct Material {
+    b: Biscale,
+    size_var: Option<f32>,
+}
+
+impl Material {
+    fn new(params: &GlintParams) -> Material {
+        Material {
+            b: Biscale::new(params),
+            size_var: size_variance(params),
+        }
+    }
 }
 
 /// [`evaluate_lane`] with the material's constants made once a quad.
 #[inline]
 fn lane(
     params: &GlintParams,
-    b: &Biscale,
-    size_var: Option<f32>,
+    m: &Material,
     uv: Vec2,
     duv_dx: Vec2,
     duv_dy: Vec2,
     h: Vec3,
+    smooth: Option<f32>,
 ) -> (f32, u32, f32) {
     let fp = Footprint::new(uv, duv_dx, duv_dy);
     if !h.is_finite() || h.z <= MIN_COS {
         return (0.0, 0, fp.level);
     }
     let h = h.normalize();
-    let draw = LaneDraw::new(params, b, size_var, h);
+    let b = &m.b;
+    let dg = match smooth {
+        None => beckmann(h, b.alpha_g[0], b.alpha_g[1]),
+        Some(d) if d.is_finite() && d > 0.0 => d,
+        Some(_) => 0.0,
+    };
+    let draw = LaneDraw::new(params, b, m.size_var, h, dg);
     let (mut sum, mut wsum) = (0.0f32, 0.0f32);
     let cells = if draw.can_reflect() {
         // Cells come level by level; the level's shared part is made once.
@@ -443,35 +489,45 @@ fn lane(
         // nothing), so only the weights are summed.
         fp.for_each_cell(|c| wsum += c.weight)
     };
-    let d = if wsum > 0.0 {
-        sum / wsum
-    } else {
-        beckmann(h, b.alpha_g[0], b.alpha_g[1])
-    };
+    let d = if wsum > 0.0 { sum / wsum } else { dg };
     (if d.is_finite() { d } else { 0.0 }, cells, fp.level)
 }
 
 impl GlintNdf for ZirrKaplanyan16 {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        let b = Biscale::new(params);
-        let size_var = size_variance(params);
-        let mut out = GlintOutput::default();
-        for i in 0..4 {
-            let (d, cells, level) = lane(
-                params,
-                &b,
-                size_var,
-                input.uv.lane(i),
-                input.duv_dx.lane(i),
-                input.duv_dy.lane(i),
-                input.h.lane(i),
-            );
-            out.d.0[i] = d;
-            out.cells[i] = cells;
-            out.level.0[i] = level;
-        }
-        out
+        evaluate_quad(params, input, None)
     }
+
+    fn evaluate_with_smooth(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: F4,
+    ) -> GlintOutput {
+        evaluate_quad(params, input, Some(smooth))
+    }
+}
+
+/// The four lanes, each with its given smooth `D_g` or the material's; the material's
+/// constants are made once a quad.
+fn evaluate_quad(params: &GlintParams, input: &GlintInput, smooth: Option<F4>) -> GlintOutput {
+    let m = Material::new(params);
+    let mut out = GlintOutput::default();
+    for i in 0..4 {
+        let (d, cells, level) = lane(
+            params,
+            &m,
+            input.uv.lane(i),
+            input.duv_dx.lane(i),
+            input.duv_dy.lane(i),
+            input.h.lane(i),
+            smooth.map(|s| s.0[i]),
+        );
+        out.d.0[i] = d;
+        out.cells[i] = cells;
+        out.level.0[i] = level;
+    }
+    out
 }
 
 #[cfg(test)]
