@@ -78,8 +78,8 @@
 //! `tests/glint_kernels_exact.rs` pins every output bit against the kernel as it was
 //! before (commit e55dfc0). Measured with callgrind, one pass over the sampled quads of
 //! `benches/glints.rs` (`GLINT_BENCH_ONCE=SCENE/zk16`, see that file), instructions
-//! before -> after: fullscreen (sand) 265.8M -> 185.2M (-30%), snow_terrain (snow)
-//! 438.9M -> 293.6M (-33%), car_grooves (brushed metal) 172.9M -> 95.7M (-45%).
+//! before -> after: fullscreen (sand) 265.8M -> 183.6M (-31%), snow_terrain (snow)
+//! 438.9M -> 291.7M (-34%), car_grooves (brushed metal) 172.9M -> 94.9M (-45%).
 //! What is left is the footprint's per-level setup (f64 cell ranges and overlaps, ~4 to
 //! 10 cells a lane in these scenes), two `pcg4d` a cell and, for the cells that
 //! reflect, the size variation's `erfinv` and `exp`; libm is under 10% of it.
