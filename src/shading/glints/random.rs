@@ -5,7 +5,9 @@
 //! whose result depends on the platform's `sin`; here every random number comes from
 //! integer arithmetic (PCG hashes, Jarzynski & Olano 2020, "Hash Functions for GPU
 //! Rendering", JCGT 9(3)), so a glint is the same bits everywhere. Floats are made
-//! from the top 24 bits, which an `f32` holds exactly.
+//! from the top 24 bits, which an `f32` holds exactly. `pcg4d_x4` is four `pcg4d`
+//! in structure-of-arrays form (Deliot-Belcour's four slope bins), the same integer
+//! operations lane by lane, so a SIMD build can keep each step in one register.
 
 /// The PCG hash of one 32-bit value (Jarzynski & Olano 2020, `pcg`).
 #[inline]
@@ -29,6 +31,37 @@ pub fn pcg4d(v: [u32; 4]) -> [u32; 4] {
     v[1] = v[1].wrapping_add(v[2].wrapping_mul(v[0]));
     v[2] = v[2].wrapping_add(v[0].wrapping_mul(v[1]));
     v[3] = v[3].wrapping_add(v[1].wrapping_mul(v[2]));
+    v
+}
+
+/// [`pcg4d`] of four inputs at once, in structure-of-arrays form: `v[c][l]` is
+/// component `c` of input `l`, and so is the result. The same integer operations lane
+/// by lane (so the same bits), written as loops over the four lanes so that the
+/// compiler can keep each step in one SIMD register.
+#[inline]
+pub(crate) fn pcg4d_x4(mut v: [[u32; 4]; 4]) -> [[u32; 4]; 4] {
+    for c in v.iter_mut() {
+        for x in c.iter_mut() {
+            *x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        }
+    }
+    for round in 0..2 {
+        if round == 1 {
+            for c in v.iter_mut() {
+                for x in c.iter_mut() {
+                    *x ^= *x >> 16;
+                }
+            }
+        }
+        // `a + b * c` lane by lane.
+        let mad = |a: [u32; 4], b: [u32; 4], c: [u32; 4]| -> [u32; 4] {
+            std::array::from_fn(|l| a[l].wrapping_add(b[l].wrapping_mul(c[l])))
+        };
+        v[0] = mad(v[0], v[1], v[3]);
+        v[1] = mad(v[1], v[2], v[0]);
+        v[2] = mad(v[2], v[0], v[1]);
+        v[3] = mad(v[3], v[1], v[2]);
+    }
     v
 }
 
@@ -122,6 +155,25 @@ mod tests {
         // Known quantiles.
         assert!((normal_quantile(0.975) - 1.959_964).abs() < 1e-4);
         assert!((normal_quantile(0.5)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn pcg4d_x4_is_pcg4d_lane_by_lane() {
+        let mut h = 1u32;
+        for _ in 0..10_000 {
+            let mut v = [[0u32; 4]; 4];
+            for c in v.iter_mut() {
+                for x in c.iter_mut() {
+                    h = pcg(h);
+                    *x = h;
+                }
+            }
+            let r = pcg4d_x4(v);
+            for l in 0..4 {
+                let one = pcg4d([v[0][l], v[1][l], v[2][l], v[3][l]]);
+                assert_eq!(one, [r[0][l], r[1][l], r[2][l], r[3][l]]);
+            }
+        }
     }
 
     #[test]
