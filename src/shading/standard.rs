@@ -44,7 +44,8 @@ use super::brdf::{
     d_ggx, f_schlick, lambert, v_smith_ggx_correlated, AlphaMatrix, Ndf, MIN_ALPHA2,
 };
 use super::frame::normalize_or;
-use super::glints::{GlintInput, GlintMaterial, GlintOutput};
+use super::glints::filtered::filtered_smooth;
+use super::glints::{GlintInput, GlintMaterial, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::{frame_from_tangent, quad_tangent_frame, SpecularAa};
 use crate::quad::{Derivatives, FragmentShader, Quad, F4, V2, V3, V4};
@@ -361,6 +362,30 @@ impl StandardShader<'_> {
     /// glint debug views and the inspector); `None` for materials without glints.
     pub fn glint_probe(&self, q: &Quad) -> Option<(GlintInput, GlintOutput)> {
         let g = self.material.glints.as_ref()?;
+        let (input, filtered) = self.glint_first_light(q);
+        let m = &self.material;
+        Some(match filtered {
+            None => (input, g.evaluate(&input)),
+            Some(a) => (input, g.evaluate_filtered(&input, m.ndf, &a)),
+        })
+    }
+
+    /// What the glint method draws with at a quad for the first light, in its cell
+    /// space ([`GlintMaterial::cell_space`]: elongated cells made square), and the
+    /// `D_g` per lane when the lobe is NDF-filtered (`None`: the method's own), so
+    /// that `inspect` can redo each cell's draw as the shader made it.
+    pub fn glint_cell_space(&self, q: &Quad) -> Option<(GlintParams, GlintInput, Option<F4>)> {
+        let g = self.material.glints.as_ref()?;
+        let (input, filtered) = self.glint_first_light(q);
+        let smooth = filtered.map(|a| filtered_smooth(self.material.ndf, input.h, &a));
+        let (params, input) = g.cell_space(&input).unwrap_or((g.params, input));
+        Some((params, input, smooth))
+    }
+
+    /// The glint input of the first light and, when the material filters its lobe,
+    /// the filtered alpha matrix on that light's half vector, as the shader computes
+    /// them.
+    fn glint_first_light(&self, q: &Quad) -> (GlintInput, Option<AlphaMatrix>) {
         let s = Surface::from_quad(q);
         let (t, b) = Self::tangent_frame(q, &s);
         let n = s.normal;
@@ -380,14 +405,14 @@ impl StandardShader<'_> {
         };
         let m = &self.material;
         if m.specular_aa.is_none() {
-            return Some((input, g.evaluate(&input)));
+            return (input, None);
         }
         // As the shader: the lobe filtered on this light's half vector is D_g.
         let (at2, ab2) = m.alpha2();
         let a = m
             .specular_aa
             .filter(F4::splat(at2), F4::splat(ab2), h, n, t, b);
-        Some((input, g.evaluate_filtered(&input, m.ndf, &a)))
+        (input, Some(a))
     }
 }
 

@@ -1,0 +1,86 @@
+//! `inspect` on a glint pixel redoes each cell's draw: the cells it lists must be the
+//! ones the shader drew, so their weighted mean is the lane's `D` exactly (the same
+//! operations in the same order), also with elongated cells and with NDF filtering,
+//! where the draws happen in cell space and with the filtered `D_g`.
+
+use std::path::Path;
+
+use quadraster::inspect::inspect;
+use quadraster::views::Quantity;
+use quadraster::raster::CullMode;
+use quadraster::scene::Scene;
+use quadraster::shading::specular_aa::SpecularAa;
+
+fn brushed_sphere(elongated: bool, filter: SpecularAa) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints/brushed_sphere.toml");
+    let mut s = Scene::from_toml_file(&path).unwrap();
+    s.width = 48;
+    s.height = 36;
+    for m in &mut s.materials {
+        if let Some(g) = &mut m.glints {
+            g.elongated_cells = elongated;
+        }
+    }
+    s.set_specular_aa(filter);
+    s
+}
+
+/// Over a grid of pixels, the lanes with glints whose listed cells rebuild `D`
+/// exactly, and those that do not.
+fn rebuilt(scene: &Scene) -> (usize, usize, usize) {
+    let (mut exact, mut wrong, mut lit) = (0, 0, 0);
+    for y in (2..scene.height).step_by(5) {
+        for x in (2..scene.width).step_by(5) {
+            let r = inspect(scene, x, y, Quantity::UvX, CullMode::None).unwrap();
+            for q in &r.quads {
+                for lane in &q.lanes {
+                    let Some(d) = lane.glint_d else { continue };
+                    if lane.glint_cells.is_empty() {
+                        continue;
+                    }
+                    let (mut sum, mut wsum) = (0.0f32, 0.0f32);
+                    for c in &lane.glint_cells {
+                        sum += c.weight * c.d;
+                        wsum += c.weight;
+                    }
+                    let mean = if wsum > 0.0 { sum / wsum } else { d };
+                    lit += (d > 0.0) as usize;
+                    if mean.to_bits() == d.to_bits() {
+                        exact += 1;
+                    } else {
+                        wrong += 1;
+                    }
+                }
+            }
+        }
+    }
+    (exact, wrong, lit)
+}
+
+#[test]
+fn listed_cells_rebuild_the_lane_d_exactly() {
+    for (elongated, filter) in [
+        (false, SpecularAa::None),
+        (true, SpecularAa::None),
+        (
+            false,
+            SpecularAa::Tokuyoshi21 {
+                axis_aligned: false,
+            },
+        ),
+        (
+            true,
+            SpecularAa::Tokuyoshi21 {
+                axis_aligned: false,
+            },
+        ),
+    ] {
+        let (exact, wrong, lit) = rebuilt(&brushed_sphere(elongated, filter));
+        println!("elongated {elongated}, {filter:?}: {exact} exact, {wrong} not, {lit} with D > 0");
+        assert!(lit >= 10, "too few lit lanes to test ({lit})");
+        assert_eq!(
+            wrong, 0,
+            "elongated {elongated}, {filter:?}: {wrong} lanes' cells do not rebuild D"
+        );
+    }
+}
