@@ -6,10 +6,10 @@
 use std::path::Path;
 
 use quadraster::inspect::inspect;
-use quadraster::views::Quantity;
 use quadraster::raster::CullMode;
 use quadraster::scene::Scene;
 use quadraster::shading::specular_aa::SpecularAa;
+use quadraster::views::Quantity;
 
 fn brushed_sphere(elongated: bool, filter: SpecularAa) -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints/brushed_sphere.toml");
