@@ -333,3 +333,41 @@ fn cells_and_cell_draws_are_pinned() {
     assert!(drawn > 1000);
     assert_eq!(h.0, CELLS_HASH, "footprint cells or cell draws changed");
 }
+
+/// `evaluate_lanes` (what the standard shader calls, with the quad's live lanes)
+/// gives every lane it evaluates the bits of the full evaluation, with and without a
+/// given smooth `D_g`, and zeros elsewhere.
+#[test]
+fn evaluating_some_lanes_keeps_their_bits() {
+    use quadraster::quad::{LaneMask, F4};
+    let methods: [&dyn GlintNdf; 2] = [&ZirrKaplanyan16, &DeliotBelcour23];
+    for (name, params) in materials() {
+        for ndf in methods {
+            let mut r = Rng(0x51ed_270b ^ params.seed);
+            for k in 0..400u32 {
+                let input = quad(&mut r, params.roughness);
+                let lanes = LaneMask((k % 16) as u8);
+                let smooth = F4([r.range(0.0, 40.0), 0.5, r.range(0.0, 4.0), 1e3]);
+                let pairs = [
+                    (ndf.evaluate(&params, &input), None),
+                    (
+                        ndf.evaluate_with_smooth(&params, &input, smooth),
+                        Some(smooth),
+                    ),
+                ];
+                for (full, s) in pairs {
+                    let some = ndf.evaluate_lanes(&params, &input, s, lanes);
+                    for i in 0..4 {
+                        if lanes.contains(i) {
+                            assert_eq!(some.d.0[i].to_bits(), full.d.0[i].to_bits(), "{name}");
+                            assert_eq!(some.cells[i], full.cells[i], "{name}");
+                            assert_eq!(some.level.0[i].to_bits(), full.level.0[i].to_bits());
+                        } else {
+                            assert_eq!((some.d.0[i], some.cells[i]), (0.0, 0), "{name}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -48,7 +48,7 @@ use super::glints::filtered::filtered_smooth;
 use super::glints::{GlintInput, GlintMaterial, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::{frame_from_tangent, quad_tangent_frame, SpecularAa};
-use crate::quad::{Derivatives, FragmentShader, Quad, F4, V2, V3, V4};
+use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, V2, V3, V4};
 use crate::texture::{Sampler, Texture};
 
 /// Varying layout every scene draw uses: world position, world normal (not
@@ -211,7 +211,7 @@ impl StandardShader<'_> {
             self.radiance_original(s)
         } else {
             let (t, b) = quad_tangent_frame(s.normal);
-            self.radiance_general(s, t, b)
+            self.radiance_general(s, t, b, LaneMask::ALL)
         }
     }
 
@@ -222,7 +222,7 @@ impl StandardShader<'_> {
         if self.material.is_original() {
             self.radiance_original(s)
         } else {
-            self.radiance_general(s, t, b)
+            self.radiance_general(s, t, b, LaneMask::ALL)
         }
     }
 
@@ -259,8 +259,9 @@ impl StandardShader<'_> {
 
     /// The general shader: the material's NDF with its roughness matrix, widened per
     /// light by the material's specular antialiasing filter; a normal map first
-    /// perturbs the normal and frame and adds its variance.
-    fn radiance_general(&self, s: &Surface, t: V3, b: V3) -> V3 {
+    /// perturbs the normal and frame and adds its variance. Glints are evaluated on
+    /// `lanes` only (0 elsewhere): the other lanes' colour must not be used.
+    fn radiance_general(&self, s: &Surface, t: V3, b: V3, lanes: LaneMask) -> V3 {
         match (self.normal_map, self.material.normal_map) {
             (Some((map, sampler)), Some(params)) => {
                 let sc = self.material.uv_scale;
@@ -268,16 +269,23 @@ impl StandardShader<'_> {
                 let nm = map.sample(&sampler, uv, params);
                 let (n, t, b) = perturb_frame(s.normal, t, b, nm.normal);
                 let s = Surface { normal: n, ..*s };
-                self.radiance_general_with(&s, t, b, nm.sigma)
+                self.radiance_general_with(&s, t, b, nm.sigma, lanes)
             }
-            _ => self.radiance_general_with(s, t, b, None),
+            _ => self.radiance_general_with(s, t, b, None, lanes),
         }
     }
 
     /// [`Self::radiance_general`] in a given frame, with a slope covariance `sigma` to
     /// add (as `2 sigma`) to the squared alphas before the filter; `None` is the path
     /// without a normal map, operation for operation.
-    fn radiance_general_with(&self, s: &Surface, t: V3, b: V3, sigma: Option<AlphaMatrix>) -> V3 {
+    fn radiance_general_with(
+        &self,
+        s: &Surface,
+        t: V3,
+        b: V3,
+        sigma: Option<AlphaMatrix>,
+        lanes: LaneMask,
+    ) -> V3 {
         let n = s.normal;
         let v = normalize_or(V3::splat(self.eye) - s.position, n);
         let base = self.base_color(s.uv);
@@ -324,12 +332,10 @@ impl StandardShader<'_> {
                         duv_dy,
                         h: V3::new(h_local.0, h_local.1, h.dot(n)),
                     };
-                    if m.specular_aa.is_none() {
-                        g.evaluate(&input).d
-                    } else {
-                        // The filtered lobe is the glints' D_g (glints::filtered).
-                        g.evaluate_filtered(&input, m.ndf, &a).d
-                    }
+                    // The filtered lobe is the glints' D_g (glints::filtered).
+                    let smooth =
+                        (!m.specular_aa.is_none()).then(|| filtered_smooth(m.ndf, input.h, &a));
+                    g.evaluate_lanes(&input, smooth, lanes).d
                 }
                 _ => m.ndf.d(h_local, &a),
             };
@@ -429,6 +435,9 @@ impl FragmentShader for StandardShader<'_> {
         } else {
             fallback
         };
-        self.radiance_general(&s, t, b).extend(F4::ONE)
+        // Nothing reads a helper lane's colour (it is not written, and the colour is
+        // not differentiated), so the glints skip helper lanes: 18-57% of the lanes
+        // of the glint table's scenes. The live lanes' bits are unchanged.
+        self.radiance_general(&s, t, b, q.live).extend(F4::ONE)
     }
 }

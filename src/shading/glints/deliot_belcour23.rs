@@ -114,7 +114,7 @@
 use super::footprint::{floor_f32, floor_f64, pow2_f32, pow2_f64};
 use super::random::{normal_quantile, open_unit, pcg4d, pcg4d_x4, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
-use crate::quad::F4;
+use crate::quad::{LaneMask, F4};
 use crate::shading::brdf::d_beckmann_aniso;
 use std::f32::consts::PI;
 
@@ -606,7 +606,7 @@ impl GlintNdf for DeliotBelcour23 {
         let (m, ax, ay) = Material::new(params);
         let h = input.h;
         let d = d_beckmann_aniso(h.x, h.y, h.z, ax, ay);
-        evaluate_quad(&m, input, d)
+        evaluate_quad(&m, input, d, LaneMask::ALL)
     }
 
     /// `R / D(0)` stays the material's, so `p = R D / D(0)` and `E[D_glint] = smooth`
@@ -619,15 +619,37 @@ impl GlintNdf for DeliotBelcour23 {
     ) -> GlintOutput {
         let (m, _, _) = Material::new(params);
         let d = smooth.map(|x| if x.is_finite() && x > 0.0 { x } else { 0.0 });
-        evaluate_quad(&m, input, d)
+        evaluate_quad(&m, input, d, LaneMask::ALL)
+    }
+
+    fn evaluate_lanes(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+    ) -> GlintOutput {
+        // The same operations as `evaluate` / `evaluate_with_smooth`.
+        let (m, ax, ay) = Material::new(params);
+        let d = match smooth {
+            None => {
+                let h = input.h;
+                d_beckmann_aniso(h.x, h.y, h.z, ax, ay)
+            }
+            Some(s) => s.map(|x| if x.is_finite() && x > 0.0 { x } else { 0.0 }),
+        };
+        evaluate_quad(&m, input, d, lanes)
     }
 }
 
 /// The four lanes with the smooth `D(h)` of each.
-fn evaluate_quad(m: &Material, input: &GlintInput, d: F4) -> GlintOutput {
+fn evaluate_quad(m: &Material, input: &GlintInput, d: F4, lanes: LaneMask) -> GlintOutput {
     let h = input.h;
     let mut out = GlintOutput::default();
     for i in 0..4 {
+        if !lanes.contains(i) {
+            continue;
+        }
         let (v, level, cells) = eval_lane(
             m,
             [input.uv.x.0[i], input.uv.y.0[i]],

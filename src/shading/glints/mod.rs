@@ -12,7 +12,7 @@ pub mod footprint;
 pub mod random;
 pub mod zirr_kaplanyan16;
 
-use crate::quad::{F4, V2, V3};
+use crate::quad::{LaneMask, F4, V2, V3};
 
 /// What every glint method reads, per material.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,6 +74,19 @@ pub trait GlintNdf: Sync {
         input: &GlintInput,
         smooth: F4,
     ) -> GlintOutput;
+
+    /// [`GlintNdf::evaluate`] (`smooth: None`) or [`GlintNdf::evaluate_with_smooth`]
+    /// on the `lanes` only; the others return `D = 0`, no cells, level 0. Each lane's
+    /// result is its own (no lane reads another's), so a lane evaluated here has the
+    /// bits it has in a full evaluation: the standard shader skips helper lanes,
+    /// whose colour is never written and never differentiated.
+    fn evaluate_lanes(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+    ) -> GlintOutput;
 }
 
 /// Which glint method a material uses.
@@ -130,6 +143,22 @@ impl GlintMaterial {
         match self.cell_space(input) {
             None => self.method.ndf().evaluate(&self.params, input),
             Some((params, input)) => self.method.ndf().evaluate(&params, &input),
+        }
+    }
+
+    /// [`GlintMaterial::evaluate`] (`smooth: None`) or, with the smooth `D_g` of each
+    /// lane given, [`GlintMaterial::evaluate_filtered`]'s draws, on `lanes` only
+    /// ([`GlintNdf::evaluate_lanes`]).
+    pub fn evaluate_lanes(
+        &self,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+    ) -> GlintOutput {
+        let method = self.method.ndf();
+        match self.cell_space(input) {
+            None => method.evaluate_lanes(&self.params, input, smooth, lanes),
+            Some((params, input)) => method.evaluate_lanes(&params, &input, smooth, lanes),
         }
     }
 

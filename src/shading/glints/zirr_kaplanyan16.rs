@@ -91,7 +91,7 @@ use super::binomial::{Binomial, Trials};
 use super::footprint::{floor_f32, floor_i32, pow2_f32, Cell, Footprint, MIN_LEVEL};
 use super::random::{bits, normal_quantile, open_unit, pcg4d, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
-use crate::quad::F4;
+use crate::quad::{LaneMask, F4};
 use crate::shading::brdf::MIN_ALPHA;
 
 /// The method, a unit struct: everything it reads is in [`GlintParams`].
@@ -495,7 +495,7 @@ fn lane(
 
 impl GlintNdf for ZirrKaplanyan16 {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        evaluate_quad(params, input, None)
+        evaluate_quad(params, input, None, LaneMask::ALL)
     }
 
     fn evaluate_with_smooth(
@@ -504,16 +504,34 @@ impl GlintNdf for ZirrKaplanyan16 {
         input: &GlintInput,
         smooth: F4,
     ) -> GlintOutput {
-        evaluate_quad(params, input, Some(smooth))
+        evaluate_quad(params, input, Some(smooth), LaneMask::ALL)
+    }
+
+    fn evaluate_lanes(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+    ) -> GlintOutput {
+        evaluate_quad(params, input, smooth, lanes)
     }
 }
 
 /// The four lanes, each with its given smooth `D_g` or the material's; the material's
 /// constants are made once a quad.
-fn evaluate_quad(params: &GlintParams, input: &GlintInput, smooth: Option<F4>) -> GlintOutput {
+fn evaluate_quad(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+) -> GlintOutput {
     let m = Material::new(params);
     let mut out = GlintOutput::default();
     for i in 0..4 {
+        if !lanes.contains(i) {
+            continue;
+        }
         let (d, cells, level) = lane(
             params,
             &m,
