@@ -57,6 +57,7 @@ pub mod render;
 pub mod resolve;
 pub mod scene;
 pub mod shading;
+pub mod simd;
 pub mod study;
 pub mod target;
 pub mod texture;

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::error::{parameter, Error};
-use crate::quad::{Quad, F4, V4};
+use crate::quad::{FragmentShader, Quad, F4, V4};
 use crate::raster::{self, Blend, CullMode, DrawStats, PipelineState, VertexShader};
 use crate::resolve::{linear_to_srgb, Encoding};
 use crate::scene::{Light, Mesh, Scene, TextureFilter};
@@ -300,6 +300,19 @@ pub fn draw_scene<'s>(
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> ObjectShader<'s>,
 ) -> Result<DrawStats, Error> {
+    draw_scene_with(ctx, target, state, progress, shader)
+}
+
+/// [`draw_scene`] with a shader of a concrete type: the per-tile loop is monomorphized
+/// for it, so its code can be inlined into the loop (and compiled for the active
+/// [`crate::simd`] level there) instead of called through a `dyn Fn`.
+pub fn draw_scene_with<S: FragmentShader>(
+    ctx: &FrameContext<'_>,
+    target: &mut Target,
+    state: &PipelineState,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    shader: impl Fn(usize) -> S,
+) -> Result<DrawStats, Error> {
     let mut stats = DrawStats::default();
     let objects = &ctx.scene.objects;
     let (tx, ty) = target.tiles();
@@ -320,7 +333,7 @@ pub fn draw_scene<'s>(
             &vs,
             obj.mesh.positions.len() as u32,
             &obj.mesh.indices,
-            &*shader,
+            &shader,
             &report,
         )?;
     }
@@ -377,7 +390,9 @@ fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error
             if opts.view == View::Helpers {
                 target = target.with_invocation_counts();
             }
-            let stats = draw_scene(ctx, &mut target, &state, opts.progress, standard)?;
+            let stats = draw_scene_with(ctx, &mut target, &state, opts.progress, |i| {
+                ctx.standard_shader(ctx.scene.objects[i].material)
+            })?;
             let data = target.resolve_color();
             match opts.view {
                 View::Color => Rendered {

@@ -160,13 +160,21 @@ pub fn draw_with_progress<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized
     let total = bins.bins.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let mut tiles = target.tiles_mut();
+    // Chosen once per draw, on the calling thread, so every tile runs the same copy.
+    let level = crate::simd::level();
     stats.quads = tiles
         .par_iter_mut()
         .zip(bins.bins.par_iter())
         .map(|(tile, bin)| {
             let mut s = QuadStats::default();
             if !bin.is_empty() {
-                tile::rasterize_tile(&draw, bin, tile, &mut s);
+                let job = tile::TileJob {
+                    draw: &draw,
+                    bin,
+                    tile,
+                    stats: &mut s,
+                };
+                crate::simd::dispatch(level, job);
             }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);

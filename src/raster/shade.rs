@@ -80,7 +80,7 @@ impl std::ops::Add for QuadStats {
 /// Shades one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
 /// the exact edge values `e[edge][lane]` of its pixel centres.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     t: &SetupTriangle,
@@ -92,14 +92,19 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     stats: &mut QuadStats,
 ) {
     // Screen-space barycentrics from the exact integers, rounded once.
-    let b: [F4; 3] = std::array::from_fn(|i| {
-        F4(std::array::from_fn(|l| {
-            (e[i][l] as f64 * t.inv_area2) as f32
-        }))
-    });
+    // (Loops, not array::from_fn: its closures are not inlined into the per-level
+    // copies of the loop, see crate::simd.)
+    let mut b = [F4::ZERO; 3];
+    for i in 0..3 {
+        for l in 0..4 {
+            b[i].0[l] = (e[i][l] as f64 * t.inv_area2) as f32;
+        }
+    }
     let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
-    let idx: [usize; 4] =
-        std::array::from_fn(|l| TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1));
+    let mut idx = [0usize; 4];
+    for l in 0..4 {
+        idx[l] = TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1);
+    }
 
     let mut live = LaneMask::NONE;
     for (l, &i) in idx.iter().enumerate() {
@@ -112,7 +117,7 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
         return;
     }
 
-    let weighted: [F4; 3] = std::array::from_fn(|i| b[i] * t.inv_w[i]);
+    let weighted = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
     let inv_w = weighted[0] + weighted[1] + weighted[2];
     let bary = [
         weighted[0] / inv_w,
@@ -130,7 +135,11 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
         inv_w,
         front_facing: t.front_facing,
         primitive_id: t.primitive_id,
-        varyings: t.vertex.map(|v| draw.vertices.row(v)),
+        varyings: [
+            draw.vertices.row(t.vertex[0]),
+            draw.vertices.row(t.vertex[1]),
+            draw.vertices.row(t.vertex[2]),
+        ],
     };
     let color = draw.shader.shade(&quad);
 

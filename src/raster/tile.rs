@@ -22,7 +22,25 @@ const _: () = assert!(TILE_SIZE % BLOCK_SIZE == 0 && BLOCK_SIZE % 2 == 0);
 /// Side of a coarse block in pixels.
 pub const BLOCK_SIZE: u32 = 8;
 
-/// Rasterizes and shades every triangle of one tile's bin.
+/// One tile's work, compiled per [`crate::simd`] level.
+pub(crate) struct TileJob<'a, 'b, 'c, FS: ?Sized> {
+    pub draw: &'a DrawState<'b, FS>,
+    pub bin: &'a [u32],
+    pub tile: &'a mut TileTarget<'c>,
+    pub stats: &'a mut QuadStats,
+}
+
+impl<FS: FragmentShader + ?Sized> crate::simd::Kernel for TileJob<'_, '_, '_, FS> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        rasterize_tile(self.draw, self.bin, self.tile, self.stats)
+    }
+}
+
+/// Rasterizes and shades every triangle of one tile's bin. Always inlined, down to the
+/// shader call, so [`crate::simd::dispatch`] compiles the whole loop for its level.
+#[inline(always)]
 pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     bin: &[u32],
@@ -52,7 +70,7 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
     }
 }
 
-#[inline]
+#[inline(always)]
 fn rasterize_block<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     t: &SetupTriangle,

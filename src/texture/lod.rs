@@ -40,6 +40,7 @@ pub struct LodInfo {
 /// which the libm `log2f` behind `f32::log2` does not promise.
 ///
 /// `0` gives `-inf`, `+inf` gives `+inf`, negative or NaN input gives NaN.
+#[inline]
 pub fn log2(x: f32) -> f32 {
     if x.is_nan() || x < 0.0 {
         return f32::NAN;
@@ -75,6 +76,7 @@ pub fn log2(x: f32) -> f32 {
 
 /// LOD of one lane: `size` is level 0's `(width, height)`, `max_level = levels - 1`,
 /// `(dudx, dvdx)` and `(dudy, dvdy)` the normalised-coordinate derivatives.
+#[inline(always)]
 pub(crate) fn lod_lane(
     size: (u32, u32),
     max_level: f32,
@@ -84,8 +86,8 @@ pub(crate) fn lod_lane(
 ) -> LodInfo {
     // Guard 1: NaN carries no footprint.
     let clean = |d: f32| if d.is_nan() { 0.0 } else { d };
-    let [dudx, dvdx] = ddx.map(clean);
-    let [dudy, dvdy] = ddy.map(clean);
+    let (dudx, dvdx) = (clean(ddx[0]), clean(ddx[1]));
+    let (dudy, dvdy) = (clean(ddy[0]), clean(ddy[1]));
     let (w, h) = (size.0 as f32, size.1 as f32);
     // Scale factors, the spec's `du/dx = w_base * ds/dx` etc.
     let (ux, vx, uy, vy) = (dudx * w, dvdx * h, dudy * w, dvdy * h);
@@ -125,6 +127,7 @@ pub(crate) fn lod_lane(
 }
 
 /// Clamps a LOD to `[0, max_level]`; NaN gives 0 (guard 5).
+#[inline(always)]
 pub(crate) fn clamp_lod(lambda: f32, max_level: f32) -> f32 {
     if lambda.is_nan() {
         0.0

@@ -325,6 +325,7 @@ impl Texture {
     }
 
     /// Number of mip levels.
+    #[inline]
     pub fn levels(&self) -> usize {
         self.levels.len()
     }
@@ -333,6 +334,7 @@ impl Texture {
     ///
     /// # Panics
     /// If `level >= self.levels()`.
+    #[inline]
     pub fn size(&self, level: usize) -> (u32, u32) {
         let l = &self.levels[level];
         (l.width, l.height)
@@ -354,6 +356,7 @@ impl Texture {
     }
 
     /// All texels of level `level`, row-major.
+    #[inline]
     pub fn level_texels(&self, level: usize) -> &[[f32; 4]] {
         &self.levels[level].texels
     }

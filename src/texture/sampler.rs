@@ -79,7 +79,7 @@ impl Sampler {
 }
 
 /// Wraps an integer texel coordinate into `[0, size)`.
-#[inline]
+#[inline(always)]
 fn wrap(i: i64, size: u32, mode: Address) -> usize {
     let n = size as i64;
     // Fast paths that give the same result without a division: coordinates already
@@ -103,6 +103,7 @@ fn wrap(i: i64, size: u32, mode: Address) -> usize {
 
 /// A texel-space coordinate that is usable: NaN, or an overflow to infinity, reads at 0
 /// (the texture's origin) rather than poisoning the weights with `inf - inf`.
+#[inline(always)]
 fn finite_or_zero(x: f32) -> f32 {
     if x.is_finite() {
         x
@@ -112,68 +113,124 @@ fn finite_or_zero(x: f32) -> f32 {
 }
 
 /// `floor` as an integer texel index; saturates for huge values (which `as` does).
+#[inline(always)]
 fn floor_index(x: f32) -> i64 {
     x.floor() as i64
 }
 
+/// The mip level(s) one sample at a clamped LOD reads: level `d`, and for trilinear
+/// with a fraction `delta > 0` also level `d + 1`, weighted `1 - delta` and `delta`.
+#[derive(Clone, Copy)]
+struct LevelPick {
+    d: usize,
+    bilinear: bool,
+    /// Whether level `d + 1` is blended in.
+    blend: bool,
+    delta: f32,
+}
+
 impl Texture {
     /// Nearest or bilinear filtering of one level at normalised `(u, v)`.
+    ///
+    /// Each texel coordinate is wrapped once (not once per tap) and the four taps read
+    /// from two rows; the arithmetic is the spec's, in the same order as always.
+    #[inline(always)]
     fn filter_level(&self, level: usize, bilinear: bool, s: &Sampler, u: f32, v: f32) -> [f32; 4] {
         let (w, h) = self.size(level);
         let texels = self.level_texels(level);
-        let at = |i: i64, j: i64| {
-            let x = wrap(i, w, s.address_u);
-            let y = wrap(j, h, s.address_v);
-            texels[y * w as usize + x]
-        };
+        let wu = w as usize;
         if !bilinear {
             // Nearest: i = floor(u w).
             let x = finite_or_zero(u * w as f32);
             let y = finite_or_zero(v * h as f32);
-            return at(floor_index(x), floor_index(y));
+            let xi = wrap(floor_index(x), w, s.address_u);
+            let yj = wrap(floor_index(y), h, s.address_v);
+            return texels[yj * wu + xi];
         }
         // Linear: i0 = floor(u w - 0.5), alpha = frac(u w - 0.5).
         let x = finite_or_zero(u * w as f32 - 0.5);
         let y = finite_or_zero(v * h as f32 - 0.5);
         let (fx, fy) = (x.floor(), y.floor());
         let (a, b) = (x - fx, y - fy);
-        let (i0, j0) = (floor_index(x), floor_index(y));
+        // floor_index(x) is `x.floor() as i64`: reuse the floors.
+        let (i0, j0) = (fx as i64, fy as i64);
         let (i1, j1) = (i0.saturating_add(1), j0.saturating_add(1));
-        let (t00, t10, t01, t11) = (at(i0, j0), at(i1, j0), at(i0, j1), at(i1, j1));
+        let (x0, x1) = (wrap(i0, w, s.address_u), wrap(i1, w, s.address_u));
+        let (r0, r1) = (wrap(j0, h, s.address_v) * wu, wrap(j1, h, s.address_v) * wu);
+        let (t00, t10, t01, t11) = (
+            texels[r0 + x0],
+            texels[r0 + x1],
+            texels[r1 + x0],
+            texels[r1 + x1],
+        );
         // The spec's weights, (1 - a)(1 - b), a(1 - b), (1 - a)b, ab: a texel centre
         // (a = b = 0) returns its texel exactly.
         let (w00, w10, w01, w11) = ((1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b);
-        std::array::from_fn(|c| w00 * t00[c] + w10 * t10[c] + w01 * t01[c] + w11 * t11[c])
+        let mut out = [0.0; 4];
+        for c in 0..4 {
+            out[c] = w00 * t00[c] + w10 * t10[c] + w01 * t01[c] + w11 * t11[c];
+        }
+        out
     }
 
-    /// One sample at a clamped LOD: level selection, then texel filtering.
-    fn sample_at_lod(&self, s: &Sampler, u: f32, v: f32, lambda: f32) -> [f32; 4] {
+    /// Level selection for a clamped LOD (the same for every sample of a footprint).
+    #[inline(always)]
+    fn pick_levels(&self, s: &Sampler, lambda: f32) -> LevelPick {
         let q = self.levels() - 1;
         match s.filter {
             Filter::Nearest | Filter::Bilinear => {
                 // mipmapMode NEAREST: d = ceil(lambda + 0.5) - 1, the spec's preferred
                 // rounding (halves round down).
                 let d = ((lambda + 0.5).ceil() - 1.0).max(0.0) as usize;
-                self.filter_level(d.min(q), s.filter == Filter::Bilinear, s, u, v)
+                LevelPick {
+                    d: d.min(q),
+                    bilinear: s.filter == Filter::Bilinear,
+                    blend: false,
+                    delta: 0.0,
+                }
             }
             Filter::Trilinear => {
                 let hi = lambda.floor();
                 let delta = lambda - hi;
                 let d_hi = (hi as usize).min(q);
-                let tau_hi = self.filter_level(d_hi, true, s, u, v);
-                if delta == 0.0 || d_hi == q {
-                    return tau_hi;
+                LevelPick {
+                    d: d_hi,
+                    bilinear: true,
+                    blend: !(delta == 0.0 || d_hi == q),
+                    delta,
                 }
-                let tau_lo = self.filter_level(d_hi + 1, true, s, u, v);
-                std::array::from_fn(|c| (1.0 - delta) * tau_hi[c] + delta * tau_lo[c])
             }
         }
     }
 
+    /// One sample from the picked level(s).
+    #[inline(always)]
+    fn sample_picked(&self, s: &Sampler, u: f32, v: f32, p: LevelPick) -> [f32; 4] {
+        let tau_hi = self.filter_level(p.d, p.bilinear, s, u, v);
+        if !p.blend {
+            return tau_hi;
+        }
+        let tau_lo = self.filter_level(p.d + 1, true, s, u, v);
+        let delta = p.delta;
+        let mut out = [0.0; 4];
+        for c in 0..4 {
+            out[c] = (1.0 - delta) * tau_hi[c] + delta * tau_lo[c];
+        }
+        out
+    }
+
+    /// One sample at a clamped LOD: level selection, then texel filtering.
+    #[inline(always)]
+    fn sample_at_lod(&self, s: &Sampler, u: f32, v: f32, lambda: f32) -> [f32; 4] {
+        self.sample_picked(s, u, v, self.pick_levels(s, lambda))
+    }
+
     /// The full filter for one lane: `info.n` samples along `info.axis`, averaged.
+    #[inline(always)]
     fn sample_footprint(&self, s: &Sampler, u: f32, v: f32, info: &LodInfo) -> [f32; 4] {
+        let pick = self.pick_levels(s, info.lambda);
         if info.n <= 1 {
-            return self.sample_at_lod(s, u, v, info.lambda);
+            return self.sample_picked(s, u, v, pick);
         }
         let n = info.n as f32;
         let mut acc = [0.0f32; 4];
@@ -181,31 +238,38 @@ impl Texture {
             let t = i as f32 / (n + 1.0) - 0.5;
             let su = u + info.axis[0] * t;
             let sv = v + info.axis[1] * t;
-            let tau = self.sample_at_lod(s, su, sv, info.lambda);
+            let tau = self.sample_picked(s, su, sv, pick);
             for c in 0..4 {
                 acc[c] += tau[c];
             }
         }
-        acc.map(|c| c / n)
+        for a in &mut acc {
+            *a /= n;
+        }
+        acc
     }
 
     /// `(w, h)` of level 0 and the highest level index, as the LOD needs them.
+    #[inline(always)]
     fn lod_params(&self) -> ((u32, u32), f32) {
         (self.size(0), (self.levels() - 1) as f32)
     }
 
     /// Per-lane LOD details for explicit derivatives (debug views, the quad inspector).
+    #[inline(always)]
     pub fn lod_info(&self, sampler: &Sampler, ddx: V2, ddy: V2) -> [LodInfo; 4] {
         let (size, max_level) = self.lod_params();
-        std::array::from_fn(|l| {
-            lod_lane(
+        let mut out = [LodInfo::default(); 4];
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = lod_lane(
                 size,
                 max_level,
                 sampler,
                 [ddx.x.0[l], ddx.y.0[l]],
                 [ddy.x.0[l], ddy.y.0[l]],
-            )
-        })
+            );
+        }
+        out
     }
 
     /// The LOD `lambda` the sampler would use, clamped to `[0, levels - 1]`, per lane.
@@ -216,31 +280,90 @@ impl Texture {
 
     /// `texture(sampler, uv)`: implicit LOD from the quad's own **fine** derivatives
     /// (`uv.ddx_fine()`, `uv.ddy_fine()`), so each pixel gets its own LOD.
+    #[inline]
     pub fn sample(&self, sampler: &Sampler, uv: V2) -> V4 {
         self.sample_grad(sampler, uv, uv.ddx_fine(), uv.ddy_fine())
     }
 
     /// `textureGrad`: LOD (and anisotropy) from explicit uv derivatives.
+    ///
+    /// Compiled for the active [`crate::simd`] level (the filter's `floor`s become
+    /// `roundss` from AVX2 up instead of libm calls): shaders call this through a
+    /// function call, so it dispatches itself.
     pub fn sample_grad(&self, sampler: &Sampler, uv: V2, ddx: V2, ddy: V2) -> V4 {
-        let info = self.lod_info(sampler, ddx, ddy);
-        let out: [[f32; 4]; 4] =
-            std::array::from_fn(|l| self.sample_footprint(sampler, uv.x.0[l], uv.y.0[l], &info[l]));
-        lanes_to_v4(out)
+        let job = SampleGrad {
+            tex: self,
+            sampler,
+            uv,
+            ddx,
+            ddy,
+        };
+        crate::simd::dispatch(crate::simd::level(), job)
     }
 
     /// `textureLod`: an explicit LOD per lane, clamped to `[0, levels - 1]` (NaN reads
     /// level 0). No footprint, so no anisotropy, as in Vulkan.
     pub fn sample_level(&self, sampler: &Sampler, uv: V2, lod: F4) -> V4 {
-        let max_level = (self.levels() - 1) as f32;
-        let out: [[f32; 4]; 4] = std::array::from_fn(|l| {
-            let lambda = clamp_lod(lod.0[l], max_level);
-            self.sample_at_lod(sampler, uv.x.0[l], uv.y.0[l], lambda)
-        });
+        let job = SampleLevel {
+            tex: self,
+            sampler,
+            uv,
+            lod,
+        };
+        crate::simd::dispatch(crate::simd::level(), job)
+    }
+}
+
+/// [`Texture::sample_grad`]'s body, compiled per SIMD level.
+struct SampleGrad<'a> {
+    tex: &'a Texture,
+    sampler: &'a Sampler,
+    uv: V2,
+    ddx: V2,
+    ddy: V2,
+}
+
+impl crate::simd::Kernel for SampleGrad<'_> {
+    type Output = V4;
+    #[inline(always)]
+    fn run(self) -> V4 {
+        let info = self.tex.lod_info(self.sampler, self.ddx, self.ddy);
+        let mut out = [[0.0; 4]; 4];
+        for l in 0..4 {
+            out[l] =
+                self.tex
+                    .sample_footprint(self.sampler, self.uv.x.0[l], self.uv.y.0[l], &info[l]);
+        }
+        lanes_to_v4(out)
+    }
+}
+
+/// [`Texture::sample_level`]'s body, compiled per SIMD level.
+struct SampleLevel<'a> {
+    tex: &'a Texture,
+    sampler: &'a Sampler,
+    uv: V2,
+    lod: F4,
+}
+
+impl crate::simd::Kernel for SampleLevel<'_> {
+    type Output = V4;
+    #[inline(always)]
+    fn run(self) -> V4 {
+        let max_level = (self.tex.levels() - 1) as f32;
+        let mut out = [[0.0; 4]; 4];
+        for l in 0..4 {
+            let lambda = clamp_lod(self.lod.0[l], max_level);
+            out[l] = self
+                .tex
+                .sample_at_lod(self.sampler, self.uv.x.0[l], self.uv.y.0[l], lambda);
+        }
         lanes_to_v4(out)
     }
 }
 
 /// Four RGBA results, in lane order, as a `V4`.
+#[inline(always)]
 fn lanes_to_v4(l: [[f32; 4]; 4]) -> V4 {
     let c = |i: usize| F4([l[0][i], l[1][i], l[2][i], l[3][i]]);
     V4::new(c(0), c(1), c(2), c(3))
