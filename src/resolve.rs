@@ -26,12 +26,108 @@ pub fn linear_to_srgb(x: f32) -> f32 {
 }
 
 /// The documented tone map: `round(255 * srgb(clamp(exposure * x, 0, 1)))`.
+///
+/// Bit-identical to [`tone_map_8bit_direct`], but most values skip the `powf`: see
+/// [`Srgb8Table`].
 #[inline]
 pub fn tone_map_8bit(x: f32, exposure: f32) -> u8 {
     let v = (x * exposure).clamp(0.0, 1.0);
     // NaN fails the clamp's comparisons and stays NaN: map it to black.
     let v = if v.is_nan() { 0.0 } else { v };
+    srgb8_table().encode(v)
+}
+
+/// The tone map as documented, evaluated with `powf` every time (the reference
+/// [`tone_map_8bit`] is checked against).
+#[inline]
+pub fn tone_map_8bit_direct(x: f32, exposure: f32) -> u8 {
+    let v = (x * exposure).clamp(0.0, 1.0);
+    let v = if v.is_nan() { 0.0 } else { v };
+    encode_direct(v)
+}
+
+#[inline]
+fn encode_direct(v: f32) -> u8 {
     (linear_to_srgb(v) * 255.0 + 0.5) as u8
+}
+
+/// Input ulps kept around every code threshold where the table does not answer.
+///
+/// Why the table is exact: the exact sRGB curve is increasing, and the computed one
+/// (`powf`, correctly rounded to within an ulp on glibc, then three roundings) stays
+/// within a few output ulps of it, so the computed code can only disagree with "the
+/// number of thresholds at or below v" where the exact curve is within those few ulps
+/// of a code boundary. One output ulp is at most about 6 input ulps (slope `1/2.4` in
+/// log-log, amplified at most 2.4x by the `- 0.055` at the bottom of the power
+/// segment; the linear segment is a product, monotonic as computed), so every such
+/// place lies within a few dozen input ulps of the threshold found by bisection on the
+/// computed curve. 4096 leaves a margin of more than 100; buckets closer than that to a
+/// threshold use `powf`. `tests` checks every value within `2 * WINDOW` of every
+/// threshold and a stride through all of `[0, 1]`.
+const WINDOW: u32 = 4096;
+/// `f32` bits per bucket, as a shift.
+const BUCKET_SHIFT: u32 = 16;
+/// A bucket whose code the table does not know.
+const DIRTY: u16 = 0x100;
+
+/// The 8-bit sRGB encode as a table over the bit patterns of `v` in `[0, 1]`: positive
+/// floats order like their bits, so `bits >> 16` splits `[0, 1]` into 16257 buckets
+/// of 65536 consecutive floats. A bucket whose floats all lie further than [`WINDOW`]
+/// from every code threshold stores its code; the others say "compute".
+pub struct Srgb8Table {
+    buckets: Vec<u16>,
+}
+
+impl Srgb8Table {
+    fn new() -> Srgb8Table {
+        // thresholds[k]: the smallest bits in [0, 1] whose computed code is >= k.
+        let one = 1.0f32.to_bits();
+        let mut thresholds = [0u32; 257];
+        thresholds[256] = u32::MAX;
+        for (k, t) in thresholds.iter_mut().enumerate().take(256).skip(1) {
+            let (mut lo, mut hi) = (0u32, one); // code(hi) = 255 >= k
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if encode_direct(f32::from_bits(mid)) as usize >= k {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            *t = lo;
+        }
+        let n = (one >> BUCKET_SHIFT) as usize + 1;
+        let buckets = (0..n)
+            .map(|b| {
+                let start = (b as u32) << BUCKET_SHIFT;
+                let end = (start | ((1 << BUCKET_SHIFT) - 1)).min(one);
+                let k = encode_direct(f32::from_bits(start)) as usize;
+                let below = k == 0 || thresholds[k].saturating_add(WINDOW) <= start;
+                let above = end.saturating_add(WINDOW) < thresholds[k + 1];
+                if below && above && encode_direct(f32::from_bits(end)) as usize == k {
+                    k as u16
+                } else {
+                    DIRTY
+                }
+            })
+            .collect();
+        Srgb8Table { buckets }
+    }
+
+    /// `round(255 * srgb(v))` for `v` in `[0, 1]` (or `-0.0`).
+    #[inline]
+    pub fn encode(&self, v: f32) -> u8 {
+        match self.buckets.get((v.to_bits() >> BUCKET_SHIFT) as usize) {
+            Some(&c) if c != DIRTY => c as u8,
+            _ => encode_direct(v),
+        }
+    }
+}
+
+/// The process's [`Srgb8Table`], built on first use (about 24k `powf` calls).
+pub fn srgb8_table() -> &'static Srgb8Table {
+    static TABLE: std::sync::OnceLock<Srgb8Table> = std::sync::OnceLock::new();
+    TABLE.get_or_init(Srgb8Table::new)
 }
 
 /// How an [`Image`]'s values become 8-bit PNG values.
@@ -62,23 +158,42 @@ impl Format {
     }
 }
 
-/// Converts an image to 8-bit RGB.
+/// Converts an image to 8-bit RGB (rows in parallel; the result does not depend on the
+/// number of threads).
 pub fn to_rgb8(img: &Image, encoding: Encoding) -> image::RgbImage {
-    let mut out = image::RgbImage::new(img.width, img.height);
-    for (o, p) in out.pixels_mut().zip(&img.pixels) {
-        *o = image::Rgb(std::array::from_fn(|c| match encoding {
-            Encoding::Radiance { exposure } => tone_map_8bit(p[c], exposure),
-            Encoding::Display => {
-                let v = p[c].clamp(0.0, 1.0);
-                if v.is_nan() {
-                    0
-                } else {
-                    (v * 255.0 + 0.5) as u8
+    use rayon::prelude::*;
+    let w = img.width as usize;
+    let mut out = vec![0u8; w * img.height as usize * 3];
+    let rows = out
+        .par_chunks_mut(w * 3)
+        .zip(img.pixels.par_chunks(w.max(1)));
+    match encoding {
+        Encoding::Radiance { exposure } => {
+            let table = srgb8_table();
+            rows.for_each(|(o, p)| {
+                for (o, p) in o.chunks_exact_mut(3).zip(p) {
+                    for c in 0..3 {
+                        let v = (p[c] * exposure).clamp(0.0, 1.0);
+                        // NaN fails the clamp's comparisons and stays NaN: black.
+                        o[c] = table.encode(if v.is_nan() { 0.0 } else { v });
+                    }
+                }
+            })
+        }
+        Encoding::Display => rows.for_each(|(o, p)| {
+            for (o, p) in o.chunks_exact_mut(3).zip(p) {
+                for c in 0..3 {
+                    let v = p[c].clamp(0.0, 1.0);
+                    o[c] = if v.is_nan() {
+                        0
+                    } else {
+                        (v * 255.0 + 0.5) as u8
+                    };
                 }
             }
-        }));
+        }),
     }
-    out
+    image::RgbImage::from_raw(img.width, img.height, out).expect("buffer matches the size")
 }
 
 /// A temporary path beside `path`, unique to this process.
@@ -148,5 +263,39 @@ mod tests {
         assert_eq!(tone_map_8bit(f32::NAN, 1.0), 0);
         // 0.5029 linear is sRGB 188.
         assert_eq!(tone_map_8bit(0.5029, 1.0), 188);
+        assert_eq!(tone_map_8bit(-0.0, 1.0), 0);
+    }
+
+    /// The table against `powf` on every float within `2 * WINDOW` of every code
+    /// threshold (where a wrong table would be wrong first) and on a stride of 61
+    /// floats through all of [0, 1] (17 million values).
+    #[test]
+    fn table_is_bit_identical_to_powf() {
+        let table = srgb8_table();
+        let one = 1.0f32.to_bits();
+        let mut checked = 0u64;
+        let mut check = |b: u32| {
+            let v = f32::from_bits(b);
+            assert_eq!(table.encode(v), encode_direct(v), "v = {v:e} (bits {b:#x})");
+            checked += 1;
+        };
+        let mut prev = encode_direct(0.0);
+        for b in (0..=one).step_by(61) {
+            check(b);
+            let code = encode_direct(f32::from_bits(b));
+            if code != prev {
+                // A threshold lies in (b - 61, b]: check its neighbourhood densely.
+                let lo = b.saturating_sub(2 * WINDOW + 61);
+                for d in lo..=(b + 2 * WINDOW).min(one) {
+                    check(d);
+                }
+                prev = code;
+            }
+        }
+        check(one);
+        // Dirty buckets are a small minority, or the table would not pay.
+        let dirty = table.buckets.iter().filter(|&&c| c == DIRTY).count();
+        assert!(dirty * 20 < table.buckets.len(), "{dirty} dirty buckets");
+        assert!(checked > 17_000_000);
     }
 }

@@ -94,10 +94,9 @@ fn every_level_renders_identical_bytes() {
             let got = (bits(&r.data), bits(&r.display));
             match &reference {
                 None => reference = Some(got),
-                Some(want) if *want != got => failures.push(format!(
-                    "{name}: {} differs from portable",
-                    level.name()
-                )),
+                Some(want) if *want != got => {
+                    failures.push(format!("{name}: {} differs from portable", level.name()))
+                }
                 Some(_) => {}
             }
             let png = to_rgb8(&r.display, r.encoding);
