@@ -22,6 +22,9 @@
 //!   (`FrameContext::standard_shader`); shading cost = this minus `raster_trivial`;
 //! * `frame`: `render::render`, everything a CLI frame does except writing the file.
 //!
+//! The SIMD level is the best this CPU has; `QUADRASTER_SIMD=portable|avx2|avx512`
+//! picks another (see `quadraster::simd`), so levels can be compared.
+//!
 //! Geometry stages report triangles/s; the two draws and the frame report shaded
 //! quads/s (criterion's "elem/s"), and the quad count is printed once per scene.
 
@@ -34,7 +37,7 @@ use quadraster::quad::{FragmentShader, Quad, V4};
 use quadraster::raster::bin::bin_triangles;
 use quadraster::raster::vertex::run_vertex_stage;
 use quadraster::raster::{self, CullMode, DrawStats, PipelineState, SetupTriangle, VertexBuffer};
-use quadraster::render::{self, FrameContext, ObjectShader, ObjectVertexShader, RenderOptions};
+use quadraster::render::{self, FrameContext, ObjectVertexShader, RenderOptions};
 use quadraster::scene::{self, Scene};
 use quadraster::target::Target;
 
@@ -93,18 +96,19 @@ fn clip_and_setup(vb: &VertexBuffer, indices: &[u32], cull: CullMode) -> Vec<Set
     raster::clip_and_setup(WIDTH, HEIGHT, cull, &mut vb, indices)
 }
 
-/// Draws every object of the scene with `shader(object)` into a fresh target.
-fn draw_all<'s>(
+/// Draws every object of the scene with `shader(object)` into a fresh target. The
+/// shader's concrete type reaches the per-tile loop, as in `render::render`.
+fn draw_all<S: FragmentShader>(
     ctx: &FrameContext<'_>,
     target: &mut Target,
-    shader: impl Fn(usize) -> ObjectShader<'s>,
+    shader: impl Fn(usize) -> S,
 ) -> DrawStats {
-    render::draw_scene(ctx, target, &PipelineState::default(), None, shader)
+    render::draw_scene_with(ctx, target, &PipelineState::default(), None, shader)
         .expect("benchmark scenes are valid")
 }
 
-fn trivial(_: usize) -> ObjectShader<'static> {
-    Box::new(|_: &Quad| V4::splat(Vec4::new(0.8, 0.5, 0.2, 1.0)))
+fn trivial(_: usize) -> impl FragmentShader {
+    |_: &Quad| V4::splat(Vec4::new(0.8, 0.5, 0.2, 1.0))
 }
 
 fn fresh_target(s: &Scene) -> Target {
@@ -115,10 +119,7 @@ fn fresh_target(s: &Scene) -> Target {
 fn bench_pipeline(c: &mut Criterion) {
     for (name, scene) in scenes() {
         let ctx = render::frame_context(&scene).expect("benchmark scene context");
-        let standard = |i: usize| -> ObjectShader<'_> {
-            let s = ctx.standard_shader(scene.objects[i].material);
-            Box::new(move |q: &Quad| s.shade(q))
-        };
+        let standard = |i: usize| ctx.standard_shader(scene.objects[i].material);
         let triangles: u64 = scene
             .objects
             .iter()

@@ -73,9 +73,13 @@ const DIRTY: u16 = 0x100;
 /// The 8-bit sRGB encode as a table over the bit patterns of `v` in `[0, 1]`: positive
 /// floats order like their bits, so `bits >> 16` splits `[0, 1]` into 16257 buckets
 /// of 65536 consecutive floats. A bucket whose floats all lie further than [`WINDOW`]
-/// from every code threshold stores its code; the others say "compute".
+/// from every code threshold stores its code; in the others (about 2%) the code is
+/// found among the thresholds, and `powf` runs only within `WINDOW` of one.
 pub struct Srgb8Table {
     buckets: Vec<u16>,
+    /// `thresholds[k]`: the smallest bits whose code is at least `k` (`[0]` = 0,
+    /// `[256]` = `u32::MAX`), for the buckets that hold one.
+    thresholds: [u32; 257],
 }
 
 impl Srgb8Table {
@@ -111,15 +115,34 @@ impl Srgb8Table {
                 }
             })
             .collect();
-        Srgb8Table { buckets }
+        Srgb8Table {
+            buckets,
+            thresholds,
+        }
     }
 
     /// `round(255 * srgb(v))` for `v` in `[0, 1]` (or `-0.0`).
     #[inline]
     pub fn encode(&self, v: f32) -> u8 {
-        match self.buckets.get((v.to_bits() >> BUCKET_SHIFT) as usize) {
+        let bits = v.to_bits();
+        match self.buckets.get((bits >> BUCKET_SHIFT) as usize) {
             Some(&c) if c != DIRTY => c as u8,
-            _ => encode_direct(v),
+            Some(_) => self.encode_near_threshold(v),
+            None => encode_direct(v), // -0.0
+        }
+    }
+
+    /// A bucket with a threshold: the code is the number of thresholds at or below
+    /// `v`, except within [`WINDOW`] of one, where `powf` decides.
+    fn encode_near_threshold(&self, v: f32) -> u8 {
+        let bits = v.to_bits();
+        let k = self.thresholds[1..256].partition_point(|&t| t <= bits);
+        let near_below = k > 0 && bits - self.thresholds[k] < WINDOW;
+        let near_above = self.thresholds[k + 1] - bits <= WINDOW;
+        if near_below || near_above {
+            encode_direct(v)
+        } else {
+            k as u8
         }
     }
 }

@@ -57,7 +57,7 @@ fn cases() -> Vec<(String, PathBuf, Option<SpecularAa>, View)> {
     out
 }
 
-fn load(path: &PathBuf, aa: Option<SpecularAa>, view: View) -> Scene {
+fn load(path: &std::path::Path, aa: Option<SpecularAa>, view: View) -> Scene {
     let mut scene = quadraster::scene::load(path).unwrap_or_else(|e| panic!("{e}"));
     if let Some(m) = aa {
         scene.set_specular_aa(m);

@@ -95,9 +95,9 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     // (Loops, not array::from_fn: its closures are not inlined into the per-level
     // copies of the loop, see crate::simd.)
     let mut b = [F4::ZERO; 3];
-    for i in 0..3 {
-        for l in 0..4 {
-            b[i].0[l] = (e[i][l] as f64 * t.inv_area2) as f32;
+    for (bi, ei) in b.iter_mut().zip(e) {
+        for (bl, &el) in bi.0.iter_mut().zip(ei) {
+            *bl = (el as f64 * t.inv_area2) as f32;
         }
     }
     let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];

@@ -118,6 +118,14 @@ fn floor_index(x: f32) -> i64 {
     x.floor() as i64
 }
 
+/// Most samples of one anisotropic footprint (`max_anisotropy` is at most 16).
+const MAX_SAMPLES: usize = 16;
+/// Samples whose coordinates are computed together (one AVX2 register of `f32`).
+const GROUP: usize = 8;
+/// Texel coordinates below this magnitude take the 32-bit path: every `f32` from
+/// `2^24` up is an integer, and below it `floor` fits an `i32` exactly.
+const LIMIT: f32 = 16_777_216.0;
+
 /// The mip level(s) one sample at a clamped LOD reads: level `d`, and for trilinear
 /// with a fraction `delta > 0` also level `d + 1`, weighted `1 - delta` and `delta`.
 #[derive(Clone, Copy)]
@@ -226,6 +234,11 @@ impl Texture {
     }
 
     /// The full filter for one lane: `info.n` samples along `info.axis`, averaged.
+    ///
+    /// The samples' coordinates are computed for eight at a time in plain arrays, so
+    /// that the compiler vectorises them (with `roundps` floors from AVX2 up); each
+    /// sample is then filtered and the results summed in sample order, as the one-at-a-
+    /// time loop did, so the bits do not change.
     #[inline(always)]
     fn sample_footprint(&self, s: &Sampler, u: f32, v: f32, info: &LodInfo) -> [f32; 4] {
         let pick = self.pick_levels(s, info.lambda);
@@ -233,20 +246,133 @@ impl Texture {
             return self.sample_picked(s, u, v, pick);
         }
         let n = info.n as f32;
+        let count = (info.n as usize).min(MAX_SAMPLES);
+        let mut su = [0.0f32; MAX_SAMPLES];
+        let mut sv = [0.0f32; MAX_SAMPLES];
+        for i in 0..MAX_SAMPLES {
+            let t = (i + 1) as f32 / (n + 1.0) - 0.5;
+            su[i] = u + info.axis[0] * t;
+            sv[i] = v + info.axis[1] * t;
+        }
+        let mut tau = [[0.0f32; 4]; MAX_SAMPLES];
+        self.filter_level_many(pick.d, pick.bilinear, s, &su, &sv, count, &mut tau);
+        if pick.blend {
+            let mut lo = [[0.0f32; 4]; MAX_SAMPLES];
+            self.filter_level_many(pick.d + 1, true, s, &su, &sv, count, &mut lo);
+            let delta = pick.delta;
+            for (hi, lo) in tau.iter_mut().zip(&lo).take(count) {
+                for c in 0..4 {
+                    hi[c] = (1.0 - delta) * hi[c] + delta * lo[c];
+                }
+            }
+        }
         let mut acc = [0.0f32; 4];
-        for i in 1..=info.n {
-            let t = i as f32 / (n + 1.0) - 0.5;
-            let su = u + info.axis[0] * t;
-            let sv = v + info.axis[1] * t;
-            let tau = self.sample_picked(s, su, sv, pick);
+        for t in tau.iter().take(count) {
             for c in 0..4 {
-                acc[c] += tau[c];
+                acc[c] += t[c];
             }
         }
         for a in &mut acc {
             *a /= n;
         }
         acc
+    }
+
+    /// [`Texture::filter_level`] of the first `count` of the samples `(su, sv)`, into
+    /// `out`. Bilinear with `Repeat` on power-of-two sizes (the scene textures) takes
+    /// the vectorised path eight samples at a time; everything else, and any group
+    /// with a texel coordinate of magnitude `2^24` or more (where `floor as i64` and a
+    /// 32-bit mask could differ), takes `filter_level` one sample at a time.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn filter_level_many(
+        &self,
+        level: usize,
+        bilinear: bool,
+        s: &Sampler,
+        su: &[f32; MAX_SAMPLES],
+        sv: &[f32; MAX_SAMPLES],
+        count: usize,
+        out: &mut [[f32; 4]; MAX_SAMPLES],
+    ) {
+        let (w, h) = self.size(level);
+        let fast = bilinear
+            && s.address_u == Address::Repeat
+            && s.address_v == Address::Repeat
+            && w.is_power_of_two()
+            && h.is_power_of_two();
+        let mut base = 0;
+        while base < count {
+            let group = (count - base).min(GROUP);
+            if !(fast && self.bilinear_group(level, su, sv, base, group, out)) {
+                for i in base..base + group {
+                    out[i] = self.filter_level(level, bilinear, s, su[i], sv[i]);
+                }
+            }
+            base += GROUP;
+        }
+    }
+
+    /// Bilinear `Repeat` filtering of samples `base .. base + group` of a power-of-two
+    /// level; `false` (nothing written) if a coordinate is too large for the 32-bit
+    /// path. Operation for operation `filter_level`: for `|x| < 2^24` the floor is an
+    /// exact `i32`, and `i & (size - 1)` is `wrap`'s result for `Repeat` on a
+    /// power-of-two size whether `i` is inside or not.
+    #[inline(always)]
+    fn bilinear_group(
+        &self,
+        level: usize,
+        su: &[f32; MAX_SAMPLES],
+        sv: &[f32; MAX_SAMPLES],
+        base: usize,
+        group: usize,
+        out: &mut [[f32; 4]; MAX_SAMPLES],
+    ) -> bool {
+        let (w, h) = self.size(level);
+        let texels = self.level_texels(level);
+        let (wf, hf) = (w as f32, h as f32);
+        let mut x = [0.0f32; GROUP];
+        let mut y = [0.0f32; GROUP];
+        let mut small = true;
+        for j in 0..GROUP {
+            // Past `count` the arrays hold further points of the same line: finite,
+            // computed and discarded.
+            let k = (base + j).min(MAX_SAMPLES - 1);
+            x[j] = finite_or_zero(su[k] * wf - 0.5);
+            y[j] = finite_or_zero(sv[k] * hf - 0.5);
+            small &= x[j].abs() < LIMIT && y[j].abs() < LIMIT;
+        }
+        if !small {
+            return false;
+        }
+        let (mw, mh) = (w as i32 - 1, h as i32 - 1);
+        let mut weights = [[0.0f32; 4]; GROUP];
+        let mut idx = [[0u32; 4]; GROUP];
+        for j in 0..GROUP {
+            let (fx, fy) = (x[j].floor(), y[j].floor());
+            let (a, b) = (x[j] - fx, y[j] - fy);
+            weights[j] = [(1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b];
+            // SAFETY: |fx|, |fy| < 2^24 (checked above), so they fit an i32. (`as`
+            // would saturate, which LLVM does not vectorise well.)
+            let (i0, j0) = unsafe { (fx.to_int_unchecked::<i32>(), fy.to_int_unchecked::<i32>()) };
+            let (x0, x1) = (i0 & mw, (i0 + 1) & mw);
+            let (r0, r1) = ((j0 & mh) * w as i32, ((j0 + 1) & mh) * w as i32);
+            idx[j] = [
+                (r0 + x0) as u32,
+                (r0 + x1) as u32,
+                (r1 + x0) as u32,
+                (r1 + x1) as u32,
+            ];
+        }
+        for j in 0..group {
+            let [w00, w10, w01, w11] = weights[j];
+            let t = idx[j].map(|i| texels[i as usize]);
+            let o = &mut out[base + j];
+            for c in 0..4 {
+                o[c] = w00 * t[0][c] + w10 * t[1][c] + w01 * t[2][c] + w11 * t[3][c];
+            }
+        }
+        true
     }
 
     /// `(w, h)` of level 0 and the highest level index, as the LOD needs them.
@@ -352,9 +478,9 @@ impl crate::simd::Kernel for SampleLevel<'_> {
     fn run(self) -> V4 {
         let max_level = (self.tex.levels() - 1) as f32;
         let mut out = [[0.0; 4]; 4];
-        for l in 0..4 {
+        for (l, o) in out.iter_mut().enumerate() {
             let lambda = clamp_lod(self.lod.0[l], max_level);
-            out[l] = self
+            *o = self
                 .tex
                 .sample_at_lod(self.sampler, self.uv.x.0[l], self.uv.y.0[l], lambda);
         }
@@ -423,5 +549,73 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The footprint loop as it was before the vectorised path: one sample at a time.
+    fn footprint_one_at_a_time(
+        t: &Texture,
+        s: &Sampler,
+        u: f32,
+        v: f32,
+        info: &LodInfo,
+    ) -> [f32; 4] {
+        if info.n <= 1 {
+            return t.sample_at_lod(s, u, v, info.lambda);
+        }
+        let n = info.n as f32;
+        let mut acc = [0.0f32; 4];
+        for i in 1..=info.n {
+            let k = i as f32 / (n + 1.0) - 0.5;
+            let tau = t.sample_at_lod(s, u + info.axis[0] * k, v + info.axis[1] * k, info.lambda);
+            for c in 0..4 {
+                acc[c] += tau[c];
+            }
+        }
+        acc.map(|c| c / n)
+    }
+
+    #[test]
+    fn vectorised_footprint_is_bit_identical() {
+        // A xorshift stream, so the test is the same every run.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let texel = |i: usize| [i as f32 * 0.37 % 1.0, i as f32 * 0.11 % 1.0, 0.5, 1.0];
+        let textures = [
+            Texture::from_rgba32f(64, 32, (0..64 * 32).map(texel).collect()),
+            Texture::from_rgba32f(48, 20, (0..48 * 20).map(texel).collect()),
+        ];
+        let scales = [1.0f32, 100.0, 3e5, 2e7, 1e30];
+        let mut compared = 0;
+        for tex in &textures {
+            for filter in [Filter::Nearest, Filter::Bilinear, Filter::Trilinear] {
+                for address in [Address::Repeat, Address::ClampToEdge, Address::MirrorRepeat] {
+                    let s = Sampler::new(filter)
+                        .with_anisotropy(16)
+                        .with_address(address, address);
+                    for k in 0..200 {
+                        let scale = scales[k % scales.len()];
+                        let u = (next() - 0.5) * scale;
+                        let v = (next() - 0.5) * scale;
+                        let ddx = V2::new(F4::splat(next() * 0.3), F4::splat(next() * 0.01));
+                        let ddy = V2::new(F4::splat(next() * 0.01), F4::splat(next() * 0.05));
+                        let info = tex.lod_info(&s, ddx, ddy)[0];
+                        let got = tex.sample_footprint(&s, u, v, &info);
+                        let want = footprint_one_at_a_time(tex, &s, u, v, &info);
+                        assert_eq!(
+                            got.map(f32::to_bits),
+                            want.map(f32::to_bits),
+                            "{filter:?} {address:?} u {u} v {v} {info:?}"
+                        );
+                        compared += (info.n > 1) as u32;
+                    }
+                }
+            }
+        }
+        assert!(compared > 1000, "only {compared} anisotropic footprints");
     }
 }
