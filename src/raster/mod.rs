@@ -18,7 +18,6 @@ pub mod vertex;
 
 use std::time::{Duration, Instant};
 
-use glam::Vec4;
 use rayon::prelude::*;
 
 use crate::quad::FragmentShader;
@@ -199,41 +198,21 @@ pub fn clip_and_setup(
     let planes = ClipPlanes::new(width, height);
     let base = vertices.clip.len() as u32;
     let vb: &VertexBuffer = vertices;
+    let level = crate::simd::level();
     let chunks: Vec<(Vec<SetupTriangle>, NewVertices)> = indices
         .par_chunks(SETUP_CHUNK * 3)
         .enumerate()
         .map(|(chunk, idx)| {
-            let mut out = Vec::with_capacity(idx.len() / 3);
-            let mut new = NewVertices {
+            let job = SetupChunk {
+                viewport: &viewport,
+                planes: &planes,
+                cull,
+                vb,
                 base,
-                ..Default::default()
+                first_id: (chunk * SETUP_CHUNK) as u32,
+                idx,
             };
-            for (k, tri) in idx.chunks_exact(3).enumerate() {
-                let primitive_id = (chunk * SETUP_CHUNK + k) as u32;
-                let rows = [tri[0], tri[1], tri[2]];
-                let clip: [Vec4; 3] = rows.map(|r| vb.clip[r as usize]);
-                let f = clip.map(frustum_outcode);
-                if f[0] & f[1] & f[2] != 0 {
-                    continue; // wholly outside one plane of the view frustum
-                }
-                let code = clip.iter().fold(0, |c, &p| c | planes.outcode(p));
-                if code == 0 {
-                    out.extend(setup_triangle(&viewport, cull, clip, rows, primitive_id));
-                    continue;
-                }
-                let var = rows.map(|r| vb.row(r));
-                for sub in clip_triangle(&planes, code, clip, rows, var, vb.stride, &mut new) {
-                    let c = sub.map(|r| {
-                        if r >= base {
-                            new.clip[(r - base) as usize]
-                        } else {
-                            vb.clip[r as usize]
-                        }
-                    });
-                    out.extend(setup_triangle(&viewport, cull, c, sub, primitive_id));
-                }
-            }
-            (out, new)
+            crate::simd::dispatch(level, job)
         })
         .collect();
 
@@ -256,4 +235,71 @@ pub fn clip_and_setup(
         triangles.extend(tris);
     }
     triangles
+}
+
+/// One chunk of [`clip_and_setup`], compiled per [`crate::simd`] level (snapping's
+/// `round` is a libm call on baseline x86-64).
+struct SetupChunk<'a> {
+    viewport: &'a Viewport,
+    planes: &'a ClipPlanes,
+    cull: CullMode,
+    vb: &'a VertexBuffer,
+    base: u32,
+    first_id: u32,
+    idx: &'a [u32],
+}
+
+impl crate::simd::Kernel for SetupChunk<'_> {
+    type Output = (Vec<SetupTriangle>, NewVertices);
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        let SetupChunk {
+            viewport,
+            planes,
+            cull,
+            vb,
+            base,
+            first_id,
+            idx,
+        } = self;
+        let mut out = Vec::with_capacity(idx.len() / 3);
+        let mut new = NewVertices {
+            base,
+            ..Default::default()
+        };
+        for (k, tri) in idx.chunks_exact(3).enumerate() {
+            let primitive_id = first_id + k as u32;
+            let rows = [tri[0], tri[1], tri[2]];
+            let clip = [
+                vb.clip[rows[0] as usize],
+                vb.clip[rows[1] as usize],
+                vb.clip[rows[2] as usize],
+            ];
+            let f = [
+                frustum_outcode(clip[0]),
+                frustum_outcode(clip[1]),
+                frustum_outcode(clip[2]),
+            ];
+            if f[0] & f[1] & f[2] != 0 {
+                continue; // wholly outside one plane of the view frustum
+            }
+            let code = planes.outcode(clip[0]) | planes.outcode(clip[1]) | planes.outcode(clip[2]);
+            if code == 0 {
+                out.extend(setup_triangle(viewport, cull, clip, rows, primitive_id));
+                continue;
+            }
+            let var = rows.map(|r| vb.row(r));
+            for sub in clip_triangle(planes, code, clip, rows, var, vb.stride, &mut new) {
+                let c = sub.map(|r| {
+                    if r >= base {
+                        new.clip[(r - base) as usize]
+                    } else {
+                        vb.clip[r as usize]
+                    }
+                });
+                out.extend(setup_triangle(viewport, cull, c, sub, primitive_id));
+            }
+        }
+        (out, new)
+    }
 }

@@ -155,6 +155,7 @@ impl Viewport {
 }
 
 /// Sets up one triangle; `None` if it is culled.
+#[inline(always)]
 pub fn setup_triangle(
     viewport: &Viewport,
     cull: CullMode,
