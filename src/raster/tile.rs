@@ -100,18 +100,11 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
         let mut qx = qx0 & !1;
         while qx < qx1 {
             let mut e = [[0i64; 4]; 3];
-            let mut covered = 0xFu8;
             for (k, edge) in t.edges.iter().enumerate() {
                 let v = edge.eval(qx as i64, qy as i64);
                 e[k] = [v, v + edge.a, v + edge.b, v + edge.a + edge.b];
-                if !full {
-                    let mut m = 0u8;
-                    for (lane, &val) in e[k].iter().enumerate() {
-                        m |= ((val + edge.top_left_bias >= 0) as u8) << lane;
-                    }
-                    covered &= m;
-                }
             }
+            let covered = if full { 0xF } else { coverage_bits(&e, t) };
             let (lx, ly) = (qx - tile.x0, qy - tile.y0);
             // Pixels past the box (when the box ends mid-quad) are outside the
             // triangle anyway; pixels past the target's edge are never covered.
@@ -123,6 +116,26 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
         }
         qy += 2;
     }
+}
+
+/// The lanes inside all three edges (`E + bias >= 0`). A lane is inside iff the OR of
+/// its three biased values has a clear sign bit, so the test is three adds, two ORs and
+/// one sign mask per quad, which vectorises (one 4 x i64 register per edge), where
+/// testing edge by edge and lane by lane did not: it was the largest single cost of
+/// Sponza's draw (7.6% of its instructions, callgrind, 1080p, one thread).
+#[inline(always)]
+fn coverage_bits(e: &[[i64; 4]; 3], t: &SetupTriangle) -> u8 {
+    let mut or = [0i64; 4];
+    for (ek, edge) in e.iter().zip(&t.edges) {
+        for (o, &v) in or.iter_mut().zip(ek) {
+            *o |= v + edge.top_left_bias;
+        }
+    }
+    let mut m = 0u8;
+    for (lane, &o) in or.iter().enumerate() {
+        m |= ((o >= 0) as u8) << lane;
+    }
+    m
 }
 
 /// Lanes of the quad at `(qx, qy)` left of `x1` and above `y1`.
