@@ -46,6 +46,31 @@ impl CompareFunction {
             CompareFunction::Always => true,
         }
     }
+
+    /// [`CompareFunction::passes`] of four lanes, as a lane mask (bit `l` for lane
+    /// `l`). The function is matched once, not per lane, so each arm is one packed
+    /// compare.
+    #[inline(always)]
+    pub fn passes_mask(self, fragment: [f32; 4], stored: [f32; 4]) -> u8 {
+        #[inline(always)]
+        fn mask(f: [f32; 4], s: [f32; 4], op: impl Fn(f32, f32) -> bool) -> u8 {
+            let mut m = 0u8;
+            for l in 0..4 {
+                m |= (op(f[l], s[l]) as u8) << l;
+            }
+            m
+        }
+        match self {
+            CompareFunction::Never => 0,
+            CompareFunction::Less => mask(fragment, stored, |f, s| f < s),
+            CompareFunction::LessEqual => mask(fragment, stored, |f, s| f <= s),
+            CompareFunction::Equal => mask(fragment, stored, |f, s| f == s),
+            CompareFunction::Greater => mask(fragment, stored, |f, s| f > s),
+            CompareFunction::GreaterEqual => mask(fragment, stored, |f, s| f >= s),
+            CompareFunction::NotEqual => mask(fragment, stored, |f, s| f != s),
+            CompareFunction::Always => 0xF,
+        }
+    }
 }
 
 /// Per-pixel invocation counts, for the overdraw and helper-lane views.
@@ -245,5 +270,34 @@ impl Image {
     #[inline]
     pub fn set(&mut self, x: u32, y: u32, v: [f32; 4]) {
         self.pixels[(y * self.width + x) as usize] = v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CompareFunction::{self, *};
+
+    #[test]
+    fn passes_mask_is_passes_per_lane() {
+        let v = [0.0f32, -0.0, 0.5, 1.0, f32::NAN, f32::INFINITY];
+        for cmp in [
+            Never,
+            Less,
+            LessEqual,
+            Equal,
+            Greater,
+            GreaterEqual,
+            NotEqual,
+            Always,
+        ] {
+            for a in 0..v.len() {
+                for b in 0..v.len() {
+                    let f = [v[a], v[b], v[(a + 1) % 6], v[(b + 2) % 6]];
+                    let s = [v[b], v[a], v[(b + 3) % 6], v[(a + 4) % 6]];
+                    let want = (0..4).fold(0u8, |m, l| m | (cmp.passes(f[l], s[l]) as u8) << l);
+                    assert_eq!(CompareFunction::passes_mask(cmp, f, s), want, "{cmp:?}");
+                }
+            }
+        }
     }
 }

@@ -106,12 +106,15 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
         idx[l] = TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1);
     }
 
-    let mut live = LaneMask::NONE;
-    for (l, &i) in idx.iter().enumerate() {
-        if coverage.contains(l) && draw.state.depth_compare.passes(depth.0[l], tile.depth[i]) {
-            live = live | LaneMask::lane(l);
-        }
-    }
+    // All four stored depths are read (the tile buffer is whole even at the target's
+    // edge) and compared at once; uncovered lanes are masked off after.
+    let stored = [
+        tile.depth[idx[0]],
+        tile.depth[idx[1]],
+        tile.depth[idx[2]],
+        tile.depth[idx[3]],
+    ];
+    let live = LaneMask(draw.state.depth_compare.passes_mask(depth.0, stored)) & coverage;
     if live.is_empty() {
         stats.quads_depth_culled += 1;
         return;

@@ -107,8 +107,11 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
             let covered = if full { 0xF } else { coverage_bits(&e, t) };
             let (lx, ly) = (qx - tile.x0, qy - tile.y0);
             // Pixels past the box (when the box ends mid-quad) are outside the
-            // triangle anyway; pixels past the target's edge are never covered.
-            let coverage = LaneMask(covered) & tile.inside_mask(lx, ly) & box_mask(qx, qy, x1, y1);
+            // triangle anyway; pixels past the target's edge are never covered: the
+            // box is clipped to the tile's part of the target, so box_mask is also
+            // the tile's inside mask.
+            let coverage = LaneMask(covered) & box_mask(qx, qy, x1, y1);
+            debug_assert!((coverage & !tile.inside_mask(lx, ly)).is_empty());
             if !coverage.is_empty() {
                 shade_quad(draw, t, tile, lx, ly, coverage, &e, stats);
             }
