@@ -20,7 +20,6 @@
 //! treated as `floor(N)`; callers that want a fractional expected count round it
 //! stochastically first.
 
-use super::footprint::floor_f32;
 use super::random::normal_quantile;
 
 /// Below this smaller-side mean the draw is exact.
@@ -32,153 +31,52 @@ pub const MAX_EXACT_TERMS: u32 = 96;
 /// Returns an integer-valued `f32` in `[0, floor(n)]`; non-finite or non-positive `n`
 /// and `p <= 0` give 0, `p >= 1` gives `floor(n)`.
 pub fn binomial(n: f32, p: f32, u: f32) -> f32 {
-    Binomial::new(p).trials(n).draw(u)
-}
-
-/// [`binomial`] with its per-`p` part computed once: a Zirr-Kaplanyan lane draws ~50
-/// cells with one `p`, so `log1p(-q)` (f64) is taken once a lane instead of once a
-/// cell. The operations are [`binomial`]'s, in its order, so the bits are the same.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Binomial {
-    /// `p > 0` (and not NaN).
-    some: bool,
-    /// `p >= 1`.
-    all: bool,
-    /// The side of `p` or `1 - p` whose mean is small, and whether it is `1 - p`.
-    q: f32,
-    flip: bool,
-    /// `log1p(-q)` and `q / (1 - q)` in `f64`, for the exact branch.
-    log_1mq: f64,
-    ratio: f64,
-}
-
-/// [`Binomial`] with its per-`n` part computed once too (`(1 - q)^n` or the normal's
-/// standard deviation): a level's cells hold one of two counts.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Trials {
-    n: f32,
-    flip: bool,
-    kind: Kind,
-}
-
-#[derive(Clone, Copy, Debug)]
-enum Kind {
-    Zero,
-    All,
-    /// Exact inversion from `P(0) = (1 - q)^n`.
-    Exact {
-        pmf0: f64,
-        ratio: f64,
-    },
-    /// The normal approximation with mean `n q` and standard deviation `sd`.
-    Normal {
-        mean: f32,
-        sd: f32,
-    },
-}
-
-impl Binomial {
-    #[inline]
-    pub(crate) fn new(p: f32) -> Binomial {
-        let some = !(p.is_nan() || p <= 0.0);
-        let all = p >= 1.0;
-        // Draw on the side whose mean is small; `N - Binomial(N, 1 - p)` with `1 - u`
-        // keeps the draw monotone increasing in `u`.
-        let (q, flip) = if p <= 0.5 {
-            (p, false)
-        } else {
-            (1.0 - p, true)
-        };
-        let (log_1mq, ratio) = if some && !all {
-            let q = q as f64;
-            ((-q).ln_1p(), q / (1.0 - q))
-        } else {
-            (0.0, 0.0)
-        };
-        Binomial {
-            some,
-            all,
-            q,
-            flip,
-            log_1mq,
-            ratio,
-        }
+    let n = if n.is_finite() {
+        n.max(0.0).floor()
+    } else {
+        0.0
+    };
+    if n <= 0.0 || p.is_nan() || p <= 0.0 {
+        return 0.0;
     }
-
-    /// Prepares the draws among `n` trials (treated as `floor(n)`).
-    #[inline]
-    pub(crate) fn trials(&self, n: f32) -> Trials {
-        let n = if n.is_finite() {
-            floor_f32(n.max(0.0))
-        } else {
-            0.0
-        };
-        let kind = if n <= 0.0 || !self.some {
-            Kind::Zero
-        } else if self.all {
-            Kind::All
-        } else {
-            let mean = n * self.q;
-            if mean < EXACT_BELOW {
-                // In `f64` so that `(1 - q)^n` for huge `n` and tiny `q` keeps its
-                // precision.
-                Kind::Exact {
-                    pmf0: (n as f64 * self.log_1mq).exp(),
-                    ratio: self.ratio,
-                }
-            } else {
-                Kind::Normal {
-                    mean,
-                    sd: (mean * (1.0 - self.q)).sqrt(),
-                }
-            }
-        };
-        Trials {
-            n,
-            flip: self.flip,
-            kind,
-        }
+    if p >= 1.0 {
+        return n;
+    }
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    // Draw on the side whose mean is small; `N - Binomial(N, 1 - p)` with `1 - u`
+    // keeps the draw monotone increasing in `u`.
+    let (q, flip) = if p <= 0.5 {
+        (p, false)
+    } else {
+        (1.0 - p, true)
+    };
+    let mean = n * q;
+    let k = if mean < EXACT_BELOW {
+        exact(n, q, if flip { 1.0 - u } else { u })
+    } else {
+        let u = u.clamp(1e-7, 1.0 - 1e-7);
+        let u = if flip { 1.0 - u } else { u };
+        let sd = (mean * (1.0 - q)).sqrt();
+        (mean + sd * normal_quantile(u) + 0.5).floor().clamp(0.0, n)
+    };
+    if flip {
+        n - k
+    } else {
+        k
     }
 }
 
-impl Trials {
-    /// The draw for the uniform `u` in `(0, 1)`.
-    #[inline]
-    pub(crate) fn draw(&self, u: f32) -> f32 {
-        let n = self.n;
-        let (pmf0, ratio, mean, sd) = match self.kind {
-            Kind::Zero => return 0.0,
-            Kind::All => return n,
-            Kind::Exact { pmf0, ratio } => (pmf0, ratio, 0.0, 0.0),
-            Kind::Normal { mean, sd } => (0.0, 0.0, mean, sd),
-        };
-        let u = if u.is_finite() {
-            u.clamp(0.0, 1.0)
-        } else {
-            0.5
-        };
-        let flip = self.flip;
-        let k = if let Kind::Exact { .. } = self.kind {
-            exact(n, pmf0, ratio, if flip { 1.0 - u } else { u })
-        } else {
-            let u = u.clamp(1e-7, 1.0 - 1e-7);
-            let u = if flip { 1.0 - u } else { u };
-            floor_f32(mean + sd * normal_quantile(u) + 0.5).clamp(0.0, n)
-        };
-        if flip {
-            n - k
-        } else {
-            k
-        }
-    }
-}
-
-/// Exact inversion for a small mean `n q`, summing the pmf from `P(0) = pmf0`.
-#[inline]
-fn exact(n: f32, pmf0: f64, ratio: f64, u: f32) -> f32 {
-    let (n, u) = (n as f64, u as f64);
-    let mut pmf = pmf0;
+/// Exact inversion for a small mean `n q`, in `f64` so that `(1 - q)^n` for huge `n`
+/// and tiny `q` keeps its precision.
+fn exact(n: f32, q: f32, u: f32) -> f32 {
+    let (n, q, u) = (n as f64, q as f64, u as f64);
+    let mut pmf = (n * (-q).ln_1p()).exp();
     let mut cdf = pmf;
+    let ratio = q / (1.0 - q);
     let mut k = 0.0f64;
     let mut terms = 0;
     while u >= cdf && k < n && terms < MAX_EXACT_TERMS {

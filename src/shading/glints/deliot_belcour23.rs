@@ -96,7 +96,6 @@
 //! Not used from [`GlintParams`]: `size_variation` and `dynamic_range` (the method is
 //! unbiased and does not clamp a cell's contribution).
 
-use super::footprint::{floor_f32, floor_f64, pow2_f32, pow2_f64};
 use super::random::{normal_quantile, open_unit, pcg4d, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::quad::F4;
@@ -238,13 +237,6 @@ pub fn grid_blend(ellipse: Option<Ellipse>) -> Blend {
 /// `X ~ Binomial(n, p)`; for `n < 1`, one microfacet present with probability `n`
 /// (`q = n p`, `m = 1`, `v = 0`).
 pub fn hit_moments(n: f32, p: f32) -> (f32, f32, f32) {
-    hit_moments_with(n, p, |p| (-p).ln_1p())
-}
-
-/// [`hit_moments`] with `log1p(-p)` from `log_1mp` (of the clamped `p`), so that a
-/// lane takes it once for its four grids.
-#[inline]
-fn hit_moments_with(n: f32, p: f32, log_1mp: impl FnOnce(f32) -> f32) -> (f32, f32, f32) {
     if !(n > 0.0 && p > 0.0) {
         return (0.0, 0.0, 0.0);
     }
@@ -252,7 +244,7 @@ fn hit_moments_with(n: f32, p: f32, log_1mp: impl FnOnce(f32) -> f32) -> (f32, f
     if n < 1.0 {
         return (n * p, 1.0, 0.0);
     }
-    let q = (-(n * log_1mp(p)).exp_m1()).clamp(0.0, 1.0);
+    let q = (-(n * (-p).ln_1p()).exp_m1()).clamp(0.0, 1.0);
     if q.is_nan() || q <= 0.0 {
         return (0.0, 0.0, 0.0);
     }
@@ -307,12 +299,7 @@ pub struct CountLaw {
 
 impl CountLaw {
     pub fn new(n: f32, p: f32) -> CountLaw {
-        CountLaw::with(hit_moments(n, p))
-    }
-
-    /// The law of the moments `(q, m, v)` of [`hit_moments`].
-    #[inline]
-    fn with((q, m, v): (f32, f32, f32)) -> CountLaw {
+        let (q, m, v) = hit_moments(n, p);
         if q <= 0.0 {
             return CountLaw {
                 q: 0.0,
@@ -424,20 +411,16 @@ struct Lane {
     /// Slope in bin units.
     bin: [f32; 2],
     p: f32,
-    /// `log1p(-p)` once a lane for the four grids' [`hit_moments`], `NaN` until needed.
-    log_1mp: std::cell::Cell<f32>,
-    table: &'static [f32; NORMAL_TABLE_SIZE],
 }
 
 /// One cell (a triangle-lattice vertex) with `n` of its `n_cell` microfacets assigned
 /// to this grid: the bilinear blend over the four slope bins of `hits / n_cell`.
-#[inline]
 fn eval_cell(lane: &Lane, key: [u32; 2], cell: [u32; 2], law: &CountLaw, n_cell: f32) -> f32 {
-    let table = lane.table;
+    let table = normal_table();
     let ch = pcg4d([cell[0], cell[1], key[0], key[1]]);
     let bx = lane.bin[0] + unit(ch[0]);
     let by = lane.bin[1] + unit(ch[1]);
-    let (fx, fy) = (floor_f32(bx), floor_f32(by));
+    let (fx, fy) = (bx.floor(), by.floor());
     let (tx, ty) = (bx - fx, by - fy);
     let (ix, iy) = (fx as i32, fy as i32);
     let mut sum = 0.0;
@@ -477,12 +460,12 @@ fn eval_grid(m: &Material, lane: &Lane, grid: Grid, weight: f32, evaluations: &m
     let (u, v) = (lane.uv[0], lane.uv[1]);
     // Rotated by -theta: x along the grid's major axis.
     let (x, y) = (c * u + s * v, -s * u + c * v);
-    let gx = x * pow2_f64(-(grid.level + grid.aniso));
-    let gy = y * pow2_f64(-grid.level);
+    let gx = x * (-(grid.level + grid.aniso) as f64).exp2();
+    let gy = y * (-grid.level as f64).exp2();
     // Skew onto the triangle lattice i (1, 0) + j (1/2, sqrt(3)/2).
     let j = gy * (2.0 / 3f64.sqrt());
     let i = gx - 0.5 * j;
-    let (bi, bj) = (floor_f64(i), floor_f64(j));
+    let (bi, bj) = (i.floor(), j.floor());
     let (fi, fj) = ((i - bi) as f32, (j - bj) as f32);
     // Cell ids as hash bits: saturating to i64, then wrapping.
     let (ci, cj) = (bi as i64 as u32, bj as i64 as u32);
@@ -495,25 +478,9 @@ fn eval_grid(m: &Material, lane: &Lane, grid: Grid, weight: f32, evaluations: &m
             [fi + fj - 1.0, 1.0 - fi, 1.0 - fj],
         )
     };
-    let area = (3f32.sqrt() * 0.5) * pow2_f32(2 * grid.level + grid.aniso);
+    let area = (3f32.sqrt() * 0.5) * ((2 * grid.level + grid.aniso) as f32).exp2();
     let n_cell = (m.density * area).min(MAX_CELL_COUNT);
-    let law = CountLaw::with(hit_moments_with(weight * n_cell, lane.p, |p| {
-        let l = lane.log_1mp.get();
-        if l.is_nan() {
-            let l = (-p).ln_1p();
-            lane.log_1mp.set(l);
-            l
-        } else {
-            l
-        }
-    }));
-    if law.q <= 0.0 {
-        // No hit is possible (a merged or zero-weight grid, or `p = 0`): every gate
-        // is 0, each cell adds `b * 0 = +-0`, and adding a zero to the sum (never
-        // -0: it starts at +0) changes nothing, so the hashes are skipped.
-        *evaluations += 3;
-        return 0.0;
-    }
+    let law = CountLaw::new(weight * n_cell, lane.p);
     let gh = pcg4d([
         grid.angle as u32,
         grid.aniso as u32,
@@ -562,8 +529,6 @@ fn eval_lane(
         ],
         bin: [slope(h[0]), slope(h[1])],
         p,
-        log_1mp: std::cell::Cell::new(f32::NAN),
-        table: normal_table(),
     };
     let mut evaluations = 0;
     let mut sum = 0.0f64;

@@ -74,65 +74,6 @@ pub struct Cell {
     pub weight: f32,
 }
 
-/// `2^level` for an integer level, exactly as `(level as f64).exp2()` gives it (tested
-/// over the whole normal range) but built from the exponent bits.
-#[inline]
-pub(crate) fn pow2_f64(level: i32) -> f64 {
-    if (-1022..=1023).contains(&level) {
-        f64::from_bits(((level + 1023) as u64) << 52)
-    } else {
-        (level as f64).exp2()
-    }
-}
-
-/// `2^level` for an integer level, as `(level as f32).exp2()` (tested likewise).
-#[inline]
-pub(crate) fn pow2_f32(level: i32) -> f32 {
-    if (-126..=127).contains(&level) {
-        f32::from_bits(((level + 127) as u32) << 23)
-    } else {
-        (level as f32).exp2()
-    }
-}
-
-/// `x.floor()`, bit for bit, without the libm call that baseline x86-64 (no SSE4.1
-/// `roundss`) makes for it: below `2^23` in magnitude through a truncating conversion,
-/// above it (and for NaN and infinities) `x` itself, which is then an integer. `floor`
-/// keeps the sign of `x` (`-0.0` stays `-0.0`), hence the `copysign`.
-#[inline]
-pub(crate) fn floor_f32(x: f32) -> f32 {
-    if x.abs() < 8_388_608.0 {
-        let t = x as i32 as f32;
-        (if t > x { t - 1.0 } else { t }).copysign(x)
-    } else {
-        x
-    }
-}
-
-/// `x.floor() as i32` (saturating, NaN to 0), bit for bit, without the libm call.
-/// Exact because `x as i32` truncates exactly and, where `x` is not already an integer
-/// (`|x| < 2^23`), converts back exactly.
-#[inline]
-pub(crate) fn floor_i32(x: f32) -> i32 {
-    let t = x as i32;
-    if (t as f32) > x {
-        t.saturating_sub(1)
-    } else {
-        t
-    }
-}
-
-/// `x.floor()` for `f64`, bit for bit, as [`floor_f32`] (exact below `2^52`).
-#[inline]
-pub(crate) fn floor_f64(x: f64) -> f64 {
-    if x.abs() < 4_503_599_627_370_496.0 {
-        let t = x as i64 as f64;
-        (if t > x { t - 1.0 } else { t }).copysign(x)
-    } else {
-        x
-    }
-}
-
 fn finite_or_zero(v: Vec2) -> Vec2 {
     Vec2::new(
         if v.x.is_finite() { v.x } else { 0.0 },
@@ -171,7 +112,7 @@ impl Footprint {
 
     /// The two blended grid levels with their weights `1 - |L - level|`.
     pub fn levels(&self) -> [(i32, f32); 2] {
-        let l0 = floor_f32(self.level);
+        let l0 = self.level.floor();
         let f = self.level - l0;
         let l0 = l0 as i32;
         [(l0, 1.0 - f), (l0 + 1, f)]
@@ -190,51 +131,32 @@ impl Footprint {
             if lw <= 0.0 {
                 continue;
             }
-            let size = pow2_f64(level);
+            let size = (level as f64).exp2();
             let c = [self.center.x as f64, self.center.y as f64];
             let w = [self.width.x as f64, self.width.y as f64];
-            let lo = [c[0] - 0.5 * w[0], c[1] - 0.5 * w[1]];
-            let hi = [c[0] + 0.5 * w[0], c[1] + 0.5 * w[1]];
+            let lo = |a: usize| c[a] - 0.5 * w[a];
+            let hi = |a: usize| c[a] + 0.5 * w[a];
             // Cells overlapping [lo, hi] along an axis, and the 1D overlap weight.
-            let first = [
-                floor_f64(lo[0] / size) as i64,
-                floor_f64(lo[1] / size) as i64,
-            ];
+            let first = |a: usize| (lo(a) / size).floor() as i64;
             let count = |a: usize| {
-                let n = floor_f64(hi[a] / size) as i64 - first[a] + 1;
+                let n = (hi(a) / size).floor() as i64 - first(a) + 1;
                 n.clamp(0, MAX_CELLS as i64) as usize
             };
             let overlap = |a: usize, i: i64| {
                 let (c0, c1) = (i as f64 * size, (i as f64 + 1.0) * size);
-                ((hi[a].min(c1) - lo[a].max(c0)).max(0.0) / w[a]) as f32
+                ((hi(a).min(c1) - lo(a).max(c0)).max(0.0) / w[a]) as f32
             };
-            let (fl, fs) = (first[la], first[sa]);
+            let (fl, fs) = (first(la), first(sa));
             let (nl, ns) = (count(la), count(sa));
-            // The overlaps across the long axis are the same for every row: the first
-            // few (all, by construction) are computed once.
-            let mut across = [0.0f32; 4];
-            for (j, o) in across.iter_mut().enumerate() {
-                if j < ns {
-                    *o = overlap(sa, fs.saturating_add(j as i64));
-                }
-            }
-            let mut i = 0;
-            while i < nl {
+            for i in 0..nl {
                 let il = fl.saturating_add(i as i64);
                 let wl = overlap(la, il);
-                let mut j = 0;
-                while j < ns {
+                for j in 0..ns {
                     if visited >= MAX_CELLS {
                         return visited as u32;
                     }
                     let is = fs.saturating_add(j as i64);
-                    let ws = if j < across.len() {
-                        across[j]
-                    } else {
-                        overlap(sa, is)
-                    };
-                    let weight = lw * wl * ws;
-                    j += 1;
+                    let weight = lw * wl * overlap(sa, is);
                     if weight <= 0.0 {
                         continue;
                     }
@@ -247,7 +169,6 @@ impl Footprint {
                         weight,
                     });
                 }
-                i += 1;
             }
         }
         visited as u32
@@ -262,43 +183,6 @@ mod tests {
         let mut v = Vec::new();
         fp.for_each_cell(|c| v.push(c));
         v
-    }
-
-    #[test]
-    fn powers_of_two_match_exp2() {
-        for l in -1100..=1100 {
-            assert_eq!(pow2_f64(l).to_bits(), (l as f64).exp2().to_bits(), "2^{l}");
-            assert_eq!(pow2_f32(l).to_bits(), (l as f32).exp2().to_bits(), "2^{l}");
-        }
-    }
-
-    /// The libm-free floors equal `floor` bit for bit: every edge (signed zeros,
-    /// halves, the exactness thresholds, the `i32` range, NaN, infinities) and a
-    /// million bit patterns spread over the whole range.
-    #[test]
-    fn floors_match_libm_bit_for_bit() {
-        let mut xs: Vec<f32> = vec![0.0, -0.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY];
-        for e in [0.5f32, 1.0, 8_388_607.5, 8_388_608.0, 16_777_216.0, 2_147_483_648.0] {
-            for v in [e, f32::from_bits(e.to_bits() + 1), f32::from_bits(e.to_bits() - 1)] {
-                xs.extend([v, -v]);
-            }
-        }
-        let mut h = 0x1234_5678u32;
-        for _ in 0..1_000_000 {
-            h = super::super::random::pcg(h);
-            xs.push(f32::from_bits(h));
-            // Dense near the integers the kernels floor most.
-            xs.push((h as i32 >> 8) as f32 * 1e-3);
-        }
-        for &x in &xs {
-            assert_eq!(floor_f32(x).to_bits(), x.floor().to_bits(), "floor_f32({x:e})");
-            assert_eq!(floor_i32(x), x.floor() as i32, "floor_i32({x:e})");
-            let y = x as f64 * 1.000_000_1;
-            assert_eq!(floor_f64(y).to_bits(), y.floor().to_bits(), "floor_f64({y:e})");
-        }
-        for y in [4_503_599_627_370_495.5f64, 4_503_599_627_370_496.0, -0.5, -1e300] {
-            assert_eq!(floor_f64(y).to_bits(), y.floor().to_bits(), "floor_f64({y:e})");
-        }
     }
 
     #[test]

@@ -62,8 +62,8 @@
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-use super::binomial::{Binomial, Trials};
-use super::footprint::{floor_f32, floor_i32, pow2_f32, Cell, Footprint, MIN_LEVEL};
+use super::binomial::binomial;
+use super::footprint::{Cell, Footprint, MIN_LEVEL};
 use super::random::{bits, normal_quantile, open_unit, pcg4d, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::shading::brdf::MIN_ALPHA;
@@ -229,141 +229,44 @@ pub struct CellDraw {
 
 /// One cell's draw for the unit half vector `h` (tangent frame, `h.z > MIN_COS`).
 pub fn cell_draw(params: &GlintParams, b: &Biscale, cell: &Cell, h: Vec3) -> CellDraw {
-    let lane = LaneDraw::new(params, b, size_variance(params), h);
-    let mut level = LevelDraw::new(params, cell.level);
-    lane.draw(&mut level, cell.ix, cell.iy)
-}
-
-/// What every cell draw of a lane shares: the parts of [`cell_draw`] that depend on `h`
-/// and the material only, computed once a lane instead of once a cell (the same
-/// operations on the same values, so the bits do not change).
-struct LaneDraw {
-    seed: u32,
-    /// The bin coordinates before the cell's offset, and `h.z Omega`.
-    h2: Vec2,
-    norm: f32,
-    p: f32,
-    binomial: Binomial,
-    /// `dynamic_range * p`, the clamp of a cell's `m k / eN`.
-    clamp: f32,
-    /// `exp(sigma^2) - 1` of the size variation, `None` without one.
-    size_var: Option<f32>,
-    /// The last count's `(sigma_k^2, sigma_k)`: a lane's counts repeat.
-    sigma_k: std::cell::Cell<(f32, f32, f32)>,
-}
-
-/// `exp(sigma^2) - 1` of the material's size variation (module docs, step 4), `None`
-/// without one: a material constant, made once a quad.
-fn size_variance(params: &GlintParams) -> Option<f32> {
-    (params.size_variation > 1.0).then(|| {
-        let sigma = params.size_variation.ln() / 4.0;
-        (sigma * sigma).exp() - 1.0
-    })
-}
-
-impl LaneDraw {
-    #[inline]
-    fn new(params: &GlintParams, b: &Biscale, size_var: Option<f32>, h: Vec3) -> LaneDraw {
-        let (omega, h2) = search_bin(b, params, h);
-        let dg = beckmann(h, b.alpha_g[0], b.alpha_g[1]);
-        let p = (dg * h.z * omega).min(1.0);
-        LaneDraw {
-            seed: params.seed,
-            h2,
-            norm: h.z * omega,
-            p,
-            binomial: Binomial::new(p),
-            clamp: params.dynamic_range.max(0.0) * p,
-            size_var,
-            sigma_k: std::cell::Cell::new((f32::NAN, 0.0, 0.0)),
-        }
-    }
-
-    /// Whether any cell can reflect: with `p = 0` every count is 0, so `D_c = 0`.
-    #[inline]
-    fn can_reflect(&self) -> bool {
-        self.p > 0.0
-    }
-
-    /// The draw of cell `(ix, iy)` at `level`.
-    #[inline]
-    fn draw(&self, level: &mut LevelDraw, ix: i64, iy: i64) -> CellDraw {
-        let expected = level.expected;
-        let (cx, cy) = (coherent(ix, level.level), coherent(iy, level.level));
-        let c = pcg4d([cx, cy, self.seed, 0x68bc_21eb]);
-        let up = unit(c[2]) < level.fraction;
-        let n = level.whole + if up { 1.0 } else { 0.0 };
-        if !(n >= 1.0 && self.p > 0.0) {
-            // No microdetail, or none reflects: `binomial` gives 0 without reading
-            // its uniform, so the bin and its hash are not needed.
-            return CellDraw {
-                expected,
-                n,
-                p: self.p,
-                count: 0.0,
-                d: 0.0,
-            };
-        }
-        let h2 = self.h2 + Vec2::new(unit(c[0]), unit(c[1]));
-        let (bx, by) = (floor_i32(h2.x), floor_i32(h2.y));
-        let bin = (bits(bx) & 0xffff) | (bits(by) << 16);
-        let r = pcg4d([cx, cy, self.seed, bin]);
-        let trials = level.trials[up as usize].get_or_insert_with(|| self.binomial.trials(n));
-        let count = trials.draw(open_unit(r[0]));
-        let norm = self.norm;
-        let d = if expected > 0.0 && count > 0.0 && norm > 0.0 {
-            let m = if let Some(e) = self.size_var {
-                let (k, s2, sd) = self.sigma_k.get();
-                let (s2, sd) = if k == count {
-                    (s2, sd)
-                } else {
-                    let s2 = (1.0 + e / count).ln();
-                    let sd = s2.sqrt();
-                    self.sigma_k.set((count, s2, sd));
-                    (s2, sd)
-                };
-                (sd * normal_quantile(open_unit(r[1])) - 0.5 * s2).exp()
-            } else {
-                1.0
-            };
-            (m * count / expected).min(self.clamp) / norm
+    let size = (cell.level as f32).exp2();
+    let expected = (params.density.max(0.0) * size * size).min(MAX_EXPECTED);
+    let (cx, cy) = (coherent(cell.ix, cell.level), coherent(cell.iy, cell.level));
+    let c = pcg4d([cx, cy, params.seed, 0x68bc_21eb]);
+    let (omega, h2) = search_bin(b, params, h);
+    let h2 = h2 + Vec2::new(unit(c[0]), unit(c[1]));
+    let (bx, by) = (h2.x.floor() as i32, h2.y.floor() as i32);
+    let bin = (bits(bx) & 0xffff) | (bits(by) << 16);
+    let r = pcg4d([cx, cy, params.seed, bin]);
+    let whole = expected.floor();
+    let n = whole
+        + if unit(c[2]) < expected - whole {
+            1.0
         } else {
             0.0
         };
-        CellDraw {
-            expected,
-            n,
-            p: self.p,
-            count,
-            d,
-        }
-    }
-}
-
-/// What every cell draw of a level shares: the expected count, its stochastic
-/// rounding's two outcomes and their prepared binomials.
-struct LevelDraw {
-    level: i32,
-    expected: f32,
-    whole: f32,
-    fraction: f32,
-    /// The binomial of `whole` and of `whole + 1` trials, made on first use.
-    trials: [Option<Trials>; 2],
-}
-
-impl LevelDraw {
-    #[inline]
-    fn new(params: &GlintParams, level: i32) -> LevelDraw {
-        let size = pow2_f32(level);
-        let expected = (params.density.max(0.0) * size * size).min(MAX_EXPECTED);
-        let whole = floor_f32(expected);
-        LevelDraw {
-            level,
-            expected,
-            whole,
-            fraction: expected - whole,
-            trials: [None, None],
-        }
+    let dg = beckmann(h, b.alpha_g[0], b.alpha_g[1]);
+    let p = (dg * h.z * omega).min(1.0);
+    let count = binomial(n, p, open_unit(r[0]));
+    let norm = h.z * omega;
+    let d = if expected > 0.0 && count > 0.0 && norm > 0.0 {
+        let m = if params.size_variation > 1.0 {
+            let sigma = params.size_variation.ln() / 4.0;
+            let s2 = (1.0 + ((sigma * sigma).exp() - 1.0) / count).ln();
+            (s2.sqrt() * normal_quantile(open_unit(r[1])) - 0.5 * s2).exp()
+        } else {
+            1.0
+        };
+        (m * count / expected).min(params.dynamic_range.max(0.0) * p) / norm
+    } else {
+        0.0
+    };
+    CellDraw {
+        expected,
+        n,
+        p,
+        count,
+        d,
     }
 }
 
@@ -375,49 +278,17 @@ pub fn evaluate_lane(
     duv_dy: Vec2,
     h: Vec3,
 ) -> (f32, u32, f32) {
-    let b = Biscale::new(params);
-    lane(params, &b, size_variance(params), uv, duv_dx, duv_dy, h)
-}
-
-/// [`evaluate_lane`] with the material's constants made once a quad.
-#[inline]
-fn lane(
-    params: &GlintParams,
-    b: &Biscale,
-    size_var: Option<f32>,
-    uv: Vec2,
-    duv_dx: Vec2,
-    duv_dy: Vec2,
-    h: Vec3,
-) -> (f32, u32, f32) {
     let fp = Footprint::new(uv, duv_dx, duv_dy);
     if !h.is_finite() || h.z <= MIN_COS {
         return (0.0, 0, fp.level);
     }
     let h = h.normalize();
-    let draw = LaneDraw::new(params, b, size_var, h);
+    let b = Biscale::new(params);
     let (mut sum, mut wsum) = (0.0f32, 0.0f32);
-    let cells = if draw.can_reflect() {
-        // Cells come level by level; the level's shared part is made once.
-        let mut level = LevelDraw {
-            level: i32::MIN,
-            expected: 0.0,
-            whole: 0.0,
-            fraction: 0.0,
-            trials: [None, None],
-        };
-        fp.for_each_cell(|c| {
-            if c.level != level.level {
-                level = LevelDraw::new(params, c.level);
-            }
-            sum += c.weight * draw.draw(&mut level, c.ix, c.iy).d;
-            wsum += c.weight;
-        })
-    } else {
-        // Every `D_c` is 0 and `sum` stays +0 (adding `w * 0 = +0` to +0 changes
-        // nothing), so only the weights are summed.
-        fp.for_each_cell(|c| wsum += c.weight)
-    };
+    let cells = fp.for_each_cell(|c| {
+        sum += c.weight * cell_draw(params, &b, &c, h).d;
+        wsum += c.weight;
+    });
     let d = if wsum > 0.0 {
         sum / wsum
     } else {
@@ -428,14 +299,10 @@ fn lane(
 
 impl GlintNdf for ZirrKaplanyan16 {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        let b = Biscale::new(params);
-        let size_var = size_variance(params);
         let mut out = GlintOutput::default();
         for i in 0..4 {
-            let (d, cells, level) = lane(
+            let (d, cells, level) = evaluate_lane(
                 params,
-                &b,
-                size_var,
                 input.uv.lane(i),
                 input.duv_dx.lane(i),
                 input.duv_dy.lane(i),
