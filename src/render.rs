@@ -353,6 +353,29 @@ pub fn display_of_radiance(img: &Image, exposure: f32) -> Image {
     out
 }
 
+/// The colour view's target of the last frame, kept for the next one of the same size:
+/// a 1080p target is 41 MB, and allocating it anew costs a page fault per 4 KiB. At
+/// most one is kept (the memory a frame peaks at anyway).
+static SPARE_TARGET: std::sync::Mutex<Option<Target>> = std::sync::Mutex::new(None);
+
+/// A cleared `w` x `h` target: the spare one if it has that size, else a new one.
+fn take_target(w: u32, h: u32, clear: [f32; 4]) -> Target {
+    let spare = SPARE_TARGET.lock().map(|mut s| s.take()).unwrap_or(None);
+    match spare {
+        Some(mut t) if t.width() == w && t.height() == h => {
+            t.clear(clear);
+            t
+        }
+        _ => Target::new(w, h, clear),
+    }
+}
+
+fn give_back_target(t: Target) {
+    if let Ok(mut s) = SPARE_TARGET.lock() {
+        *s = Some(t);
+    }
+}
+
 fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error> {
     let mut ctx = frame_context(scene)?;
     if opts.jitter != [0.0, 0.0] {
@@ -386,7 +409,7 @@ fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error
     let eye = scene.camera.eye;
     Ok(match opts.view {
         View::Color | View::QuadGrid | View::Helpers => {
-            let mut target = Target::new(w, h, [bg.x, bg.y, bg.z, 1.0]);
+            let mut target = take_target(w, h, [bg.x, bg.y, bg.z, 1.0]);
             if opts.view == View::Helpers {
                 target = target.with_invocation_counts();
             }
@@ -395,15 +418,18 @@ fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error
             })?;
             let data = target.resolve_color();
             match opts.view {
-                View::Color => Rendered {
-                    display: data.clone(),
-                    data,
-                    encoding: Encoding::Radiance {
-                        exposure: opts.exposure,
-                    },
-                    legend: None,
-                    stats,
-                },
+                View::Color => {
+                    give_back_target(target);
+                    Rendered {
+                        display: data.clone(),
+                        data,
+                        encoding: Encoding::Radiance {
+                            exposure: opts.exposure,
+                        },
+                        legend: None,
+                        stats,
+                    }
+                }
                 View::QuadGrid => {
                     let display = views::quad_grid(&display_of_radiance(&data, opts.exposure));
                     display_only(

@@ -119,6 +119,16 @@ impl Target {
         }
     }
 
+    /// Clears colour to `clear_color` and depth to 1.0, and stops counting invocations:
+    /// afterwards the target is what `Target::new` of its size would give, without
+    /// allocating (and page-faulting) its buffers again.
+    pub fn clear(&mut self, clear_color: [f32; 4]) {
+        use rayon::prelude::*;
+        self.color.par_iter_mut().for_each(|c| *c = clear_color);
+        self.depth.par_iter_mut().for_each(|d| *d = 1.0);
+        self.invocations = None;
+    }
+
     /// Also count colour writes and helper invocations per pixel.
     pub fn with_invocation_counts(mut self) -> Target {
         self.invocations = Some(vec![Invocations::default(); self.color.len()]);
@@ -183,9 +193,22 @@ impl Target {
             .collect()
     }
 
-    /// Colour resolved to a row-major image.
+    /// Colour resolved to a row-major image (tile rows copied as slices).
     pub fn resolve_color(&self) -> Image {
-        self.resolve(|i| self.color[i])
+        use rayon::prelude::*;
+        let w = self.width as usize;
+        let mut pixels = vec![[0f32; 4]; w * self.height as usize];
+        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (tx, chunk) in row.chunks_mut(TILE_SIZE as usize).enumerate() {
+                let base = self.index(tx as u32 * TILE_SIZE, y as u32);
+                chunk.copy_from_slice(&self.color[base..base + chunk.len()]);
+            }
+        });
+        Image {
+            width: self.width,
+            height: self.height,
+            pixels,
+        }
     }
     /// Depth resolved to a row-major image (depth in every colour channel, alpha 1).
     pub fn resolve_depth(&self) -> Image {
