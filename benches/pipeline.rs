@@ -22,7 +22,8 @@
 //!   (`FrameContext::standard_shader`); shading cost = this minus `raster_trivial`;
 //! * `frame`: `render::render`, everything a CLI frame does except writing the file.
 //!
-//! The SIMD level is the best this CPU has; `QUADRASTER_SIMD=portable|avx2|avx512`
+//! The SIMD level is `quadraster::simd::SimdLevel::preferred()` (AVX2 where the CPU
+//! has it); `QUADRASTER_SIMD=portable|avx2|avx512`
 //! picks another (see `quadraster::simd`), so levels can be compared.
 //!
 //! Geometry stages report triangles/s; the two draws and the frame report shaded

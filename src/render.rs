@@ -4,6 +4,12 @@
 //! camera matrix of [`crate::scene::Camera::view_proj`]) and emits the standard
 //! varyings (world position, world normal, uv); the fragment shader is the material's
 //! or a debug view's. The rasterizer never sees the scene.
+//!
+//! Speed: the colour views hand the rasterizer the concrete [`StandardShader`]
+//! ([`draw_scene_with`]), not a boxed `dyn Fn`, so the per-tile loop is monomorphized
+//! for it and an inlinable shader is compiled into each [`crate::simd`] copy of the
+//! loop. The colour view keeps its 1080p target (41 MB) for the next frame of the same
+//! size and clears it, instead of allocating and page-faulting a new one each frame.
 
 use std::collections::HashMap;
 use std::path::PathBuf;

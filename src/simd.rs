@@ -17,9 +17,28 @@
 //! every level writes the same bytes (`tests/simd_paths.rs` renders the goldens on every
 //! level this machine supports and compares them).
 //!
-//! The level is the best supported one, unless the environment variable
+//! What is dispatched: the per-tile loop ([`crate::raster::tile`]), setup chunks
+//! ([`crate::raster`]) and the texture filter ([`crate::texture::sampler`], which
+//! shaders reach through a call). A shader's own code gets the features only where it
+//! is inlined into the tile loop; `StandardShader::shade` is not (it is a plain method
+//! in another codegen unit), and neither are the glint kernels, so their `floorf`,
+//! `expf` and `logf` stay calls: they can implement [`Kernel`] themselves, as the
+//! texture filter does.
+//!
+//! Measured (callgrind instruction counts, one thread, so that other jobs on this
+//! machine do not blur them; valgrind cannot run AVX-512, so that level has wall times
+//! only): the default scene's draw at 1920x1080 took 4270 M instructions before this
+//! work, 2532 M now on the portable level and 1557 M on AVX2 (the texture filter's
+//! floors become `roundss`, its coordinate loops `ymm` code); Sponza's draw 561 M
+//! before, 522 M portable, 489 M AVX2. Wall time of the default scene's raster+shade
+//! (`render --stats`, 1920x1080, best of 7 interleaved runs, one thread): 346 ms
+//! before, 201 ms portable, 167 ms AVX2, 232 ms AVX-512; AVX-512 was behind AVX2 in
+//! every such comparison (five, one and two threads, default and glint scenes), which
+//! is why the default is AVX2 ([`SimdLevel::preferred`]).
+//!
+//! The level is [`SimdLevel::preferred`] unless the environment variable
 //! `QUADRASTER_SIMD` (`portable`, `avx2`, `avx512`) or [`set_level`] says otherwise; a
-//! request the CPU cannot run falls back to the best it can, with a warning.
+//! request the CPU cannot run falls back to the preferred level, with a warning.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -97,6 +116,17 @@ impl SimdLevel {
             .unwrap_or(SimdLevel::Portable)
     }
 
+    /// The level used when none is asked for: AVX2 where the CPU has it. AVX-512 is
+    /// compiled and tested, but on this project's machine it measured slower than AVX2
+    /// every time (module docs), so it is opt-in (`QUADRASTER_SIMD=avx512`).
+    pub fn preferred() -> SimdLevel {
+        if SimdLevel::Avx2.is_supported() {
+            SimdLevel::Avx2
+        } else {
+            SimdLevel::Portable
+        }
+    }
+
     /// The levels this CPU supports, lowest first.
     pub fn supported() -> Vec<SimdLevel> {
         LEVELS.into_iter().filter(|l| l.is_supported()).collect()
@@ -107,7 +137,7 @@ impl SimdLevel {
 static ACTIVE: AtomicU8 = AtomicU8::new(0);
 
 /// The level the pipeline uses now: [`set_level`]'s, else `QUADRASTER_SIMD`'s, else
-/// the best supported.
+/// [`SimdLevel::preferred`].
 #[inline]
 pub fn level() -> SimdLevel {
     match ACTIVE.load(Ordering::Relaxed) {
@@ -122,7 +152,7 @@ fn init() -> SimdLevel {
         Ok(s) => match SimdLevel::parse(&s) {
             Ok(l) if l.is_supported() => l,
             Ok(l) => {
-                let best = SimdLevel::detect();
+                let best = SimdLevel::preferred();
                 eprintln!(
                     "warning: {ENV_VAR}={}: this CPU cannot run it; using {}",
                     l.name(),
@@ -131,12 +161,12 @@ fn init() -> SimdLevel {
                 best
             }
             Err(e) => {
-                let best = SimdLevel::detect();
+                let best = SimdLevel::preferred();
                 eprintln!("warning: {e}; using {}", best.name());
                 best
             }
         },
-        Err(_) => SimdLevel::detect(),
+        Err(_) => SimdLevel::preferred(),
     };
     // Another thread may have chosen meanwhile (set_level wins over the default).
     let _ = ACTIVE.compare_exchange(0, index(level), Ordering::Relaxed, Ordering::Relaxed);

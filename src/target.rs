@@ -10,7 +10,8 @@
 use crate::quad::LaneMask;
 
 /// Width and height of a screen tile in pixels. llvmpipe uses 64 as well; quads
-/// (2x2, even-aligned) never straddle a tile because 64 is even.
+/// (2x2, even-aligned) never straddle a tile because 64 is even. 32 and 128 measured
+/// no faster (the table is in [`crate::raster::tile`]).
 pub const TILE_SIZE: u32 = 64;
 /// Pixels in a tile.
 pub const TILE_PIXELS: usize = (TILE_SIZE * TILE_SIZE) as usize;

@@ -105,7 +105,7 @@ fn every_level_renders_identical_bytes() {
             }
         }
     }
-    simd::set_level(SimdLevel::detect()).unwrap();
+    simd::set_level(SimdLevel::preferred()).unwrap();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -118,5 +118,5 @@ fn unsupported_levels_are_refused_by_name() {
             Err(e) => assert!(!level.is_supported() && e.contains(level.name()), "{e}"),
         }
     }
-    simd::set_level(SimdLevel::detect()).unwrap();
+    simd::set_level(SimdLevel::preferred()).unwrap();
 }

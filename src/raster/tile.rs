@@ -10,6 +10,26 @@
 //! every quad with at least one covered pixel is handed to [`super::shade`]. The
 //! exact integer edge values of the quad's four pixel centres travel with it, since
 //! they are also the barycentric numerators.
+//!
+//! The whole tile loop, down to the shader call, is `#[inline(always)]` and runs as a
+//! [`crate::simd`] kernel, compiled once per instruction-set level. Partially covered
+//! quads test coverage as the sign of the OR of their three biased edge values (one
+//! vector op per edge); the box mask doubles as the target's edge mask. Sponza at
+//! 1920x1080 (55 862 triangles set up, mostly small, half the quads depth-culled), one
+//! thread, callgrind, draw only: 561 M instructions before, 489 M with AVX2.
+//!
+//! Tile size, measured (`TILE_SIZE` in `target.rs` set to each, raster+shade of
+//! `render --stats` at 1920x1080, best of 5 interleaved runs, AVX-512 (the detected
+//! level), on this loaded 2-core machine; bin entries from the same runs):
+//!
+//! | tile | default, 1 thread | default, 2 threads | Sponza, 1 thread | Sponza, 2 threads | bin entries default / Sponza |
+//! |------|-------------------|--------------------|------------------|-------------------|------------------------------|
+//! | 32   | 253.6 ms          | 227.6 ms           | 49.6 ms          | 47.5 ms           | 8685 / 75649                 |
+//! | 64   | 251.8 ms          | 241.3 ms           | 46.4 ms          | 47.7 ms           | 5769 / 65098                 |
+//! | 128  | 250.9 ms          | 243.6 ms           | 48.7 ms          | 47.4 ms           | 4621 / 60376                 |
+//!
+//! The differences are within this machine's run-to-run noise (other builds share its
+//! two cores), so 64 stays: llvmpipe's size, 64 KiB of colour and 16 KiB of depth a tile.
 
 use super::bin::{edge_max, edge_min};
 use super::setup::SetupTriangle;

@@ -1,5 +1,20 @@
 //! Samplers and texel filtering: Vulkan "Texel Filtering" and "Wrapping Operation", and
 //! the four-lane sampling entry points of [`Texture`].
+//!
+//! Speed, without changing a bit: the sampling entry points run as [`crate::simd`]
+//! kernels (shaders call them through a function call, so they dispatch themselves),
+//! with everything below them `#[inline(always)]` and no `array::from_fn` (whose
+//! closures stay out of line, compiled for baseline x86-64 with libm `floorf` calls).
+//! A bilinear tap wraps each texel coordinate once instead of once per texel, the mip
+//! level(s) of a footprint are picked once for its `N` samples, and the `N` samples'
+//! coordinates, weights and texel indices are computed eight at a time in plain arrays,
+//! which LLVM vectorises (exactly: `Repeat` on a power-of-two size is a mask, and
+//! below `2^24` the floor fits an `i32`). On the default scene at 1920x1080 (16x
+//! anisotropic trilinear checker floor), one thread, callgrind: the draw went from
+//! 4270 M instructions to 2532 M (portable) and 1557 M (AVX2); the texture filter had
+//! been half of it. `tests::vectorised_footprint_is_bit_identical` compares the
+//! footprint with the one-sample-at-a-time loop for every filter and address mode,
+//! power-of-two and not, and coordinates up to `1e30`.
 
 use super::lod::{clamp_lod, lod_lane, LodInfo};
 use super::Texture;
