@@ -75,6 +75,9 @@ const DIRTY: u16 = 0x100;
 /// of 65536 consecutive floats. A bucket whose floats all lie further than [`WINDOW`]
 /// from every code threshold stores its code; in the others (about 2%) the code is
 /// found among the thresholds, and `powf` runs only within `WINDOW` of one.
+/// The 1920x1080 PNG of the default scene: `to_rgb8` took 551 M instructions with a
+/// `powf` per channel, 100 M with the table (callgrind, one thread); `powf` had been
+/// 8-9% of that CLI frame's profile (perf).
 pub struct Srgb8Table {
     buckets: Vec<u16>,
     /// `thresholds[k]`: the smallest bits whose code is at least `k` (`[0]` = 0,
