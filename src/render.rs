@@ -4,6 +4,12 @@
 //! camera matrix of [`crate::scene::Camera::view_proj`]) and emits the standard
 //! varyings (world position, world normal, uv); the fragment shader is the material's
 //! or a debug view's. The rasterizer never sees the scene.
+//!
+//! Speed: the colour views hand the rasterizer the concrete [`StandardShader`]
+//! ([`draw_scene_with`]), not a boxed `dyn Fn`, so the per-tile loop is monomorphized
+//! for it and an inlinable shader is compiled into each [`crate::simd`] copy of the
+//! loop. The colour view keeps its 1080p target (41 MB) for the next frame of the same
+//! size and clears it, instead of allocating and page-faulting a new one each frame.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -11,7 +17,7 @@ use std::path::PathBuf;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::error::{parameter, Error};
-use crate::quad::{Quad, F4, V4};
+use crate::quad::{FragmentShader, Quad, F4, V4};
 use crate::raster::{self, Blend, CullMode, DrawStats, PipelineState, VertexShader};
 use crate::resolve::{linear_to_srgb, Encoding};
 use crate::scene::{Light, Mesh, Scene, TextureFilter};
@@ -300,6 +306,19 @@ pub fn draw_scene<'s>(
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> ObjectShader<'s>,
 ) -> Result<DrawStats, Error> {
+    draw_scene_with(ctx, target, state, progress, shader)
+}
+
+/// [`draw_scene`] with a shader of a concrete type: the per-tile loop is monomorphized
+/// for it, so its code can be inlined into the loop (and compiled for the active
+/// [`crate::simd`] level there) instead of called through a `dyn Fn`.
+pub fn draw_scene_with<S: FragmentShader>(
+    ctx: &FrameContext<'_>,
+    target: &mut Target,
+    state: &PipelineState,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    shader: impl Fn(usize) -> S,
+) -> Result<DrawStats, Error> {
     let mut stats = DrawStats::default();
     let objects = &ctx.scene.objects;
     let (tx, ty) = target.tiles();
@@ -320,7 +339,7 @@ pub fn draw_scene<'s>(
             &vs,
             obj.mesh.positions.len() as u32,
             &obj.mesh.indices,
-            &*shader,
+            &shader,
             &report,
         )?;
     }
@@ -338,6 +357,29 @@ pub fn display_of_radiance(img: &Image, exposure: f32) -> Image {
         p[3] = 1.0;
     }
     out
+}
+
+/// The colour view's target of the last frame, kept for the next one of the same size:
+/// a 1080p target is 41 MB, and allocating it anew costs a page fault per 4 KiB. At
+/// most one is kept (the memory a frame peaks at anyway).
+static SPARE_TARGET: std::sync::Mutex<Option<Target>> = std::sync::Mutex::new(None);
+
+/// A cleared `w` x `h` target: the spare one if it has that size, else a new one.
+fn take_target(w: u32, h: u32, clear: [f32; 4]) -> Target {
+    let spare = SPARE_TARGET.lock().map(|mut s| s.take()).unwrap_or(None);
+    match spare {
+        Some(mut t) if t.width() == w && t.height() == h => {
+            t.clear(clear);
+            t
+        }
+        _ => Target::new(w, h, clear),
+    }
+}
+
+fn give_back_target(t: Target) {
+    if let Ok(mut s) = SPARE_TARGET.lock() {
+        *s = Some(t);
+    }
 }
 
 fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error> {
@@ -373,22 +415,27 @@ fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error
     let eye = scene.camera.eye;
     Ok(match opts.view {
         View::Color | View::QuadGrid | View::Helpers => {
-            let mut target = Target::new(w, h, [bg.x, bg.y, bg.z, 1.0]);
+            let mut target = take_target(w, h, [bg.x, bg.y, bg.z, 1.0]);
             if opts.view == View::Helpers {
                 target = target.with_invocation_counts();
             }
-            let stats = draw_scene(ctx, &mut target, &state, opts.progress, standard)?;
+            let stats = draw_scene_with(ctx, &mut target, &state, opts.progress, |i| {
+                ctx.standard_shader(ctx.scene.objects[i].material)
+            })?;
             let data = target.resolve_color();
             match opts.view {
-                View::Color => Rendered {
-                    display: data.clone(),
-                    data,
-                    encoding: Encoding::Radiance {
-                        exposure: opts.exposure,
-                    },
-                    legend: None,
-                    stats,
-                },
+                View::Color => {
+                    give_back_target(target);
+                    Rendered {
+                        display: data.clone(),
+                        data,
+                        encoding: Encoding::Radiance {
+                            exposure: opts.exposure,
+                        },
+                        legend: None,
+                        stats,
+                    }
+                }
                 View::QuadGrid => {
                     let display = views::quad_grid(&display_of_radiance(&data, opts.exposure));
                     display_only(

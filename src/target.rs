@@ -10,7 +10,8 @@
 use crate::quad::LaneMask;
 
 /// Width and height of a screen tile in pixels. llvmpipe uses 64 as well; quads
-/// (2x2, even-aligned) never straddle a tile because 64 is even.
+/// (2x2, even-aligned) never straddle a tile because 64 is even. 32 and 128 measured
+/// no faster (the table is in [`crate::raster::tile`]).
 pub const TILE_SIZE: u32 = 64;
 /// Pixels in a tile.
 pub const TILE_PIXELS: usize = (TILE_SIZE * TILE_SIZE) as usize;
@@ -44,6 +45,31 @@ impl CompareFunction {
             CompareFunction::GreaterEqual => fragment >= stored,
             CompareFunction::NotEqual => fragment != stored,
             CompareFunction::Always => true,
+        }
+    }
+
+    /// [`CompareFunction::passes`] of four lanes, as a lane mask (bit `l` for lane
+    /// `l`). The function is matched once, not per lane, so each arm is one packed
+    /// compare.
+    #[inline(always)]
+    pub fn passes_mask(self, fragment: [f32; 4], stored: [f32; 4]) -> u8 {
+        #[inline(always)]
+        fn mask(f: [f32; 4], s: [f32; 4], op: impl Fn(f32, f32) -> bool) -> u8 {
+            let mut m = 0u8;
+            for l in 0..4 {
+                m |= (op(f[l], s[l]) as u8) << l;
+            }
+            m
+        }
+        match self {
+            CompareFunction::Never => 0,
+            CompareFunction::Less => mask(fragment, stored, |f, s| f < s),
+            CompareFunction::LessEqual => mask(fragment, stored, |f, s| f <= s),
+            CompareFunction::Equal => mask(fragment, stored, |f, s| f == s),
+            CompareFunction::Greater => mask(fragment, stored, |f, s| f > s),
+            CompareFunction::GreaterEqual => mask(fragment, stored, |f, s| f >= s),
+            CompareFunction::NotEqual => mask(fragment, stored, |f, s| f != s),
+            CompareFunction::Always => 0xF,
         }
     }
 }
@@ -92,6 +118,16 @@ impl Target {
             depth: vec![1.0; n],
             invocations: None,
         }
+    }
+
+    /// Clears colour to `clear_color` and depth to 1.0, and stops counting invocations:
+    /// afterwards the target is what `Target::new` of its size would give, without
+    /// allocating (and page-faulting) its buffers again.
+    pub fn clear(&mut self, clear_color: [f32; 4]) {
+        use rayon::prelude::*;
+        self.color.par_iter_mut().for_each(|c| *c = clear_color);
+        self.depth.par_iter_mut().for_each(|d| *d = 1.0);
+        self.invocations = None;
     }
 
     /// Also count colour writes and helper invocations per pixel.
@@ -158,9 +194,22 @@ impl Target {
             .collect()
     }
 
-    /// Colour resolved to a row-major image.
+    /// Colour resolved to a row-major image (tile rows copied as slices).
     pub fn resolve_color(&self) -> Image {
-        self.resolve(|i| self.color[i])
+        use rayon::prelude::*;
+        let w = self.width as usize;
+        let mut pixels = vec![[0f32; 4]; w * self.height as usize];
+        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (tx, chunk) in row.chunks_mut(TILE_SIZE as usize).enumerate() {
+                let base = self.index(tx as u32 * TILE_SIZE, y as u32);
+                chunk.copy_from_slice(&self.color[base..base + chunk.len()]);
+            }
+        });
+        Image {
+            width: self.width,
+            height: self.height,
+            pixels,
+        }
     }
     /// Depth resolved to a row-major image (depth in every colour channel, alpha 1).
     pub fn resolve_depth(&self) -> Image {
@@ -245,5 +294,34 @@ impl Image {
     #[inline]
     pub fn set(&mut self, x: u32, y: u32, v: [f32; 4]) {
         self.pixels[(y * self.width + x) as usize] = v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CompareFunction::{self, *};
+
+    #[test]
+    fn passes_mask_is_passes_per_lane() {
+        let v = [0.0f32, -0.0, 0.5, 1.0, f32::NAN, f32::INFINITY];
+        for cmp in [
+            Never,
+            Less,
+            LessEqual,
+            Equal,
+            Greater,
+            GreaterEqual,
+            NotEqual,
+            Always,
+        ] {
+            for a in 0..v.len() {
+                for b in 0..v.len() {
+                    let f = [v[a], v[b], v[(a + 1) % 6], v[(b + 2) % 6]];
+                    let s = [v[b], v[a], v[(b + 3) % 6], v[(a + 4) % 6]];
+                    let want = (0..4).fold(0u8, |m, l| m | (cmp.passes(f[l], s[l]) as u8) << l);
+                    assert_eq!(CompareFunction::passes_mask(cmp, f, s), want, "{cmp:?}");
+                }
+            }
+        }
     }
 }

@@ -80,7 +80,7 @@ impl std::ops::Add for QuadStats {
 /// Shades one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
 /// the exact edge values `e[edge][lane]` of its pixel centres.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     t: &SetupTriangle,
@@ -92,27 +92,35 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     stats: &mut QuadStats,
 ) {
     // Screen-space barycentrics from the exact integers, rounded once.
-    let b: [F4; 3] = std::array::from_fn(|i| {
-        F4(std::array::from_fn(|l| {
-            (e[i][l] as f64 * t.inv_area2) as f32
-        }))
-    });
-    let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
-    let idx: [usize; 4] =
-        std::array::from_fn(|l| TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1));
-
-    let mut live = LaneMask::NONE;
-    for (l, &i) in idx.iter().enumerate() {
-        if coverage.contains(l) && draw.state.depth_compare.passes(depth.0[l], tile.depth[i]) {
-            live = live | LaneMask::lane(l);
+    // (Loops, not array::from_fn: its closures are not inlined into the per-level
+    // copies of the loop, see crate::simd.)
+    let mut b = [F4::ZERO; 3];
+    for (bi, ei) in b.iter_mut().zip(e) {
+        for (bl, &el) in bi.0.iter_mut().zip(ei) {
+            *bl = (el as f64 * t.inv_area2) as f32;
         }
     }
+    let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
+    let mut idx = [0usize; 4];
+    for l in 0..4 {
+        idx[l] = TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1);
+    }
+
+    // All four stored depths are read (the tile buffer is whole even at the target's
+    // edge) and compared at once; uncovered lanes are masked off after.
+    let stored = [
+        tile.depth[idx[0]],
+        tile.depth[idx[1]],
+        tile.depth[idx[2]],
+        tile.depth[idx[3]],
+    ];
+    let live = LaneMask(draw.state.depth_compare.passes_mask(depth.0, stored)) & coverage;
     if live.is_empty() {
         stats.quads_depth_culled += 1;
         return;
     }
 
-    let weighted: [F4; 3] = std::array::from_fn(|i| b[i] * t.inv_w[i]);
+    let weighted = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
     let inv_w = weighted[0] + weighted[1] + weighted[2];
     let bary = [
         weighted[0] / inv_w,
@@ -130,7 +138,11 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
         inv_w,
         front_facing: t.front_facing,
         primitive_id: t.primitive_id,
-        varyings: t.vertex.map(|v| draw.vertices.row(v)),
+        varyings: [
+            draw.vertices.row(t.vertex[0]),
+            draw.vertices.row(t.vertex[1]),
+            draw.vertices.row(t.vertex[2]),
+        ],
     };
     let color = draw.shader.shade(&quad);
 

@@ -10,6 +10,26 @@
 //! every quad with at least one covered pixel is handed to [`super::shade`]. The
 //! exact integer edge values of the quad's four pixel centres travel with it, since
 //! they are also the barycentric numerators.
+//!
+//! The whole tile loop, down to the shader call, is `#[inline(always)]` and runs as a
+//! [`crate::simd`] kernel, compiled once per instruction-set level. Partially covered
+//! quads test coverage as the sign of the OR of their three biased edge values (one
+//! vector op per edge); the box mask doubles as the target's edge mask. Sponza at
+//! 1920x1080 (55 862 triangles set up, mostly small, half the quads depth-culled), one
+//! thread, callgrind, draw only: 561 M instructions before, 489 M with AVX2.
+//!
+//! Tile size, measured (`TILE_SIZE` in `target.rs` set to each, raster+shade of
+//! `render --stats` at 1920x1080, best of 5 interleaved runs, AVX-512 (the detected
+//! level), on this loaded 2-core machine; bin entries from the same runs):
+//!
+//! | tile | default, 1 thread | default, 2 threads | Sponza, 1 thread | Sponza, 2 threads | bin entries default / Sponza |
+//! |------|-------------------|--------------------|------------------|-------------------|------------------------------|
+//! | 32   | 253.6 ms          | 227.6 ms           | 49.6 ms          | 47.5 ms           | 8685 / 75649                 |
+//! | 64   | 251.8 ms          | 241.3 ms           | 46.4 ms          | 47.7 ms           | 5769 / 65098                 |
+//! | 128  | 250.9 ms          | 243.6 ms           | 48.7 ms          | 47.4 ms           | 4621 / 60376                 |
+//!
+//! The differences are within this machine's run-to-run noise (other builds share its
+//! two cores), so 64 stays: llvmpipe's size, 64 KiB of colour and 16 KiB of depth a tile.
 
 use super::bin::{edge_max, edge_min};
 use super::setup::SetupTriangle;
@@ -22,7 +42,25 @@ const _: () = assert!(TILE_SIZE % BLOCK_SIZE == 0 && BLOCK_SIZE % 2 == 0);
 /// Side of a coarse block in pixels.
 pub const BLOCK_SIZE: u32 = 8;
 
-/// Rasterizes and shades every triangle of one tile's bin.
+/// One tile's work, compiled per [`crate::simd`] level.
+pub(crate) struct TileJob<'a, 'b, 'c, FS: ?Sized> {
+    pub draw: &'a DrawState<'b, FS>,
+    pub bin: &'a [u32],
+    pub tile: &'a mut TileTarget<'c>,
+    pub stats: &'a mut QuadStats,
+}
+
+impl<FS: FragmentShader + ?Sized> crate::simd::Kernel for TileJob<'_, '_, '_, FS> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        rasterize_tile(self.draw, self.bin, self.tile, self.stats)
+    }
+}
+
+/// Rasterizes and shades every triangle of one tile's bin. Always inlined, down to the
+/// shader call, so [`crate::simd::dispatch`] compiles the whole loop for its level.
+#[inline(always)]
 pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     bin: &[u32],
@@ -52,7 +90,7 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
     }
 }
 
-#[inline]
+#[inline(always)]
 fn rasterize_block<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     t: &SetupTriangle,
@@ -82,22 +120,18 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
         let mut qx = qx0 & !1;
         while qx < qx1 {
             let mut e = [[0i64; 4]; 3];
-            let mut covered = 0xFu8;
             for (k, edge) in t.edges.iter().enumerate() {
                 let v = edge.eval(qx as i64, qy as i64);
                 e[k] = [v, v + edge.a, v + edge.b, v + edge.a + edge.b];
-                if !full {
-                    let mut m = 0u8;
-                    for (lane, &val) in e[k].iter().enumerate() {
-                        m |= ((val + edge.top_left_bias >= 0) as u8) << lane;
-                    }
-                    covered &= m;
-                }
             }
+            let covered = if full { 0xF } else { coverage_bits(&e, t) };
             let (lx, ly) = (qx - tile.x0, qy - tile.y0);
             // Pixels past the box (when the box ends mid-quad) are outside the
-            // triangle anyway; pixels past the target's edge are never covered.
-            let coverage = LaneMask(covered) & tile.inside_mask(lx, ly) & box_mask(qx, qy, x1, y1);
+            // triangle anyway; pixels past the target's edge are never covered: the
+            // box is clipped to the tile's part of the target, so box_mask is also
+            // the tile's inside mask.
+            let coverage = LaneMask(covered) & box_mask(qx, qy, x1, y1);
+            debug_assert!((coverage & !tile.inside_mask(lx, ly)).is_empty());
             if !coverage.is_empty() {
                 shade_quad(draw, t, tile, lx, ly, coverage, &e, stats);
             }
@@ -105,6 +139,26 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
         }
         qy += 2;
     }
+}
+
+/// The lanes inside all three edges (`E + bias >= 0`). A lane is inside iff the OR of
+/// its three biased values has a clear sign bit, so the test is three adds, two ORs and
+/// one sign mask per quad, which vectorises (one 4 x i64 register per edge), where
+/// testing edge by edge and lane by lane did not: it was the largest single cost of
+/// Sponza's draw (7.6% of its instructions, callgrind, 1080p, one thread).
+#[inline(always)]
+fn coverage_bits(e: &[[i64; 4]; 3], t: &SetupTriangle) -> u8 {
+    let mut or = [0i64; 4];
+    for (ek, edge) in e.iter().zip(&t.edges) {
+        for (o, &v) in or.iter_mut().zip(ek) {
+            *o |= v + edge.top_left_bias;
+        }
+    }
+    let mut m = 0u8;
+    for (lane, &o) in or.iter().enumerate() {
+        m |= ((o >= 0) as u8) << lane;
+    }
+    m
 }
 
 /// Lanes of the quad at `(qx, qy)` left of `x1` and above `y1`.
