@@ -336,6 +336,12 @@ pub struct GpuContext {
     bind_group_layout: wgpu::BindGroupLayout,
     pipeline_cull: wgpu::RenderPipeline,
     pipeline_no_cull: wgpu::RenderPipeline,
+    /// The same, specialised to [`MODE_SHADED`] (`SHADED_ONLY`), with glints and
+    /// without (`GLINTS`, for frames none of whose materials has glints): the shader
+    /// the bench times compiles none of the debug modes' work, nor the glints where
+    /// no material uses them, as a renderer's own shaders would.
+    pipeline_shaded_cull: [wgpu::RenderPipeline; 2],
+    pipeline_shaded_no_cull: [wgpu::RenderPipeline; 2],
     glint_layout: wgpu::BindGroupLayout,
     glint_pipeline: wgpu::ComputePipeline,
 }
@@ -366,6 +372,8 @@ struct Prepared {
     height: u32,
     padded_row: u32,
     cull: bool,
+    /// Some material of the frame has glints.
+    glints: bool,
     frame_uniform: FrameUniform,
     frame_buffer: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
@@ -519,7 +527,9 @@ impl GpuContext {
             bind_group_layouts: &[Some(&bind_group_layout)],
             immediate_size: 0,
         });
-        let make_pipeline = |cull: Option<wgpu::Face>| {
+        let make_pipeline = |cull: Option<wgpu::Face>, shaded_only: bool, glints: bool| {
+            let flag = |b: bool| if b { 1.0 } else { 0.0 };
+            let constants = [("SHADED_ONLY", flag(shaded_only)), ("GLINTS", flag(glints))];
             let vertex_buffers = [
                 Some(wgpu::VertexBufferLayout {
                     array_stride: 12,
@@ -571,7 +581,10 @@ impl GpuContext {
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
                     entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
                     targets: &[Some(wgpu::ColorTargetState {
                         format: COLOR_FORMAT,
                         blend: None,
@@ -582,8 +595,11 @@ impl GpuContext {
                 cache: None,
             })
         };
-        let pipeline_cull = make_pipeline(Some(wgpu::Face::Back));
-        let pipeline_no_cull = make_pipeline(None);
+        let back = Some(wgpu::Face::Back);
+        let pipeline_cull = make_pipeline(back, false, true);
+        let pipeline_no_cull = make_pipeline(None, false, true);
+        let pipeline_shaded_cull = [false, true].map(|g| make_pipeline(back, true, g));
+        let pipeline_shaded_no_cull = [false, true].map(|g| make_pipeline(None, true, g));
         let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -636,6 +652,8 @@ impl GpuContext {
             bind_group_layout,
             pipeline_cull,
             pipeline_no_cull,
+            pipeline_shaded_cull,
+            pipeline_shaded_no_cull,
             glint_layout,
             glint_pipeline,
         })
@@ -1098,6 +1116,7 @@ impl GpuContext {
             height: h,
             padded_row,
             cull: frame.cull_back_faces,
+            glints: frame.draws.iter().any(|d| d.material.glints.is_some()),
             frame_uniform,
             frame_buffer,
             bind_group,
@@ -1139,10 +1158,13 @@ impl GpuContext {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(if prep.cull {
-                &self.pipeline_cull
-            } else {
-                &self.pipeline_no_cull
+            let shaded = prep.frame_uniform.mode == MODE_SHADED;
+            let g = prep.glints as usize;
+            pass.set_pipeline(match (shaded, prep.cull) {
+                (true, true) => &self.pipeline_shaded_cull[g],
+                (true, false) => &self.pipeline_shaded_no_cull[g],
+                (false, true) => &self.pipeline_cull,
+                (false, false) => &self.pipeline_no_cull,
             });
             for mesh in &prep.meshes {
                 pass.set_bind_group(0, &prep.bind_group, &[mesh.uniform_offset]);

@@ -846,7 +846,7 @@ fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>,
         let h_local = vec3<f32>(dot(h, t), dot(h, b), ndh);
         let l_local = vec3<f32>(dot(l, t), dot(l, b), ndl);
         var d: f32;
-        if draw.g_method == 1u {
+        if GLINTS && draw.g_method == 1u {
             // GlintInput.h: (h.t, h.b, h.n), n.h not clamped.
             d = zk16(g.uv, g.dx, g.dy, vec3<f32>(h_local.x, h_local.y, dot(h, n))).d;
         } else if draw.ndf == 1u {
@@ -924,6 +924,12 @@ fn glint_probe(world_pos: vec3<f32>, n: vec3<f32>, quad_nz: f32, tangent: vec4<f
     return vec4<f32>(o.d, o.counts, f32(o.cells), o.level);
 }
 
+// True in the pipelines that draw only the shaded mode (MODE_SHADED, 8).
+override SHADED_ONLY: bool = false;
+// False in the shaded pipelines of frames without glints: a renderer compiles the
+// glint code only into the shaders of materials that use it.
+override GLINTS: bool = true;
+
 @fragment
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let n = safe_normalize_n(in.normal);
@@ -958,6 +964,15 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     // The glint footprint (StandardShader::radiance_general's glint_uv).
     let guv = in.uv * draw.uv_scale;
     let g = GlintUv(guv, dpdxFine(guv), dpdyFine(guv));
+
+    // The pipeline specialised to the shaded mode (what `bench` times, and what the
+    // cross-check compares in mode 8): with the override a constant, the other modes'
+    // derivatives are dead code, so lavapipe compiles only what mode 8 runs, as a
+    // renderer's own shader would be.
+    if SHADED_ONLY {
+        let branch = select(1.0, quad_nz, draw.general == 1u);
+        return vec4<f32>(radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g), branch);
+    }
 
     // Mode 9 only: the reference gradients the cross-check's tolerances scale with.
     // frame.mode is uniform, so the derivatives stay in uniform control flow, and the
