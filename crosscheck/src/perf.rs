@@ -24,15 +24,20 @@
 //! counter and a high-water mark; the `crosscheck` binary installs it as its
 //! `#[global_allocator]`. [`HeapMark::now`] resets the mark to the bytes live before
 //! the quadraster frame, [`HeapMark::since`] reads how far above that the frame went
-//! (target, vertex buffers, bins, tile scratch, the resolved image) and how many
-//! allocations it made. The scene's meshes are counted apart ([`mesh_bytes`]), since
-//! they are loaded once, not per frame.
+//! (vertex buffers, bins, tile scratch, the resolved image) and how many allocations
+//! it made. The scene's meshes are counted apart ([`mesh_bytes`]), since they are
+//! loaded once, not per frame, and so is the target, which frames reuse (as
+//! `render::render`'s colour view does, and as lavapipe's frame keeps its render
+//! target): its bytes are measured when the first frame creates it.
 //!
-//! **Same work**: base-colour textures are dropped on both sides (the WGSL has no
-//! sampler). Glints are ported to the WGSL only when [`frame::gpu_frame`] accepts the
-//! glint material as it is (it asserts otherwise); until then the wgpu side draws the
-//! scene [`frame::without_glints`], i.e. the smooth NDF, and the row says so. Normal
-//! maps are not in the WGSL either.
+//! **Same work**: the wgpu side draws the shaded mode with pipelines specialised by
+//! WGSL overrides (`SHADED_ONLY`, and `GLINTS` off where no material has glints), so
+//! lavapipe compiles neither the debug modes' derivatives nor unused glint code (before
+//! that, lavapipe took 2.4-3.4x longer on the top-level scenes). Base-colour textures
+//! are dropped on both sides (the WGSL has no sampler). The WGSL has Zirr & Kaplanyan
+//! 2016 glints; a material with Deliot & Belcour 2023 glints or glints with NDF
+//! filtering is drawn [`frame::without_glints`] (the smooth NDF) on the wgpu side, and
+//! the row says so. Normal maps are not in the WGSL either.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::fmt::Write as _;
@@ -108,6 +113,11 @@ pub fn counting_installed() -> bool {
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     std::hint::black_box(Box::new([0u8; 64]));
     ALLOCATIONS.load(Ordering::Relaxed) != before
+}
+
+/// Bytes live on the heap now.
+pub fn live_bytes() -> usize {
+    LIVE.load(Ordering::Relaxed)
 }
 
 /// The heap just before a measured stretch; the high-water mark is reset to it.
@@ -220,15 +230,26 @@ pub struct Frame {
 
 /// The colour view of `scene` as `render::render` draws it (default options), with
 /// object `i` shaded by `shader(ctx, i)`.
+/// The frame's target is `target`'s when it has the scene's size (cleared, as
+/// `render::render`'s colour view reuses its last target, and as lavapipe's frame
+/// keeps its render target), else a new one left there for the next frame.
 fn frame_with<'c>(
     ctx: &'c render::FrameContext<'_>,
     shader: impl Fn(usize) -> ObjectShader<'c>,
     start: Instant,
+    target: &mut Option<Target>,
 ) -> Result<Frame, String> {
     let scene = ctx.scene;
     let bg = scene.background;
-    let mut target = Target::new(scene.width, scene.height, [bg.x, bg.y, bg.z, 1.0]);
-    let stats = render::draw_scene(ctx, &mut target, &PipelineState::default(), None, shader)
+    let clear = [bg.x, bg.y, bg.z, 1.0];
+    let target = match target {
+        Some(t) if (t.width(), t.height()) == (scene.width, scene.height) => {
+            t.clear(clear);
+            t
+        }
+        _ => target.insert(Target::new(scene.width, scene.height, clear)),
+    };
+    let stats = render::draw_scene(ctx, target, &PipelineState::default(), None, shader)
         .map_err(|e| e.to_string())?;
     let t = Instant::now();
     let image = target.resolve_color();
@@ -242,7 +263,7 @@ fn frame_with<'c>(
 }
 
 /// A colour-view frame with the scene's materials.
-pub fn standard_frame(scene: &Scene) -> Result<Frame, String> {
+pub fn standard_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Frame, String> {
     let start = Instant::now();
     let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
     let ctx = &ctx;
@@ -253,18 +274,20 @@ pub fn standard_frame(scene: &Scene) -> Result<Frame, String> {
             Box::new(move |q: &Quad| s.shade(q))
         },
         start,
+        target,
     )
 }
 
 /// The same draws with a constant fragment shader: rasterization, quads, depth test
 /// and writes without shading.
-pub fn constant_frame(scene: &Scene) -> Result<Frame, String> {
+pub fn constant_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Frame, String> {
     let start = Instant::now();
     let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
     frame_with(
         &ctx,
         |_| Box::new(|_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE)),
         start,
+        target,
     )
 }
 
@@ -304,6 +327,8 @@ pub struct Row {
     pub resolve_ms: f64,
     pub tonemap_ms: f64,
     pub mesh_bytes: usize,
+    /// The render target the frames reuse (colour and depth).
+    pub target_bytes: usize,
     pub frame_heap: HeapUse,
     pub stats: DrawStats,
 }
@@ -318,7 +343,7 @@ impl Row {
     }
     /// Scene meshes plus the frame's peak heap, in MB (10^6 bytes).
     pub fn peak_mb(&self) -> f64 {
-        (self.mesh_bytes + self.frame_heap.peak_above) as f64 / 1e6
+        (self.mesh_bytes + self.target_bytes + self.frame_heap.peak_above) as f64 / 1e6
     }
 }
 
@@ -378,7 +403,10 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
     let reference = render::render(&scene, &RenderOptions::default())
         .map_err(|e| e.to_string())?
         .data;
-    constant_frame(&scene)?;
+    let mut target = None;
+    let before = live_bytes();
+    constant_frame(&scene, &mut target)?;
+    let target_bytes = live_bytes().saturating_sub(before);
 
     let mut total = Vec::with_capacity(n);
     let mut stages: [Vec<Duration>; 6] = Default::default();
@@ -391,7 +419,7 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
             match (round + k) % 3 {
                 0 => {
                     let mark = HeapMark::now();
-                    let f = standard_frame(&scene)?;
+                    let f = standard_frame(&scene, &mut target)?;
                     let used = mark.since();
                     heap.peak_above = heap.peak_above.max(used.peak_above);
                     heap.allocations = heap.allocations.max(used.allocations);
@@ -414,7 +442,7 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
                     stages[4].push(f.resolve);
                     stats = s;
                 }
-                1 => raster_only.push(constant_frame(&scene)?.stats.time_raster_shade),
+                1 => raster_only.push(constant_frame(&scene, &mut target)?.stats.time_raster_shade),
                 _ => lavapipe.push(
                     gpu.time_frame(&gframe, MODE_SHADED, 1)
                         .map_err(|e| e.to_string())?,
@@ -442,6 +470,7 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
         resolve_ms: median_ms(&stages[4]),
         tonemap_ms: median_ms(&stages[5]),
         mesh_bytes: mesh_bytes(&scene),
+        target_bytes,
         frame_heap: heap,
         stats,
     })))
@@ -617,12 +646,16 @@ mod tests {
         ] {
             let s = scene(name);
             let r = render::render(&s, &RenderOptions::default()).unwrap();
-            let f = standard_frame(&s).unwrap();
+            let mut target = None;
+            let f = standard_frame(&s, &mut target).unwrap();
             assert!(f.image.pixels == r.data.pixels, "{name}");
             assert_eq!(f.stats.quads, r.stats.quads, "{name}");
             // The constant shader covers the same quads.
-            let c = constant_frame(&s).unwrap();
+            let c = constant_frame(&s, &mut target).unwrap();
             assert_eq!(c.stats.quads.quads_shaded, f.stats.quads.quads_shaded);
+            // A reused target gives the same frame.
+            let again = standard_frame(&s, &mut target).unwrap();
+            assert!(again.image.pixels == r.data.pixels, "{name}: reused target");
         }
     }
 
@@ -710,7 +743,7 @@ mod tests {
     #[test]
     fn csv_has_one_line_per_row_and_fixed_columns() {
         let s = scene("perf/fullscreen.toml");
-        let f = standard_frame(&s).unwrap();
+        let f = standard_frame(&s, &mut None).unwrap();
         let row = Row {
             path: "x.toml".into(),
             name: "x".into(),
@@ -730,6 +763,7 @@ mod tests {
             resolve_ms: 0.0,
             tonemap_ms: 0.0,
             mesh_bytes: mesh_bytes(&s),
+            target_bytes: 0,
             frame_heap: HeapUse::default(),
             stats: f.stats,
         };
