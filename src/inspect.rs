@@ -11,7 +11,7 @@ use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, LANE_OFFSETS,
 use crate::raster::{CullMode, PipelineState};
 use crate::render::{draw_scene, frame_context};
 use crate::scene::Scene;
-use crate::shading::standard::Surface;
+use crate::shading::standard::{StandardShader, Surface};
 use crate::target::Target;
 use crate::texture::LodInfo;
 use crate::views::Quantity;
@@ -112,6 +112,11 @@ pub fn inspect(
             if q.x == qx && q.y == qy {
                 let v = quantity.evaluate(q, eye, light);
                 let s = Surface::from_quad(q);
+                // The shader skips work whose result no lane writes (glints on helper
+                // lanes): the inspector shows every lane's colour as a GPU computes
+                // it, the same bits on live lanes.
+                let (t, b) = StandardShader::tangent_frame(q, &s);
+                let color_all = shader.radiance_in_frame(&s, t, b);
                 // The texture's LOD from the same scaled uv the shader samples with.
                 let lod = shader.base_color_texture.map(|(tex, sampler)| {
                     let k = shader.material.uv_scale;
@@ -188,7 +193,7 @@ pub fn inspect(
                     ddy_fine: dyf.0[l],
                     ddx_coarse: dxc.0[l],
                     ddy_coarse: dyc.0[l],
-                    color: [color.x.0[l], color.y.0[l], color.z.0[l]],
+                    color: [color_all.x.0[l], color_all.y.0[l], color_all.z.0[l]],
                     texture_lod: lod.map(|info| info[l]),
                     glint_cells: glint_cells(l),
                     glint_d: glint.map(|(_, o)| o.d.0[l]),

@@ -1,7 +1,8 @@
 //! `inspect` on a glint pixel redoes each cell's draw: the cells it lists must be the
 //! ones the shader drew, so their weighted mean is the lane's `D` exactly (the same
 //! operations in the same order), also with elongated cells and with NDF filtering,
-//! where the draws happen in cell space and with the filtered `D_g`.
+//! where the draws happen in cell space and with the filtered `D_g`; and the lane
+//! colours it lists are the ones written.
 
 use std::path::Path;
 
@@ -32,6 +33,14 @@ fn rebuilt(scene: &Scene) -> (usize, usize, usize) {
     for y in (2..scene.height).step_by(5) {
         for x in (2..scene.width).step_by(5) {
             let r = inspect(scene, x, y, Quantity::UvX, CullMode::None).unwrap();
+            // The lane colours listed are the shader's: the last quad that wrote the
+            // pixel lists the pixel's final colour, bit for bit.
+            let lane = ((x & 1) + 2 * (y & 1)) as usize;
+            if let Some(last) = r.quads.iter().rev().find(|q| q.lanes[lane].live) {
+                let c = last.lanes[lane].color;
+                let f = r.final_color;
+                assert_eq!(c.map(f32::to_bits), [f[0], f[1], f[2]].map(f32::to_bits));
+            }
             for q in &r.quads {
                 for lane in &q.lanes {
                     let Some(d) = lane.glint_d else { continue };
