@@ -124,46 +124,11 @@ pub fn inspect(
                     tex.lod_info(&sampler, uv.ddx_fine(), uv.ddy_fine())
                 });
                 let glint = shader.glint_probe(q);
-                let cell_space = shader.glint_cell_space(q);
                 let glint_cells = |l: usize| -> Vec<GlintCellRecord> {
-                    use crate::shading::glints::{
-                        footprint::Footprint, zirr_kaplanyan16 as zk, GlintMethod,
-                    };
-                    let Some(g) = shader.material.glints.as_ref() else {
-                        return Vec::new();
-                    };
-                    let Some((params, input, smooth)) = cell_space else {
-                        return Vec::new();
-                    };
-                    if g.method != GlintMethod::ZirrKaplanyan16 {
-                        return Vec::new();
-                    }
-                    // The draws as the shader made them: in cell space, with the
-                    // filtered D_g where the lobe is filtered.
-                    let biscale = zk::Biscale::new(&params);
-                    // As the kernel: no cell below the horizon, h normalised.
-                    let h = input.h.lane(l);
-                    if !h.is_finite() || h.z <= zk::MIN_COS {
-                        return Vec::new();
-                    }
-                    let h = h.normalize();
-                    let fp = Footprint::new(
-                        input.uv.lane(l),
-                        input.duv_dx.lane(l),
-                        input.duv_dy.lane(l),
-                    );
-                    let mut cells = Vec::new();
-                    fp.for_each_cell(|c| {
-                        let d = match smooth {
-                            None => zk::cell_draw(&params, &biscale, &c, h),
-                            Some(s) => {
-                                // As the kernel: a non-finite or negative D_g draws 0.
-                                let dg = s.0[l];
-                                let dg = if dg.is_finite() && dg > 0.0 { dg } else { 0.0 };
-                                zk::cell_draw_with_smooth(&params, &biscale, &c, h, dg)
-                            }
-                        };
-                        cells.push(GlintCellRecord {
+                    shader
+                        .glint_cell_draws(q, l)
+                        .into_iter()
+                        .map(|(c, d)| GlintCellRecord {
                             level: c.level,
                             ix: c.ix,
                             iy: c.iy,
@@ -172,9 +137,8 @@ pub fn inspect(
                             p: d.p,
                             count: d.count,
                             d: d.d,
-                        });
-                    });
-                    cells
+                        })
+                        .collect()
                 };
                 let (dxf, dyf, dxc, dyc) =
                     (v.ddx_fine(), v.ddy_fine(), v.ddx_coarse(), v.ddy_coarse());

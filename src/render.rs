@@ -564,6 +564,63 @@ fn render_in_pool(scene: &Scene, opts: &RenderOptions) -> Result<Rendered, Error
                 stats,
             )
         }
+        View::GlintCount => {
+            // (sum of the cells' reflecting counts, cells, 0, glint lane) per pixel.
+            let shader = |i: usize| -> ObjectShader<'_> {
+                let shader = ctx.standard_shader(ctx.scene.objects[i].material);
+                let zk16 = shader.material.glints.is_some_and(|g| {
+                    g.method == crate::shading::glints::GlintMethod::ZirrKaplanyan16
+                });
+                Box::new(move |q: &Quad| {
+                    if !zk16 {
+                        return V4::default();
+                    }
+                    let mut v = V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ONE);
+                    for l in 0..4 {
+                        let cells = shader.glint_cell_draws(q, l);
+                        v.x.0[l] = cells.iter().map(|(_, d)| d.count).sum();
+                        v.y.0[l] = cells.len() as f32;
+                    }
+                    v
+                })
+            };
+            let mut target = Target::new(w, h, [0.0; 4]);
+            let stats = draw_scene(ctx, &mut target, &state, opts.progress, shader)?;
+            let data = target.resolve_color();
+            let lit: Vec<f32> = data
+                .pixels
+                .iter()
+                .filter(|p| p[3] > 0.0)
+                .map(|p| p[0])
+                .collect();
+            if lit.is_empty() {
+                return Err(parameter(
+                    "--view",
+                    "glint-count: no material of this scene has Zirr & Kaplanyan 2016 glints"
+                        .to_string(),
+                ));
+            }
+            let max = lit.iter().fold(0.0f32, |a, &b| a.max(b));
+            let zero = lit.iter().filter(|&&c| c == 0.0).count();
+            let mean = lit.iter().map(|&c| c as f64).sum::<f64>() / lit.len() as f64;
+            let scale = (1.0 + max).log10().max(1e-6);
+            let mut display = Image::new(w, h, [0.0, 0.0, 0.0, 1.0]);
+            for (o, p) in display.pixels.iter_mut().zip(&data.pixels) {
+                if p[3] > 0.0 {
+                    let c = if p[0] > 0.0 {
+                        views::heat(0.15 + 0.85 * (1.0 + p[0]).log10() / scale)
+                    } else {
+                        [0.12, 0.12, 0.16]
+                    };
+                    *o = [c[0], c[1], c[2], 1.0];
+                }
+            }
+            let legend = format!(
+                "microdetails reflecting toward h per pixel (first light, sum over the cells visited): mean {mean:.2}, max {max:.0} (log heat map); {:.1}% of glint pixels draw none (dark grey)",
+                100.0 * zero as f64 / lit.len() as f64
+            );
+            display_only(data, display, Some(legend), stats)
+        }
         View::GlintCells | View::GlintLevel | View::GlintFootprint => {
             // Pass 1: (cells, level, 0, covered) of each glint material; others stay 0.
             let probe = |pick: fn(

@@ -163,6 +163,9 @@ pub enum View {
     /// The shaded image with each sample pixel's uv footprint drawn in units of the
     /// glint grid's cell.
     GlintFootprint,
+    /// Microdetails drawn reflecting toward `h` per pixel (first light; the sum of
+    /// the counts of the cells visited, Zirr & Kaplanyan 2016), on a log heat map.
+    GlintCount,
 }
 
 impl View {
@@ -185,11 +188,12 @@ impl View {
             "glint-cells" => View::GlintCells,
             "glint-level" => View::GlintLevel,
             "glint-footprint" => View::GlintFootprint,
+            "glint-count" => View::GlintCount,
             _ => return None,
         })
     }
     /// Every view name the CLI accepts.
-    pub const NAMES: [&'static str; 16] = [
+    pub const NAMES: [&'static str; 17] = [
         "color",
         "depth",
         "normal",
@@ -206,6 +210,7 @@ impl View {
         "glint-cells",
         "glint-level",
         "glint-footprint",
+        "glint-count",
     ];
     /// A short name for file names and reports.
     pub fn slug(self) -> String {
@@ -222,6 +227,7 @@ impl View {
             View::GlintCells => "glint-cells".into(),
             View::GlintLevel => "glint-level".into(),
             View::GlintFootprint => "glint-footprint".into(),
+            View::GlintCount => "glint-count".into(),
         }
     }
 }

@@ -93,3 +93,42 @@ fn listed_cells_rebuild_the_lane_d_exactly() {
         );
     }
 }
+
+/// `--view glint-count` shows, per pixel, the sum of the counts the inspector lists.
+#[test]
+fn count_view_sums_the_listed_counts() {
+    use quadraster::render::{render, RenderOptions};
+    use quadraster::views::View;
+    let scene = brushed_sphere(false, SpecularAa::None);
+    let opts = RenderOptions {
+        view: View::GlintCount,
+        ..RenderOptions::default()
+    };
+    let r = render(&scene, &opts).unwrap();
+    let (mut checked, mut drawn) = (0, 0);
+    for y in (2..scene.height).step_by(3) {
+        for x in (2..scene.width).step_by(3) {
+            let px = r.data.pixels[(y * scene.width + x) as usize];
+            if px[3] == 0.0 {
+                continue;
+            }
+            let rep = inspect(&scene, x, y, Quantity::UvX, CullMode::None).unwrap();
+            let lane = ((x & 1) + 2 * (y & 1)) as usize;
+            let last = rep.quads.iter().rev().find(|q| q.lanes[lane].live).unwrap();
+            let sum: f32 = last.lanes[lane].glint_cells.iter().map(|c| c.count).sum();
+            assert_eq!(px[0].to_bits(), sum.to_bits(), "pixel ({x}, {y})");
+            checked += 1;
+            drawn += (sum > 0.0) as usize;
+        }
+    }
+    assert!(
+        checked >= 10 && drawn >= 3,
+        "{checked} pixels, {drawn} with counts"
+    );
+    // A scene without glints is a clear error naming the view.
+    let plain =
+        Scene::from_toml_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/default.toml"))
+            .unwrap();
+    let e = render(&plain, &opts).unwrap_err().to_string();
+    assert!(e.contains("glint-count"), "{e}");
+}

@@ -45,7 +45,9 @@ use super::brdf::{
 };
 use super::frame::normalize_or;
 use super::glints::filtered::filtered_smooth;
-use super::glints::{GlintInput, GlintMaterial, GlintOutput, GlintParams};
+use super::glints::footprint::{Cell, Footprint};
+use super::glints::zirr_kaplanyan16::{self as zk, CellDraw};
+use super::glints::{GlintInput, GlintMaterial, GlintMethod, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::{frame_from_tangent, quad_tangent_frame, SpecularAa};
 use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, V2, V3, V4};
@@ -386,6 +388,44 @@ impl StandardShader<'_> {
         let smooth = filtered.map(|a| filtered_smooth(self.material.ndf, input.h, &a));
         let (params, input) = g.cell_space(&input).unwrap_or((g.params, input));
         Some((params, input, smooth))
+    }
+
+    /// The Zirr & Kaplanyan 2016 cells lane `l` of a quad visits for the first light,
+    /// with each cell's draw as the shader made it (in cell space, with the filtered
+    /// `D_g` where the lobe is filtered, `h` normalised, none below the horizon), in
+    /// the kernel's order: their weighted mean is the lane's `D`. Empty for materials
+    /// without glints and for Deliot & Belcour 2023 (whose cells have no single count).
+    pub fn glint_cell_draws(&self, q: &Quad, l: usize) -> Vec<(Cell, CellDraw)> {
+        let Some(g) = self.material.glints.as_ref() else {
+            return Vec::new();
+        };
+        if g.method != GlintMethod::ZirrKaplanyan16 {
+            return Vec::new();
+        }
+        let Some((params, input, smooth)) = self.glint_cell_space(q) else {
+            return Vec::new();
+        };
+        let biscale = zk::Biscale::new(&params);
+        let h = input.h.lane(l);
+        if !h.is_finite() || h.z <= zk::MIN_COS {
+            return Vec::new();
+        }
+        let h = h.normalize();
+        let fp = Footprint::new(input.uv.lane(l), input.duv_dx.lane(l), input.duv_dy.lane(l));
+        let mut cells = Vec::new();
+        fp.for_each_cell(|c| {
+            let d = match smooth {
+                None => zk::cell_draw(&params, &biscale, &c, h),
+                Some(s) => {
+                    // As the kernel: a non-finite or negative D_g draws 0.
+                    let dg = s.0[l];
+                    let dg = if dg.is_finite() && dg > 0.0 { dg } else { 0.0 };
+                    zk::cell_draw_with_smooth(&params, &biscale, &c, h, dg)
+                }
+            };
+            cells.push((c, d));
+        });
+        cells
     }
 
     /// The glint input of the first light and, when the material filters its lobe,
