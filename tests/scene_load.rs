@@ -152,3 +152,18 @@ fn sponza_loads_with_the_documented_triangle_count() {
         assert!(p.mesh.normals.iter().all(|n| n.is_finite()));
     }
 }
+
+#[test]
+fn meshes_stay_shared_when_tangents_are_attached() {
+    // An anisotropic material needs tangents: they are made once for the shared mesh.
+    let s = Scene::from_toml_str(
+        "[[materials]]\nname = \"brushed\"\nanisotropic_roughness = [0.05, 0.3]\n\
+         [[objects]]\nmesh = \"meshes/bunny.obj\"\nmaterial = \"brushed\"\n\
+         [[objects]]\nmesh = \"meshes/bunny.obj\"\nmaterial = \"brushed\"\ntranslate = [2, 0, 0]\n",
+        Path::new("scenes/inline.toml"),
+    )
+    .unwrap();
+    let m = &s.objects[0].mesh;
+    assert_eq!(m.tangents.len(), m.positions.len());
+    assert!(std::sync::Arc::ptr_eq(m, &s.objects[1].mesh));
+}

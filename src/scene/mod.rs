@@ -117,7 +117,11 @@ impl Scene {
     /// Generates tangents for the meshes whose material needs a tangent frame
     /// (anisotropic roughness, a normal map); the others stay without, so they pay
     /// nothing.
+    /// A mesh shared by several objects gets its tangents once and stays shared (the
+    /// car of `scenes/perf/` is 17 instances of one wheel: 17 copies before).
     pub fn attach_tangents(&mut self) {
+        // (mesh without tangents, the same mesh with them)
+        let mut done: Vec<(Arc<Mesh>, Arc<Mesh>)> = Vec::new();
         for obj in &mut self.objects {
             let m = &self.materials[obj.material];
             let needs = m.anisotropic_roughness.is_some()
@@ -125,7 +129,14 @@ impl Scene {
                 || m.glints
                     .is_some_and(|g| g.params.anisotropic_roughness.is_some());
             if needs && obj.mesh.tangents.len() != obj.mesh.positions.len() {
-                Arc::make_mut(&mut obj.mesh).ensure_tangents();
+                if let Some((_, with)) = done.iter().find(|(o, _)| Arc::ptr_eq(o, &obj.mesh)) {
+                    obj.mesh = with.clone();
+                    continue;
+                }
+                let mut mesh = (*obj.mesh).clone();
+                mesh.ensure_tangents();
+                let with = Arc::new(mesh);
+                done.push((std::mem::replace(&mut obj.mesh, with.clone()), with));
             }
         }
     }
