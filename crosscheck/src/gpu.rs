@@ -671,8 +671,14 @@ impl GpuContext {
         if material.glints.is_none() || samples.is_empty() {
             return Ok(vec![[0.0; 4]; samples.len()]);
         }
+        self.validated(|| self.eval_glints_inner(material, samples))
+    }
+
+    /// Runs `f` inside a validation error scope: a wgpu validation error becomes
+    /// [`GpuError::Wgpu`] instead of a panic in the device's error handler.
+    fn validated<T>(&self, f: impl FnOnce() -> Result<T, GpuError>) -> Result<T, GpuError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let result = self.eval_glints_inner(material, samples);
+        let result = f();
         let err = pollster::block_on(scope.pop());
         match (result, err) {
             (_, Some(e)) => Err(GpuError::Wgpu(e.to_string())),
@@ -816,13 +822,7 @@ impl GpuContext {
         frame: &GpuFrame,
         modes: &[u32],
     ) -> Result<Vec<Vec<[f32; 4]>>, GpuError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let result = self.render_modes_inner(frame, modes);
-        let err = pollster::block_on(scope.pop());
-        match (result, err) {
-            (_, Some(e)) => Err(GpuError::Wgpu(e.to_string())),
-            (r, None) => r,
-        }
+        self.validated(|| self.render_modes_inner(frame, modes))
     }
 
     fn render_modes_inner(
@@ -850,8 +850,7 @@ impl GpuContext {
         mode: u32,
         iterations: usize,
     ) -> Result<Duration, GpuError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let result = (|| {
+        self.validated(|| {
             let mut prep = self.prepare(frame)?;
             self.set_mode(&mut prep, mode)?;
             for _ in 0..3 {
@@ -866,12 +865,7 @@ impl GpuContext {
             }
             times.sort();
             Ok(times[times.len() / 2])
-        })();
-        let err = pollster::block_on(scope.pop());
-        match (result, err) {
-            (_, Some(e)) => Err(GpuError::Wgpu(e.to_string())),
-            (r, None) => r,
-        }
+        })
     }
 
     fn set_mode(&self, prep: &mut Prepared, mode: u32) -> Result<(), GpuError> {
