@@ -49,6 +49,7 @@ pub mod chart;
 pub mod error;
 pub mod golden;
 pub mod inspect;
+pub mod lanes;
 pub mod metrics;
 pub mod quad;
 pub mod raster;

@@ -32,6 +32,8 @@
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
+use crate::lanes::{Lanes, F8};
+
 /// Number of lanes in a quad.
 pub const LANES: usize = 4;
 
@@ -375,67 +377,81 @@ impl Derivatives for F4 {
 
 macro_rules! vector_type {
     ($name:ident, $glam:ident, $($c:ident),+) => {
-        /// A vector with one lane per pixel of the quad in each component.
+        /// A vector with one lane per pixel in each component: [`F4`] (one quad) by
+        /// default, [`crate::lanes::F8`] for two quads at once.
         #[derive(Clone, Copy, Debug, PartialEq, Default)]
-        pub struct $name { $(pub $c: F4),+ }
+        pub struct $name<L = F4> { $(pub $c: L),+ }
 
-        impl $name {
+        impl<L: Lanes> $name<L> {
             /// Builds the vector from its components.
-            #[inline]
-            pub const fn new($($c: F4),+) -> Self { Self { $($c),+ } }
+            #[inline(always)]
+            pub const fn new($($c: L),+) -> Self { Self { $($c),+ } }
             /// The same vector in every lane.
-            #[inline]
-            pub fn splat(v: glam::$glam) -> Self { Self { $($c: F4::splat(v.$c)),+ } }
+            #[inline(always)]
+            pub fn splat(v: glam::$glam) -> Self { Self { $($c: L::splat(v.$c)),+ } }
             /// Lane `i` as a glam vector.
             #[inline]
-            pub fn lane(&self, i: usize) -> glam::$glam { glam::$glam::new($(self.$c.0[i]),+) }
-            /// Builds the vector from four glam vectors, in lane order.
-            #[inline]
-            pub fn from_lanes(l: [glam::$glam; 4]) -> Self {
-                Self { $($c: F4([l[0].$c, l[1].$c, l[2].$c, l[3].$c])),+ }
-            }
+            pub fn lane(&self, i: usize) -> glam::$glam { glam::$glam::new($(self.$c.lane(i)),+) }
             /// Dot product, lane by lane.
-            #[inline]
-            pub fn dot(self, o: Self) -> F4 { F4::ZERO $(+ self.$c * o.$c)+ }
+            #[inline(always)]
+            pub fn dot(self, o: Self) -> L { L::ZERO $(+ self.$c * o.$c)+ }
             /// Squared length, lane by lane.
-            #[inline]
-            pub fn length_squared(self) -> F4 { self.dot(self) }
+            #[inline(always)]
+            pub fn length_squared(self) -> L { self.dot(self) }
             /// Length, lane by lane.
-            #[inline]
-            pub fn length(self) -> F4 { self.dot(self).sqrt() }
+            #[inline(always)]
+            pub fn length(self) -> L { self.dot(self).sqrt() }
             /// Unit vector, lane by lane. Lanes of zero length give zero instead of
             /// NaN: helper lanes extrapolate past an edge and can reach zero.
-            #[inline]
+            #[inline(always)]
             pub fn normalize_or_zero(self) -> Self {
                 let len = self.length();
                 let inv = len.map(|l| if l > 0.0 && l.is_finite() { 1.0 / l } else { 0.0 });
                 self * inv
             }
             /// Applies `f` to every component.
-            #[inline]
-            pub fn map(self, f: impl Fn(F4) -> F4) -> Self { Self { $($c: f(self.$c)),+ } }
+            #[inline(always)]
+            pub fn map(self, f: impl Fn(L) -> L) -> Self { Self { $($c: f(self.$c)),+ } }
             /// Component-wise absolute value.
-            #[inline]
-            pub fn abs(self) -> Self { self.map(F4::abs) }
+            #[inline(always)]
+            pub fn abs(self) -> Self { self.map(Lanes::abs) }
             /// Lanes where `mask` is set take `a`, the others `b`.
-            #[inline]
-            pub fn select(mask: LaneMask, a: Self, b: Self) -> Self {
-                Self { $($c: F4::select(mask, a.$c, b.$c)),+ }
+            #[inline(always)]
+            pub fn select(mask: L::Mask, a: Self, b: Self) -> Self {
+                Self { $($c: L::select(mask, a.$c, b.$c)),+ }
             }
         }
-        impl Add for $name { type Output = Self; #[inline] fn add(self, o: Self) -> Self { Self { $($c: self.$c + o.$c),+ } } }
-        impl Sub for $name { type Output = Self; #[inline] fn sub(self, o: Self) -> Self { Self { $($c: self.$c - o.$c),+ } } }
-        impl Mul for $name { type Output = Self; #[inline] fn mul(self, o: Self) -> Self { Self { $($c: self.$c * o.$c),+ } } }
-        impl Mul<F4> for $name { type Output = Self; #[inline] fn mul(self, o: F4) -> Self { Self { $($c: self.$c * o),+ } } }
-        impl Mul<f32> for $name { type Output = Self; #[inline] fn mul(self, o: f32) -> Self { Self { $($c: self.$c * o),+ } } }
-        impl Div<F4> for $name { type Output = Self; #[inline] fn div(self, o: F4) -> Self { Self { $($c: self.$c / o),+ } } }
-        impl Neg for $name { type Output = Self; #[inline] fn neg(self) -> Self { Self { $($c: -self.$c),+ } } }
-        impl Derivatives for $name {
-            #[inline] fn ddx_fine(self) -> Self { Self { $($c: self.$c.ddx_fine()),+ } }
-            #[inline] fn ddy_fine(self) -> Self { Self { $($c: self.$c.ddy_fine()),+ } }
-            #[inline] fn ddx_coarse(self) -> Self { Self { $($c: self.$c.ddx_coarse()),+ } }
-            #[inline] fn ddy_coarse(self) -> Self { Self { $($c: self.$c.ddy_coarse()),+ } }
-            #[inline] fn abs_sum(a: Self, b: Self) -> Self { Self { $($c: a.$c.abs() + b.$c.abs()),+ } }
+        impl $name<F4> {
+            /// Builds the vector from four glam vectors, in lane order.
+            #[inline]
+            pub fn from_lanes(l: [glam::$glam; 4]) -> Self {
+                Self { $($c: F4([l[0].$c, l[1].$c, l[2].$c, l[3].$c])),+ }
+            }
+        }
+        impl $name<F8> {
+            /// Two quads' vectors side by side.
+            #[inline(always)]
+            pub fn join(a: $name, b: $name) -> Self { Self { $($c: F8::join(a.$c, b.$c)),+ } }
+            /// The first and the second quad's vectors.
+            #[inline(always)]
+            pub fn split(self) -> ($name, $name) {
+                $(let $c = self.$c.split();)+
+                ($name { $($c: $c.0),+ }, $name { $($c: $c.1),+ })
+            }
+        }
+        impl<L: Lanes> Add for $name<L> { type Output = Self; #[inline(always)] fn add(self, o: Self) -> Self { Self { $($c: self.$c + o.$c),+ } } }
+        impl<L: Lanes> Sub for $name<L> { type Output = Self; #[inline(always)] fn sub(self, o: Self) -> Self { Self { $($c: self.$c - o.$c),+ } } }
+        impl<L: Lanes> Mul for $name<L> { type Output = Self; #[inline(always)] fn mul(self, o: Self) -> Self { Self { $($c: self.$c * o.$c),+ } } }
+        impl<L: Lanes> Mul<L> for $name<L> { type Output = Self; #[inline(always)] fn mul(self, o: L) -> Self { Self { $($c: self.$c * o),+ } } }
+        impl<L: Lanes> Mul<f32> for $name<L> { type Output = Self; #[inline(always)] fn mul(self, o: f32) -> Self { Self { $($c: self.$c * o),+ } } }
+        impl<L: Lanes> Div<L> for $name<L> { type Output = Self; #[inline(always)] fn div(self, o: L) -> Self { Self { $($c: self.$c / o),+ } } }
+        impl<L: Lanes> Neg for $name<L> { type Output = Self; #[inline(always)] fn neg(self) -> Self { Self { $($c: -self.$c),+ } } }
+        impl<L: Lanes> Derivatives for $name<L> {
+            #[inline(always)] fn ddx_fine(self) -> Self { Self { $($c: self.$c.ddx_fine()),+ } }
+            #[inline(always)] fn ddy_fine(self) -> Self { Self { $($c: self.$c.ddy_fine()),+ } }
+            #[inline(always)] fn ddx_coarse(self) -> Self { Self { $($c: self.$c.ddx_coarse()),+ } }
+            #[inline(always)] fn ddy_coarse(self) -> Self { Self { $($c: self.$c.ddy_coarse()),+ } }
+            #[inline(always)] fn abs_sum(a: Self, b: Self) -> Self { Self { $($c: a.$c.abs() + b.$c.abs()),+ } }
         }
     };
 }
@@ -443,10 +459,10 @@ vector_type!(V2, Vec2, x, y);
 vector_type!(V3, Vec3, x, y, z);
 vector_type!(V4, Vec4, x, y, z, w);
 
-impl V3 {
+impl<L: Lanes> V3<L> {
     /// Cross product, lane by lane.
-    #[inline]
-    pub fn cross(self, o: V3) -> V3 {
+    #[inline(always)]
+    pub fn cross(self, o: V3<L>) -> V3<L> {
         V3 {
             x: self.y * o.z - self.z * o.y,
             y: self.z * o.x - self.x * o.z,
@@ -454,16 +470,16 @@ impl V3 {
         }
     }
     /// Extends with a fourth component.
-    #[inline]
-    pub fn extend(self, w: F4) -> V4 {
+    #[inline(always)]
+    pub fn extend(self, w: L) -> V4<L> {
         V4::new(self.x, self.y, self.z, w)
     }
 }
 
-impl V4 {
+impl<L: Lanes> V4<L> {
     /// The first three components.
-    #[inline]
-    pub fn xyz(self) -> V3 {
+    #[inline(always)]
+    pub fn xyz(self) -> V3<L> {
         V3::new(self.x, self.y, self.z)
     }
 }
@@ -569,6 +585,15 @@ impl Quad<'_> {
 pub trait FragmentShader: Sync {
     /// The colour (RGBA, linear) of each lane.
     fn shade(&self, quad: &Quad) -> V4;
+
+    /// Two quads at once, for a shader that can run both in one wide register (8 lanes
+    /// of AVX2; see [`crate::lanes`]). It must return exactly
+    /// `[self.shade(a), self.shade(b)]`, bit for bit: the rasterizer pairs quads as it
+    /// meets them, and the image must not depend on the pairing. The two quads belong to
+    /// the same draw (possibly to different triangles) and never share a pixel.
+    fn shade_pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+        [self.shade(a), self.shade(b)]
+    }
 }
 
 impl<F: Fn(&Quad) -> V4 + Sync + ?Sized> FragmentShader for F {

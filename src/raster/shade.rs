@@ -8,10 +8,17 @@
 //! 3. `1/w` and perspective-correct barycentrics, then the shader runs on all four
 //!    lanes: helper lanes evaluate the planes at their own pixel centres;
 //! 4. only live lanes write colour (replace or add) and, if enabled, depth.
+//!
+//! Between 2 and 3 a quad may wait: the tile loop holds one quad back and shades it
+//! together with the next ([`FragmentShader::shade_pair`], two quads in one AVX2
+//! register for the standard shader). A quad waits only while no later quad touches
+//! its pixels (the loop flushes it before preparing one at the same position, whose
+//! depth test must see it written), so the order of depth tests and writes at every
+//! pixel is the submission order, as without pairing.
 
 use super::setup::SetupTriangle;
 use super::vertex::VertexBuffer;
-use crate::quad::{FragmentShader, LaneMask, Quad, F4, LANE_OFFSETS};
+use crate::quad::{FragmentShader, LaneMask, Quad, F4, LANE_OFFSETS, V4};
 use crate::target::{CompareFunction, TileTarget};
 
 /// How a fragment's colour combines with the target's.
@@ -77,20 +84,135 @@ impl std::ops::Add for QuadStats {
     }
 }
 
-/// Shades one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
-/// the exact edge values `e[edge][lane]` of its pixel centres.
+/// A covered quad that passed the early depth test, waiting for its colour.
+pub(crate) struct PendingQuad<'v> {
+    pub quad: Quad<'v>,
+    /// Tile-local position of the top-left pixel.
+    pub lx: u32,
+    pub ly: u32,
+    /// Tile-buffer index of each lane.
+    idx: [usize; 4],
+}
+
+/// The tile loop's two quad slots: a prepared quad is held in the first until a
+/// second fills the other, then both are shaded as a pair
+/// ([`FragmentShader::shade_pair`]). Quads are prepared in place: moving a `Quad`
+/// (224 bytes) in and out of an `Option` cost more than the pairing saved (its
+/// piecewise stores stall the wide loads that copy it).
+pub(crate) struct QuadSlots<'v> {
+    slots: [PendingQuad<'v>; 2],
+    /// Slots filled: 0 or 1 between calls.
+    held: usize,
+    /// [`position_key`] of the quad in the first slot (one word: comparing the
+    /// slot's two `u32`s stalled on their separate stores).
+    held_at: u64,
+}
+
+/// `(lx, ly)` as one word.
+#[inline(always)]
+fn position_key(lx: u32, ly: u32) -> u64 {
+    (ly as u64) << 32 | lx as u64
+}
+
+impl<'v> QuadSlots<'v> {
+    #[inline(always)]
+    pub fn new() -> QuadSlots<'v> {
+        let empty = || PendingQuad {
+            quad: Quad {
+                x: 0,
+                y: 0,
+                live: LaneMask::NONE,
+                coverage: LaneMask::NONE,
+                bary_linear: [F4::ZERO; 3],
+                bary: [F4::ZERO; 3],
+                depth: F4::ZERO,
+                inv_w: F4::ZERO,
+                front_facing: true,
+                primitive_id: 0,
+                varyings: [&[]; 3],
+            },
+            lx: 0,
+            ly: 0,
+            idx: [0; 4],
+        };
+        QuadSlots {
+            slots: [empty(), empty()],
+            held: 0,
+            held_at: u64::MAX,
+        }
+    }
+
+    /// Whether a quad is held at tile-local `(lx, ly)`: it must be written before
+    /// another quad's depth test reads the depth there.
+    #[inline(always)]
+    pub fn holds_at(&self, lx: u32, ly: u32) -> bool {
+        self.held == 1 && self.held_at == position_key(lx, ly)
+    }
+
+    /// Shades the held quad, if any, on its own and writes it.
+    #[inline(always)]
+    pub fn flush<FS: FragmentShader + ?Sized>(
+        &mut self,
+        draw: &DrawState<'_, FS>,
+        tile: &mut TileTarget<'_>,
+        stats: &mut QuadStats,
+    ) {
+        if self.held == 1 {
+            let p = &self.slots[0];
+            let color = draw.shader.shade(&p.quad);
+            write_quad(draw, tile, p, color, stats);
+            self.held = 0;
+        }
+    }
+
+    /// Prepares the quad at tile-local `(lx, ly)` ([`prepare_quad`]) in the free slot;
+    /// with two held, shades and writes both.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn push<FS: FragmentShader + ?Sized>(
+        &mut self,
+        draw: &DrawState<'v, FS>,
+        t: &SetupTriangle,
+        tile: &mut TileTarget<'_>,
+        lx: u32,
+        ly: u32,
+        coverage: LaneMask,
+        e: &[[i64; 4]; 3],
+        stats: &mut QuadStats,
+    ) {
+        let slot = &mut self.slots[self.held];
+        if !prepare_quad(draw, t, tile, lx, ly, coverage, e, stats, slot) {
+            return;
+        }
+        self.held += 1;
+        self.held_at = position_key(lx, ly);
+        if self.held == 2 {
+            let [a, b] = &self.slots;
+            let [ca, cb] = draw.shader.shade_pair(&a.quad, &b.quad);
+            write_quad(draw, tile, a, ca, stats);
+            write_quad(draw, tile, b, cb, stats);
+            self.held = 0;
+        }
+    }
+}
+
+/// Sets up one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
+/// the exact edge values `e[edge][lane]` of its pixel centres, into `out`:
+/// barycentrics, depth and the early depth test. False if no lane passes (counted as
+/// depth-culled).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
-    draw: &DrawState<'_, FS>,
+fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
+    draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
-    tile: &mut TileTarget<'_>,
+    tile: &TileTarget<'_>,
     lx: u32,
     ly: u32,
     coverage: LaneMask,
     e: &[[i64; 4]; 3],
     stats: &mut QuadStats,
-) {
+    out: &mut PendingQuad<'v>,
+) -> bool {
     // Screen-space barycentrics from the exact integers, rounded once.
     // (Loops, not array::from_fn: its closures are not inlined into the per-level
     // copies of the loop, see crate::simd.)
@@ -117,36 +239,50 @@ pub(crate) fn shade_quad<FS: FragmentShader + ?Sized>(
     let live = LaneMask(draw.state.depth_compare.passes_mask(depth.0, stored)) & coverage;
     if live.is_empty() {
         stats.quads_depth_culled += 1;
-        return;
+        return false;
     }
 
     let weighted = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
     let inv_w = weighted[0] + weighted[1] + weighted[2];
-    let bary = [
+    let q = &mut out.quad;
+    q.x = tile.x0 + lx;
+    q.y = tile.y0 + ly;
+    q.live = live;
+    q.coverage = coverage;
+    q.bary_linear = b;
+    q.bary = [
         weighted[0] / inv_w,
         weighted[1] / inv_w,
         weighted[2] / inv_w,
     ];
-    let quad = Quad {
-        x: tile.x0 + lx,
-        y: tile.y0 + ly,
-        live,
-        coverage,
-        bary_linear: b,
-        bary,
-        depth,
-        inv_w,
-        front_facing: t.front_facing,
-        primitive_id: t.primitive_id,
-        varyings: [
-            draw.vertices.row(t.vertex[0]),
-            draw.vertices.row(t.vertex[1]),
-            draw.vertices.row(t.vertex[2]),
-        ],
-    };
-    let color = draw.shader.shade(&quad);
+    q.depth = depth;
+    q.inv_w = inv_w;
+    q.front_facing = t.front_facing;
+    q.primitive_id = t.primitive_id;
+    q.varyings = [
+        draw.vertices.row(t.vertex[0]),
+        draw.vertices.row(t.vertex[1]),
+        draw.vertices.row(t.vertex[2]),
+    ];
+    out.lx = lx;
+    out.ly = ly;
+    out.idx = idx;
+    true
+}
 
-    let inside = tile.inside_mask(lx, ly);
+/// Writes a shaded quad's live lanes (colour, replace or add, and depth if enabled)
+/// and counts it.
+#[inline(always)]
+fn write_quad<FS: FragmentShader + ?Sized>(
+    draw: &DrawState<'_, FS>,
+    tile: &mut TileTarget<'_>,
+    p: &PendingQuad<'_>,
+    color: V4,
+    stats: &mut QuadStats,
+) {
+    let (live, idx) = (p.quad.live, p.idx);
+    let depth = p.quad.depth;
+    let inside = tile.inside_mask(p.lx, p.ly);
     for l in 0..4 {
         if live.contains(l) {
             let c = [color.x.0[l], color.y.0[l], color.z.0[l], color.w.0[l]];

@@ -9,7 +9,9 @@
 //! Quads are aligned to even coordinates (the bounding box and the tiles are), and
 //! every quad with at least one covered pixel is handed to [`super::shade`]. The
 //! exact integer edge values of the quad's four pixel centres travel with it, since
-//! they are also the barycentric numerators.
+//! they are also the barycentric numerators. Quads are shaded two at a time: one is
+//! held back until the next arrives, across blocks and triangles of the bin (see
+//! [`super::shade`] for why the order of depth tests is kept).
 //!
 //! The whole tile loop, down to the shader call, is `#[inline(always)]` and runs as a
 //! [`crate::simd`] kernel, compiled once per instruction-set level. Partially covered
@@ -33,7 +35,7 @@
 
 use super::bin::{edge_max, edge_min};
 use super::setup::SetupTriangle;
-use super::shade::{shade_quad, DrawState, QuadStats};
+use super::shade::{DrawState, QuadSlots, QuadStats};
 use crate::quad::{FragmentShader, LaneMask};
 use crate::target::{TileTarget, TILE_SIZE};
 
@@ -69,6 +71,8 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
 ) {
     let (tx0, ty0) = (tile.x0, tile.y0);
     let (tx1, ty1) = (tx0 + tile.width, ty0 + tile.height);
+    // The quad held back to be shaded with the next one (across triangles too).
+    let mut slots = QuadSlots::new();
     for &ti in bin {
         let t = &draw.triangles[ti as usize];
         let x0 = t.bbox.x0.max(tx0);
@@ -82,19 +86,22 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
         while by < y1 {
             let mut bx = x0 & !(BLOCK_SIZE - 1);
             while bx < x1 {
-                rasterize_block(draw, t, tile, stats, bx, by, (x0, y0, x1, y1));
+                rasterize_block(draw, t, tile, &mut slots, stats, bx, by, (x0, y0, x1, y1));
                 bx += BLOCK_SIZE;
             }
             by += BLOCK_SIZE;
         }
     }
+    slots.flush(draw, tile, stats);
 }
 
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rasterize_block<FS: FragmentShader + ?Sized>(
-    draw: &DrawState<'_, FS>,
+fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
+    draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
     tile: &mut TileTarget<'_>,
+    slots: &mut QuadSlots<'v>,
     stats: &mut QuadStats,
     bx: u32,
     by: u32,
@@ -133,7 +140,12 @@ fn rasterize_block<FS: FragmentShader + ?Sized>(
             let coverage = LaneMask(covered) & box_mask(qx, qy, x1, y1);
             debug_assert!((coverage & !tile.inside_mask(lx, ly)).is_empty());
             if !coverage.is_empty() {
-                shade_quad(draw, t, tile, lx, ly, coverage, &e, stats);
+                // A held quad at this position must be written before this one's
+                // depth test reads the depth there.
+                if slots.holds_at(lx, ly) {
+                    slots.flush(draw, tile, stats);
+                }
+                slots.push(draw, t, tile, lx, ly, coverage, &e, stats);
             }
             qx += 2;
         }

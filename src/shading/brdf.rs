@@ -34,6 +34,7 @@
 //! forms, so that `alpha -> 0` (a mirror) never divides by zero; the old isotropic GGX
 //! functions keep their exact arithmetic and do no clamping.
 
+use crate::lanes::{Lanes, F8};
 use crate::quad::F4;
 use std::f32::consts::PI;
 
@@ -52,7 +53,7 @@ pub const MAX_ALPHA: f32 = 100.0;
 pub const MAX_ALPHA2: f32 = MAX_ALPHA * MAX_ALPHA;
 
 /// `x` clamped to `lo..=hi`, NaN to `lo`.
-#[inline]
+#[inline(always)]
 fn clamp_or_low(x: f32, lo: f32, hi: f32) -> f32 {
     if x >= lo {
         x.min(hi)
@@ -62,47 +63,41 @@ fn clamp_or_low(x: f32, lo: f32, hi: f32) -> f32 {
 }
 
 /// `alpha` clamped to `MIN_ALPHA..=MAX_ALPHA`, NaN to `MIN_ALPHA`.
-#[inline]
-pub fn clamp_alpha(alpha: F4) -> F4 {
+#[inline(always)]
+pub fn clamp_alpha<L: Lanes>(alpha: L) -> L {
     alpha.map(|a| clamp_or_low(a, MIN_ALPHA, MAX_ALPHA))
 }
 
 /// A squared alpha clamped to `MIN_ALPHA2..=MAX_ALPHA2`, NaN to `MIN_ALPHA2`.
-#[inline]
-pub fn clamp_alpha2(alpha2: F4) -> F4 {
+#[inline(always)]
+pub fn clamp_alpha2<L: Lanes>(alpha2: L) -> L {
     alpha2.map(|a| clamp_or_low(a, MIN_ALPHA2, MAX_ALPHA2))
+}
+
+/// `x` where `x > 0`, else 0 (and `c / x` below): the guarded reciprocals of the
+/// visibility terms.
+#[inline(always)]
+fn div_if_positive<L: Lanes>(c: f32, den: L) -> L {
+    den.map(|d| if d > 0.0 { c / d } else { 0.0 })
+}
+
+/// `d` where `h_n > 0` and `d` is finite, else 0: the GGX forms' guard.
+#[inline(always)]
+fn upper_and_finite<L: Lanes>(h_n: L, d: L) -> L {
+    h_n.zip(d, |c, d| if c > 0.0 && d.is_finite() { d } else { 0.0 })
 }
 
 /// A symmetric 2x2 matrix per lane: `[[xx, xy], [xy, yy]]`. As roughness it holds
 /// squared alphas in slope space along the tangent (x) and bitangent (y): an isotropic
 /// alpha is `diag(alpha^2, alpha^2)`, an anisotropic one `diag(alpha_t^2, alpha_b^2)`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct AlphaMatrix {
-    pub xx: F4,
-    pub xy: F4,
-    pub yy: F4,
+pub struct AlphaMatrix<L = F4> {
+    pub xx: L,
+    pub xy: L,
+    pub yy: L,
 }
 
 impl AlphaMatrix {
-    /// `diag(xx, yy)`.
-    #[inline]
-    pub fn diag(xx: F4, yy: F4) -> AlphaMatrix {
-        AlphaMatrix {
-            xx,
-            xy: F4::ZERO,
-            yy,
-        }
-    }
-    /// `diag(alpha_t^2, alpha_b^2)`.
-    #[inline]
-    pub fn from_alphas(alpha_t: F4, alpha_b: F4) -> AlphaMatrix {
-        AlphaMatrix::diag(alpha_t * alpha_t, alpha_b * alpha_b)
-    }
-    /// `diag(alpha^2, alpha^2)`.
-    #[inline]
-    pub fn isotropic(alpha: F4) -> AlphaMatrix {
-        AlphaMatrix::from_alphas(alpha, alpha)
-    }
     /// `R diag(alpha_x^2, alpha_y^2) R^T` with `R` the rotation by `angle` radians: an
     /// anisotropic lobe whose axes are turned away from the tangent frame.
     pub fn rotated(alpha_x: f32, alpha_y: f32, angle: f32) -> AlphaMatrix {
@@ -114,24 +109,75 @@ impl AlphaMatrix {
             yy: F4::splat(s * s * a + c * c * b),
         }
     }
+}
+
+impl AlphaMatrix<F8> {
+    /// Two quads' matrices side by side.
+    #[inline(always)]
+    pub fn join(a: &AlphaMatrix, b: &AlphaMatrix) -> AlphaMatrix<F8> {
+        AlphaMatrix {
+            xx: F8::join(a.xx, b.xx),
+            xy: F8::join(a.xy, b.xy),
+            yy: F8::join(a.yy, b.yy),
+        }
+    }
+    /// The first and the second quad's matrices.
+    #[inline(always)]
+    pub fn split(&self) -> (AlphaMatrix, AlphaMatrix) {
+        let (xx, xy, yy) = (self.xx.split(), self.xy.split(), self.yy.split());
+        (
+            AlphaMatrix {
+                xx: xx.0,
+                xy: xy.0,
+                yy: yy.0,
+            },
+            AlphaMatrix {
+                xx: xx.1,
+                xy: xy.1,
+                yy: yy.1,
+            },
+        )
+    }
+}
+
+impl<L: Lanes> AlphaMatrix<L> {
+    /// `diag(xx, yy)`.
+    #[inline(always)]
+    pub fn diag(xx: L, yy: L) -> AlphaMatrix<L> {
+        AlphaMatrix {
+            xx,
+            xy: L::ZERO,
+            yy,
+        }
+    }
+    /// `diag(alpha_t^2, alpha_b^2)`.
+    #[inline(always)]
+    pub fn from_alphas(alpha_t: L, alpha_b: L) -> AlphaMatrix<L> {
+        AlphaMatrix::diag(alpha_t * alpha_t, alpha_b * alpha_b)
+    }
+    /// `diag(alpha^2, alpha^2)`.
+    #[inline(always)]
+    pub fn isotropic(alpha: L) -> AlphaMatrix<L> {
+        AlphaMatrix::from_alphas(alpha, alpha)
+    }
     /// Determinant, lane by lane.
-    #[inline]
-    pub fn det(&self) -> F4 {
+    #[inline(always)]
+    pub fn det(&self) -> L {
         self.xx * self.yy - self.xy * self.xy
     }
     /// `(x, y) M (x, y)^T`, lane by lane.
-    #[inline]
-    pub fn quadratic_form(&self, x: F4, y: F4) -> F4 {
-        self.xx * x * x + 2.0 * self.xy * x * y + self.yy * y * y
+    #[inline(always)]
+    pub fn quadratic_form(&self, x: L, y: L) -> L {
+        self.xx * x * x + L::splat(2.0) * self.xy * x * y + self.yy * y * y
     }
     /// `(x, y) adj(M) (x, y)^T` (so `= det(M) (x, y) M^-1 (x, y)^T`), lane by lane.
-    #[inline]
-    pub fn adjugate_quadratic_form(&self, x: F4, y: F4) -> F4 {
-        self.yy * x * x - 2.0 * self.xy * x * y + self.xx * y * y
+    #[inline(always)]
+    pub fn adjugate_quadratic_form(&self, x: L, y: L) -> L {
+        self.yy * x * x - L::splat(2.0) * self.xy * x * y + self.xx * y * y
     }
     /// Squared alphas of the diagonal, `(xx, yy)`, as alphas.
-    #[inline]
-    pub fn diagonal_alphas(&self) -> (F4, F4) {
+    #[inline(always)]
+    pub fn diagonal_alphas(&self) -> (L, L) {
         (self.xx.sqrt(), self.yy.sqrt())
     }
     /// The matrix made safe to evaluate: diagonal entries clamped to
@@ -139,31 +185,30 @@ impl AlphaMatrix {
     /// shrunk so that `det >= max(MIN_ALPHA2^2, 1e-4 xx yy)` (the second bound keeps
     /// the rounding of `xx yy - xy^2` from reaching zero). Positive definite in every
     /// lane.
-    #[inline]
-    pub fn clamped(&self) -> AlphaMatrix {
+    #[inline(always)]
+    pub fn clamped(&self) -> AlphaMatrix<L> {
         let xx = self.xx.map(|v| clamp_or_low(v, MIN_ALPHA2, MAX_ALPHA2));
         let yy = self.yy.map(|v| clamp_or_low(v, MIN_ALPHA2, MAX_ALPHA2));
         let p = xx * yy;
         let lim = (p - MIN_ALPHA2 * MIN_ALPHA2)
             .min(p * 0.9999)
-            .max(F4::ZERO)
+            .max(L::ZERO)
             .sqrt();
-        let xy = F4(std::array::from_fn(|i| {
-            let v = self.xy.0[i];
+        let xy = self.xy.zip(lim, |v, lim| {
             if v.is_finite() {
-                v.max(-lim.0[i]).min(lim.0[i])
+                v.max(-lim).min(lim)
             } else {
                 0.0
             }
-        }));
+        });
         AlphaMatrix { xx, xy, yy }
     }
 }
 
 /// GGX / Trowbridge-Reitz NDF, isotropic: `D = a^2 / (pi ((n.h)^2 (a^2 - 1) + 1)^2)`
 /// (Walter et al. 2007, eq. 33).
-#[inline]
-pub fn d_ggx(n_dot_h: F4, alpha: F4) -> F4 {
+#[inline(always)]
+pub fn d_ggx<L: Lanes>(n_dot_h: L, alpha: L) -> L {
     let a2 = alpha * alpha;
     let t = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
     a2 / (t * t * PI)
@@ -172,33 +217,26 @@ pub fn d_ggx(n_dot_h: F4, alpha: F4) -> F4 {
 /// Height-correlated Smith visibility for GGX, `G2 / (4 n.l n.v)` (Heitz 2014, eq. 99):
 /// `0.5 / (n.l sqrt(n.v^2 (1 - a^2) + a^2) + n.v sqrt(n.l^2 (1 - a^2) + a^2))`.
 /// Zero where the denominator is zero.
-#[inline]
-pub fn v_smith_ggx_correlated(n_dot_l: F4, n_dot_v: F4, alpha: F4) -> F4 {
+#[inline(always)]
+pub fn v_smith_ggx_correlated<L: Lanes>(n_dot_l: L, n_dot_v: L, alpha: L) -> L {
     let a2 = alpha * alpha;
-    let one_minus = 1.0 - a2;
+    let one_minus = L::ONE - a2;
     let gv = n_dot_l * (n_dot_v * n_dot_v * one_minus + a2).sqrt();
     let gl = n_dot_v * (n_dot_l * n_dot_l * one_minus + a2).sqrt();
-    let den = gv + gl;
-    F4(std::array::from_fn(|i| {
-        if den.0[i] > 0.0 {
-            0.5 / den.0[i]
-        } else {
-            0.0
-        }
-    }))
+    div_if_positive(0.5, gv + gl)
 }
 
 /// Schlick's Fresnel: `F = F0 + (1 - F0) (1 - v.h)^5` (Schlick 1994).
-#[inline]
-pub fn f_schlick(f0: F4, v_dot_h: F4) -> F4 {
-    let m = (1.0 - v_dot_h).saturate();
+#[inline(always)]
+pub fn f_schlick<L: Lanes>(f0: L, v_dot_h: L) -> L {
+    let m = (L::ONE - v_dot_h).saturate();
     let m2 = m * m;
-    f0 + (1.0 - f0) * (m2 * m2 * m)
+    f0 + (L::ONE - f0) * (m2 * m2 * m)
 }
 
 /// Lambertian diffuse, `albedo / pi`.
-#[inline]
-pub fn lambert(albedo: F4) -> F4 {
+#[inline(always)]
+pub fn lambert<L: Lanes>(albedo: L) -> L {
     albedo * (1.0 / PI)
 }
 
@@ -206,21 +244,20 @@ pub fn lambert(albedo: F4) -> F4 {
 /// (Walter et al. 2007, eq. 25). `alpha` is clamped to [`MIN_ALPHA`]`..=`[`MAX_ALPHA`];
 /// zero where `n.h <= 1e-8` (the lobe is `exp(-1e16 / a^2)` there).
 #[inline]
-pub fn d_beckmann(n_dot_h: F4, alpha: F4) -> F4 {
+pub fn d_beckmann<L: Lanes>(n_dot_h: L, alpha: L) -> L {
     let a2 = clamp_alpha(alpha) * clamp_alpha(alpha);
-    F4(std::array::from_fn(|i| {
-        let c = n_dot_h.0[i];
+    n_dot_h.zip(a2, |c, a2| {
         if c.is_nan() || c <= 1e-8 {
             return 0.0;
         }
         let c2 = (c * c).min(1.0);
-        beckmann_from_exponent((1.0 - c2) / (c2 * a2.0[i]), a2.0[i], c2)
-    }))
+        beckmann_from_exponent((1.0 - c2) / (c2 * a2), a2, c2)
+    })
 }
 
 /// `exp(-e) / (pi sqrt_det cos^4)` with the exponent cut off where the lobe is below
 /// `f32` resolution (and NaN exponents giving zero).
-#[inline]
+#[inline(always)]
 fn beckmann_from_exponent(e: f32, sqrt_det: f32, cos2: f32) -> f32 {
     if e <= 80.0 {
         (-e).exp() / (PI * sqrt_det * cos2 * cos2)
@@ -233,36 +270,34 @@ fn beckmann_from_exponent(e: f32, sqrt_det: f32, cos2: f32) -> f32 {
 /// `(h.t, h.b, h.n)`: `D = 1 / (pi a_t a_b ((h.t / a_t)^2 + (h.b / a_b)^2 + (h.n)^2)^2)`
 /// (Heitz 2014, anisotropic GGX). Zero where `h.n <= 0`; alphas clamped.
 #[inline]
-pub fn d_ggx_aniso(h_t: F4, h_b: F4, h_n: F4, alpha_t: F4, alpha_b: F4) -> F4 {
+pub fn d_ggx_aniso<L: Lanes>(h_t: L, h_b: L, h_n: L, alpha_t: L, alpha_b: L) -> L {
     let (at, ab) = (clamp_alpha(alpha_t), clamp_alpha(alpha_b));
     let (xt, xb) = (h_t / at, h_b / ab);
     let t = xt * xt + xb * xb + h_n * h_n;
-    let d = 1.0 / (PI * at * ab * t * t);
-    F4(std::array::from_fn(|i| {
-        if h_n.0[i] > 0.0 && d.0[i].is_finite() {
-            d.0[i]
-        } else {
-            0.0
-        }
-    }))
+    let d = L::ONE / (L::splat(PI) * at * ab * t * t);
+    upper_and_finite(h_n, d)
 }
 
 /// Beckmann NDF, anisotropic, from the unit half vector in the tangent frame:
 /// `D = exp(-((h.t / a_t)^2 + (h.b / a_b)^2) / (h.n)^2) / (pi a_t a_b (h.n)^4)`
 /// (Heitz 2014, anisotropic Beckmann). Zero where `h.n <= 1e-8`; alphas clamped.
 #[inline]
-pub fn d_beckmann_aniso(h_t: F4, h_b: F4, h_n: F4, alpha_t: F4, alpha_b: F4) -> F4 {
+pub fn d_beckmann_aniso<L: Lanes>(h_t: L, h_b: L, h_n: L, alpha_t: L, alpha_b: L) -> L {
     let (at, ab) = (clamp_alpha(alpha_t), clamp_alpha(alpha_b));
     let (xt, xb) = (h_t / at, h_b / ab);
     let q = xt * xt + xb * xb;
-    F4(std::array::from_fn(|i| {
-        let c = h_n.0[i];
-        if c.is_nan() || c <= 1e-8 {
-            return 0.0;
-        }
-        let c2 = (c * c).min(1.0);
-        beckmann_from_exponent(q.0[i] / c2, at.0[i] * ab.0[i], c2)
-    }))
+    h_n.zip3(q, at * ab, beckmann_lane)
+}
+
+/// One lane of the Beckmann forms: `exp(-q / c^2) / (pi sqrt_det c^4)`, zero where
+/// `c <= 1e-8` or NaN.
+#[inline(always)]
+fn beckmann_lane(c: f32, q: f32, sqrt_det: f32) -> f32 {
+    if c.is_nan() || c <= 1e-8 {
+        return 0.0;
+    }
+    let c2 = (c * c).min(1.0);
+    beckmann_from_exponent(q / c2, sqrt_det, c2)
 }
 
 /// GGX NDF for a general slope-space roughness matrix `A` (squared alphas):
@@ -270,39 +305,35 @@ pub fn d_beckmann_aniso(h_t: F4, h_b: F4, h_n: F4, alpha_t: F4, alpha_b: F4) -> 
 /// and `s = -h.xy / h.z`. For a unit half vector `cos^4 (1 + s^T A^-1 s)^2 =
 /// (h.z^2 + h.xy^T A^-1 h.xy)^2`, which is what is evaluated: no division by `h.z`.
 /// `A` is [`AlphaMatrix::clamped`] first; zero where `h.n <= 0`.
-#[inline]
-pub fn d_ggx_matrix(h_t: F4, h_b: F4, h_n: F4, a: &AlphaMatrix) -> F4 {
-    let a = a.clamped();
+#[inline(always)]
+pub fn d_ggx_matrix<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
+    d_ggx_clamped(h_t, h_b, h_n, &a.clamped())
+}
+
+/// [`d_ggx_matrix`] for an `A` already [`AlphaMatrix::clamped`].
+#[inline(always)]
+fn d_ggx_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
     let det = a.det();
     let q = a.adjugate_quadratic_form(h_t, h_b) / det;
     let t = h_n * h_n + q;
-    let d = 1.0 / (PI * det.sqrt() * t * t);
-    F4(std::array::from_fn(|i| {
-        if h_n.0[i] > 0.0 && d.0[i].is_finite() {
-            d.0[i]
-        } else {
-            0.0
-        }
-    }))
+    let d = L::ONE / (L::splat(PI) * det.sqrt() * t * t);
+    upper_and_finite(h_n, d)
 }
 
 /// Beckmann NDF for a general slope-space roughness matrix `A` (squared alphas):
 /// `D = exp(-s^T A^-1 s) / (pi sqrt(det A) cos^4 theta_h)`, `s = -h.xy / h.z`.
 /// `A` is [`AlphaMatrix::clamped`] first; zero where `h.n <= 1e-8`.
-#[inline]
-pub fn d_beckmann_matrix(h_t: F4, h_b: F4, h_n: F4, a: &AlphaMatrix) -> F4 {
-    let a = a.clamped();
+#[inline(always)]
+pub fn d_beckmann_matrix<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
+    d_beckmann_clamped(h_t, h_b, h_n, &a.clamped())
+}
+
+/// [`d_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
+#[inline(always)]
+fn d_beckmann_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
     let det = a.det();
     let q = a.adjugate_quadratic_form(h_t, h_b) / det;
-    let sqrt_det = det.sqrt();
-    F4(std::array::from_fn(|i| {
-        let c = h_n.0[i];
-        if c.is_nan() || c <= 1e-8 {
-            return 0.0;
-        }
-        let c2 = (c * c).min(1.0);
-        beckmann_from_exponent(q.0[i] / c2, sqrt_det.0[i], c2)
-    }))
+    h_n.zip3(q, det.sqrt(), beckmann_lane)
 }
 
 /// The projected roughness of direction `w` (unit, in the tangent frame):
@@ -311,33 +342,32 @@ pub fn d_beckmann_matrix(h_t: F4, h_b: F4, h_n: F4, a: &AlphaMatrix) -> F4 {
 /// [`AlphaMatrix::clamped`] one). Where
 /// `|w.xy|` is zero (normal incidence, where `Lambda` is zero whatever the alpha) it
 /// gives the mean of the diagonal.
-#[inline]
-pub fn projected_alpha2(w_t: F4, w_b: F4, a: &AlphaMatrix) -> F4 {
+#[inline(always)]
+pub fn projected_alpha2<L: Lanes>(w_t: L, w_b: L, a: &AlphaMatrix<L>) -> L {
     let r2 = w_t * w_t + w_b * w_b;
     let q = a.quadratic_form(w_t, w_b);
-    F4(std::array::from_fn(|i| {
-        if r2.0[i] > 1e-12 {
-            q.0[i] / r2.0[i]
-        } else {
-            0.5 * (a.xx.0[i] + a.yy.0[i])
-        }
-    }))
+    let mean = (a.xx + a.yy) * 0.5;
+    r2.zip3(
+        q,
+        mean,
+        |r2, q, mean| if r2 > 1e-12 { q / r2 } else { mean },
+    )
 }
 
 /// `sin^2` from `cos`, clamped to `[0, 1]`.
-#[inline]
-fn sin2(cos: F4) -> F4 {
-    (1.0 - cos * cos).clamp(0.0, 1.0)
+#[inline(always)]
+fn sin2<L: Lanes>(cos: L) -> L {
+    (L::ONE - cos * cos).clamp(0.0, 1.0)
 }
 
 /// Smith `Lambda` for GGX, exact: `(-1 + sqrt(1 + alpha_o^2 tan^2 theta)) / 2`
 /// (Heitz 2014, GGX), with `alpha_o^2` the projected roughness ([`clamp_alpha2`]-ed).
 /// `cos` is clamped to `>= 1e-6` so that grazing directions give a large finite value.
 #[inline]
-pub fn lambda_ggx(cos: F4, alpha_o2: F4) -> F4 {
+pub fn lambda_ggx<L: Lanes>(cos: L, alpha_o2: L) -> L {
     let c = cos.clamp(1e-6, 1.0);
     let tan2 = sin2(c) / (c * c);
-    ((1.0 + clamp_alpha2(alpha_o2) * tan2).sqrt() - 1.0) * 0.5
+    ((L::ONE + clamp_alpha2(alpha_o2) * tan2).sqrt() - 1.0) * 0.5
 }
 
 /// Smith `Lambda` for Beckmann with Walter et al. 2007's rational approximation (their
@@ -346,45 +376,44 @@ pub fn lambda_ggx(cos: F4, alpha_o2: F4) -> F4 {
 /// 2.181 a^2)` for `a < 1.6`, else 0. `cos` is clamped to `>= 1e-6`, `alpha_o^2` by
 /// [`clamp_alpha2`].
 #[inline]
-pub fn lambda_beckmann(cos: F4, alpha_o2: F4) -> F4 {
+pub fn lambda_beckmann<L: Lanes>(cos: L, alpha_o2: L) -> L {
     let c = cos.clamp(1e-6, 1.0);
     let alpha_sin = (clamp_alpha2(alpha_o2) * sin2(c)).sqrt();
-    F4(std::array::from_fn(|i| {
-        let (c, s) = (c.0[i], alpha_sin.0[i]);
+    c.zip(alpha_sin, |c, s| {
         if c >= 1.6 * s {
             0.0
         } else {
             let a = c / s;
             (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
         }
-    }))
+    })
 }
 
 /// `cos * Lambda_beckmann`, which stays finite as `cos -> 0` (it tends to
 /// `alpha_o sin / 3.535`).
-#[inline]
-fn cos_lambda_beckmann(cos: F4, alpha_o2: F4) -> F4 {
-    let alpha_sin = (alpha_o2.max(F4::ZERO) * sin2(cos)).sqrt();
-    F4(std::array::from_fn(|i| {
-        let (c, s) = (cos.0[i].max(0.0), alpha_sin.0[i]);
+#[inline(always)]
+fn cos_lambda_beckmann<L: Lanes>(cos: L, alpha_o2: L) -> L {
+    let alpha_sin = (alpha_o2.max(L::ZERO) * sin2(cos)).sqrt();
+    cos.zip(alpha_sin, |c, s| {
+        let c = c.max(0.0);
         if c >= 1.6 * s {
             0.0
         } else {
             let a = c / s;
             s * (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 + 2.181 * a)
         }
-    }))
+    })
 }
 
 /// Height-correlated Smith masking-shadowing, `G2 = 1 / (1 + Lambda_l + Lambda_v)`
 /// (Heitz 2014, eq. 99).
 #[inline]
-pub fn g2_height_correlated(lambda_l: F4, lambda_v: F4) -> F4 {
-    1.0 / (1.0 + lambda_l + lambda_v)
+pub fn g2_height_correlated<L: Lanes>(lambda_l: L, lambda_v: L) -> L {
+    L::ONE / (L::ONE + lambda_l + lambda_v)
 }
 
 /// A direction in the tangent frame: `(w.t, w.b, w.n)`, unit length.
-pub type LocalDir = (F4, F4, F4);
+pub type LocalDir<L = F4> = (L, L, L);
 
 /// Height-correlated Smith visibility `G2 / (4 n.l n.v)` for GGX with the roughness
 /// matrix `A`. With `alpha_o^2 sin^2 = w.xy^T A w.xy` this is
@@ -392,40 +421,38 @@ pub type LocalDir = (F4, F4, F4);
 /// the same rearrangement as [`v_smith_ggx_correlated`] (which it equals for an
 /// isotropic `A`). `sin^2` is taken as `1 - cos^2` of the (clamped) cosines given, so
 /// callers may clamp `n.l` and `n.v` as the shader does. Zero where the denominator is.
-#[inline]
-pub fn v_smith_ggx_matrix(l: LocalDir, v: LocalDir, a: &AlphaMatrix) -> F4 {
-    let a = a.clamped();
+#[inline(always)]
+pub fn v_smith_ggx_matrix<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
+    v_smith_ggx_clamped(l, v, &a.clamped())
+}
+
+/// [`v_smith_ggx_matrix`] for an `A` already [`AlphaMatrix::clamped`].
+#[inline(always)]
+fn v_smith_ggx_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
     let (nl, nv) = (l.2, v.2);
-    let al = projected_alpha2(l.0, l.1, &a) * sin2(nl);
-    let av = projected_alpha2(v.0, v.1, &a) * sin2(nv);
+    let al = projected_alpha2(l.0, l.1, a) * sin2(nl);
+    let av = projected_alpha2(v.0, v.1, a) * sin2(nv);
     let den = nv * (nl * nl + al).sqrt() + nl * (nv * nv + av).sqrt();
-    F4(std::array::from_fn(|i| {
-        if den.0[i] > 0.0 {
-            0.5 / den.0[i]
-        } else {
-            0.0
-        }
-    }))
+    div_if_positive(0.5, den)
 }
 
 /// Height-correlated Smith visibility `G2 / (4 n.l n.v)` for Beckmann with the
 /// roughness matrix `A` and [`lambda_beckmann`]: evaluated as
 /// `1 / (4 (n.l n.v + n.v (n.l Lambda_l) + n.l (n.v Lambda_v)))`, which stays finite
 /// at grazing. Zero where the denominator is.
-#[inline]
-pub fn v_smith_beckmann_matrix(l: LocalDir, v: LocalDir, a: &AlphaMatrix) -> F4 {
-    let a = a.clamped();
-    let (nl, nv) = (l.2.max(F4::ZERO), v.2.max(F4::ZERO));
-    let cl = cos_lambda_beckmann(nl, projected_alpha2(l.0, l.1, &a));
-    let cv = cos_lambda_beckmann(nv, projected_alpha2(v.0, v.1, &a));
+#[inline(always)]
+pub fn v_smith_beckmann_matrix<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
+    v_smith_beckmann_clamped(l, v, &a.clamped())
+}
+
+/// [`v_smith_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
+#[inline(always)]
+fn v_smith_beckmann_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
+    let (nl, nv) = (l.2.max(L::ZERO), v.2.max(L::ZERO));
+    let cl = cos_lambda_beckmann(nl, projected_alpha2(l.0, l.1, a));
+    let cv = cos_lambda_beckmann(nv, projected_alpha2(v.0, v.1, a));
     let den = (nl * nv + nv * cl + nl * cv) * 4.0;
-    F4(std::array::from_fn(|i| {
-        if den.0[i] > 0.0 {
-            1.0 / den.0[i]
-        } else {
-            0.0
-        }
-    }))
+    div_if_positive(1.0, den)
 }
 
 /// Which microfacet distribution a material uses; each comes with its own Smith term.
@@ -440,19 +467,51 @@ pub enum Ndf {
 
 impl Ndf {
     /// `D(h)` for the unit half vector `h` in the tangent frame and the roughness `A`.
-    #[inline]
-    pub fn d(self, h: LocalDir, a: &AlphaMatrix) -> F4 {
+    #[inline(always)]
+    pub fn d<L: Lanes>(self, h: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
         match self {
             Ndf::Ggx => d_ggx_matrix(h.0, h.1, h.2, a),
             Ndf::Beckmann => d_beckmann_matrix(h.0, h.1, h.2, a),
         }
     }
     /// The visibility `G2 / (4 n.l n.v)` for `l` and `v` in the tangent frame.
-    #[inline]
-    pub fn visibility(self, l: LocalDir, v: LocalDir, a: &AlphaMatrix) -> F4 {
+    #[inline(always)]
+    pub fn visibility<L: Lanes>(self, l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
         match self {
             Ndf::Ggx => v_smith_ggx_matrix(l, v, a),
             Ndf::Beckmann => v_smith_beckmann_matrix(l, v, a),
+        }
+    }
+    /// `D(h) V(l, v)` with `A` clamped once for both ([`AlphaMatrix::clamped`] is
+    /// idempotent, so this is [`Ndf::d`] times [`Ndf::visibility`] bit for bit).
+    #[inline(always)]
+    pub fn d_times_visibility<L: Lanes>(
+        self,
+        h: LocalDir<L>,
+        l: LocalDir<L>,
+        v: LocalDir<L>,
+        a: &AlphaMatrix<L>,
+    ) -> L {
+        let a = a.clamped();
+        match self {
+            Ndf::Ggx => d_ggx_clamped(h.0, h.1, h.2, &a) * v_smith_ggx_clamped(l, v, &a),
+            Ndf::Beckmann => {
+                d_beckmann_clamped(h.0, h.1, h.2, &a) * v_smith_beckmann_clamped(l, v, &a)
+            }
+        }
+    }
+    /// The visibility for an `A` already [`AlphaMatrix::clamped`] (the glint path's,
+    /// whose `D` comes from elsewhere).
+    #[inline(always)]
+    pub fn visibility_clamped<L: Lanes>(
+        self,
+        l: LocalDir<L>,
+        v: LocalDir<L>,
+        a: &AlphaMatrix<L>,
+    ) -> L {
+        match self {
+            Ndf::Ggx => v_smith_ggx_clamped(l, v, a),
+            Ndf::Beckmann => v_smith_beckmann_clamped(l, v, a),
         }
     }
 }

@@ -5,7 +5,8 @@
 //! Revisited" (JCGT 6(1), listing 3). The cross-check ports these exact operations to
 //! WGSL, so keep their order.
 
-use crate::quad::{F4, V2, V3};
+use crate::lanes::Lanes;
+use crate::quad::{V2, V3};
 
 /// An orthonormal tangent `t` and bitangent `b` for the unit normal `n`.
 #[inline]
@@ -21,18 +22,18 @@ pub fn orthonormal_basis(n: V3) -> (V3, V3) {
 /// The plane-plane ("slope space") half vector of Kaplanyan et al. 2016: `h / (h.n)`
 /// projected on the tangent and bitangent. Lanes with `h.n <= 1e-4` (grazing, or a
 /// helper lane past a silhouette) give zero instead of dividing by nearly nothing.
-#[inline]
-pub fn slope_space_half_vector(h: V3, n: V3, t: V3, b: V3) -> V2 {
+#[inline(always)]
+pub fn slope_space_half_vector<L: Lanes>(h: V3<L>, n: V3<L>, t: V3<L>, b: V3<L>) -> V2<L> {
     let hn = h.dot(n);
     let inv = hn.map(|x| if x > 1e-4 { 1.0 / x } else { 0.0 });
     V2::new(h.dot(t) * inv, h.dot(b) * inv)
 }
 
 /// Unit vector or a fallback where the length is zero.
-#[inline]
-pub fn normalize_or(v: V3, fallback: V3) -> V3 {
+#[inline(always)]
+pub fn normalize_or<L: Lanes>(v: V3<L>, fallback: V3<L>) -> V3<L> {
     let len2 = v.length_squared();
-    let ok = len2.gt(F4::ZERO) & len2.finite_mask();
+    let ok = len2.gt(L::ZERO) & len2.finite_mask();
     V3::select(ok, v / len2.sqrt(), fallback)
 }
 

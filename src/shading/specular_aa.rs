@@ -28,6 +28,7 @@
 
 use super::brdf::{AlphaMatrix, MIN_ALPHA2};
 use super::frame::{normalize_or, orthonormal_basis, slope_space_half_vector};
+use crate::lanes::Lanes;
 use crate::quad::{Derivatives, F4, V3};
 
 /// Kaplanyan 2016: the clamp of the footprint rectangle's half extent in slope units,
@@ -127,7 +128,16 @@ impl SpecularAa {
     /// squared alphas `alpha2_t`, `alpha2_b`, at the half vector `h` (unit), shading
     /// normal `n` (unit) and tangent frame `t`, `b` of every lane of the quad. The
     /// derivatives are taken across the four lanes, so the lanes must be one quad.
-    pub fn filter(&self, alpha2_t: F4, alpha2_b: F4, h: V3, n: V3, t: V3, b: V3) -> AlphaMatrix {
+    #[inline(always)]
+    pub fn filter<L: Lanes>(
+        &self,
+        alpha2_t: L,
+        alpha2_b: L,
+        h: V3<L>,
+        n: V3<L>,
+        t: V3<L>,
+        b: V3<L>,
+    ) -> AlphaMatrix<L> {
         match *self {
             SpecularAa::None => AlphaMatrix::diag(alpha2_t, alpha2_b),
             SpecularAa::Kaplanyan16 { clamp } => {
@@ -136,8 +146,8 @@ impl SpecularAa {
                 // the axis-aligned bounding rectangle, covariance 2 rect^2.
                 let hpp = slope_space_half_vector(h, n, t, b);
                 let (dx, dy) = (hpp.ddx_fine(), hpp.ddy_fine());
-                let rect_x = ((dx.x.abs() + dy.x.abs()) * 0.5).min(F4::splat(clamp));
-                let rect_y = ((dx.y.abs() + dy.y.abs()) * 0.5).min(F4::splat(clamp));
+                let rect_x = ((dx.x.abs() + dy.x.abs()) * 0.5).min(L::splat(clamp));
+                let rect_y = ((dx.y.abs() + dy.y.abs()) * 0.5).min(L::splat(clamp));
                 AlphaMatrix::diag(
                     alpha2_t + rect_x * rect_x * 2.0,
                     alpha2_b + rect_y * rect_y * 2.0,
@@ -175,7 +185,7 @@ impl SpecularAa {
                 // kernel from the squared lengths of the normal's derivatives.
                 let (dx, dy) = (n.ddx_fine(), n.ddy_fine());
                 let k = (dx.length_squared() + dy.length_squared()) * sigma2;
-                let k = (k * factor).min(F4::splat(KAPPA));
+                let k = (k * factor).min(L::splat(KAPPA));
                 AlphaMatrix::diag((alpha2_t + k).saturate(), (alpha2_b + k).saturate())
             }
         }
@@ -189,7 +199,15 @@ impl SpecularAa {
     /// (the BRDF's [`AlphaMatrix::clamped`] keeps the sum positive definite where a
     /// `saturate` lowered the diagonal). The full Tokuyoshi 2021 filter converts the
     /// whole matrix to projected space and back ([`tokuyoshi21_full_matrix`]).
-    pub fn filter_matrix(&self, a: &AlphaMatrix, h: V3, n: V3, t: V3, b: V3) -> AlphaMatrix {
+    #[inline(always)]
+    pub fn filter_matrix<L: Lanes>(
+        &self,
+        a: &AlphaMatrix<L>,
+        h: V3<L>,
+        n: V3<L>,
+        t: V3<L>,
+        b: V3<L>,
+    ) -> AlphaMatrix<L> {
         match *self {
             SpecularAa::Tokuyoshi21 {
                 axis_aligned: false,
@@ -219,29 +237,33 @@ impl SpecularAa {
 /// xx yy, (1 - xx)(1 - yy)))` so that `A` and `I - A` stay positive definite; then
 /// `B = P + K` and `A' = (B^-1 + I)^-1` as there, `det B` clamped below by `det P`
 /// (Appendix D's `P_x P_y` for a diagonal `P`).
-pub fn tokuyoshi21_full_matrix(a: &AlphaMatrix, du: (F4, F4), dv: (F4, F4)) -> AlphaMatrix {
+#[inline(always)]
+pub fn tokuyoshi21_full_matrix<L: Lanes>(
+    a: &AlphaMatrix<L>,
+    du: (L, L),
+    dv: (L, L),
+) -> AlphaMatrix<L> {
     let s2 = 2.0 * TOKUYOSHI21_SIGMA2;
-    let cap = |a: F4| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
+    let cap = |a: L| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
     let (ax, ay) = (cap(a.xx), cap(a.yy));
-    let lim = ((ax * ay).min((1.0 - ax) * (1.0 - ay))).sqrt() * 0.9999;
-    let axy = F4(std::array::from_fn(|i| {
-        let v = a.xy.0[i];
+    let lim = ((ax * ay).min((L::ONE - ax) * (L::ONE - ay))).sqrt() * 0.9999;
+    let axy = a.xy.zip(lim, |v, lim| {
         if v.is_finite() {
-            v.max(-lim.0[i]).min(lim.0[i])
+            v.max(-lim).min(lim)
         } else {
             0.0
         }
-    }));
+    });
     let det_a = ax * ay - axy * axy;
-    let det_ia = ((1.0 - ax) * (1.0 - ay) - axy * axy).max(F4::splat(1e-12));
+    let det_ia = ((L::ONE - ax) * (L::ONE - ay) - axy * axy).max(L::splat(1e-12));
     let (px, pxy, py) = ((ax - det_a) / det_ia, axy / det_ia, (ay - det_a) / det_ia);
     let bxx = px + (du.0 * du.0 + dv.0 * dv.0) * s2;
     let bxy = pxy + (du.0 * du.1 + dv.0 * dv.1) * s2;
     let byy = py + (du.1 * du.1 + dv.1 * dv.1) * s2;
-    let det_min = (px * py - pxy * pxy).max(F4::splat(MIN_ALPHA2 * MIN_ALPHA2));
+    let det_min = (px * py - pxy * pxy).max(L::splat(MIN_ALPHA2 * MIN_ALPHA2));
     let det = (bxx * byy - bxy * bxy).max(det_min);
     let (mxx, mxy, myy) = (bxx / det + 1.0, bxy / det, byy / det + 1.0);
-    let det_m = (mxx * myy - mxy * mxy).max(F4::ONE);
+    let det_m = (mxx * myy - mxy * mxy).max(L::ONE);
     AlphaMatrix {
         xx: mxx / det_m,
         xy: mxy / det_m,
@@ -250,9 +272,9 @@ pub fn tokuyoshi21_full_matrix(a: &AlphaMatrix, du: (F4, F4), dv: (F4, F4)) -> A
 }
 
 /// `min(2 sigma^2 d^2, kappa)` for one axis.
-#[inline]
-fn axis_kernel(d: F4, sigma2: f32) -> F4 {
-    (d * d * (2.0 * sigma2)).min(F4::splat(KAPPA))
+#[inline(always)]
+fn axis_kernel<L: Lanes>(d: L, sigma2: f32) -> L {
+    (d * d * (2.0 * sigma2)).min(L::splat(KAPPA))
 }
 
 /// Tokuyoshi and Kaplanyan 2021, the full non-axis-aligned filter, from the
@@ -268,11 +290,17 @@ fn axis_kernel(d: F4, sigma2: f32) -> F4 {
 /// * Eq. 7, Appendix D: `A = (B^-1 + I)^-1 = m / det(m)` with `m = B / det(B) + I`
 ///   (for 2x2 matrices `adj(B^-1 + I) = B / det(B) + I`), `det(B)` clamped below by
 ///   `P_x P_y` and `det(m)` below by 1, for numerical stability.
-pub fn tokuyoshi21_full(alpha2_t: F4, alpha2_b: F4, du: (F4, F4), dv: (F4, F4)) -> AlphaMatrix {
+#[inline(always)]
+pub fn tokuyoshi21_full<L: Lanes>(
+    alpha2_t: L,
+    alpha2_b: L,
+    du: (L, L),
+    dv: (L, L),
+) -> AlphaMatrix<L> {
     let s2 = 2.0 * TOKUYOSHI21_SIGMA2;
-    let cap = |a: F4| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
+    let cap = |a: L| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
     let (ax, ay) = (cap(alpha2_t), cap(alpha2_b));
-    let (px, py) = (ax / (1.0 - ax), ay / (1.0 - ay));
+    let (px, py) = (ax / (L::ONE - ax), ay / (L::ONE - ay));
     let bxx = px + (du.0 * du.0 + dv.0 * dv.0) * s2;
     let bxy = (du.0 * du.1 + dv.0 * dv.1) * s2;
     let byy = py + (du.1 * du.1 + dv.1 * dv.1) * s2;
@@ -280,7 +308,7 @@ pub fn tokuyoshi21_full(alpha2_t: F4, alpha2_b: F4, du: (F4, F4), dv: (F4, F4)) 
     // det_min >= MIN_ALPHA2^2 = 1e-12: alpha^2 is raised to MIN_ALPHA2 above.
     let det = (bxx * byy - bxy * bxy).max(det_min);
     let (mxx, mxy, myy) = (bxx / det + 1.0, bxy / det, byy / det + 1.0);
-    let det_m = (mxx * myy - mxy * mxy).max(F4::ONE);
+    let det_m = (mxx * myy - mxy * mxy).max(L::ONE);
     AlphaMatrix {
         xx: mxx / det_m,
         xy: mxy / det_m,

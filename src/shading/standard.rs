@@ -50,6 +50,7 @@ use super::glints::zirr_kaplanyan16::{self as zk, CellDraw};
 use super::glints::{GlintInput, GlintMaterial, GlintMethod, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::{frame_from_tangent, quad_tangent_frame, SpecularAa};
+use crate::lanes::{Lanes, PairMask, F8};
 use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, V2, V3, V4};
 use crate::texture::{Sampler, Texture};
 
@@ -71,20 +72,34 @@ pub mod varyings {
     pub const COUNT_WITH_TANGENT: usize = 12;
 }
 
-/// The surface at the four lanes of a quad, as every scene shader starts from.
+/// The surface at the four lanes of a quad (or the eight of two, [`F8`]), as every
+/// scene shader starts from.
 #[derive(Clone, Copy, Debug)]
-pub struct Surface {
-    pub position: V3,
+pub struct Surface<L = F4> {
+    pub position: V3<L>,
     /// Unit normal; `(0, 0, 1)` where the interpolated normal has zero length.
-    pub normal: V3,
+    pub normal: V3<L>,
     /// The interpolated normal before normalisation.
-    pub raw_normal: V3,
-    pub uv: V2,
+    pub raw_normal: V3<L>,
+    pub uv: V2<L>,
+}
+
+impl Surface<F8> {
+    /// Two quads' surfaces side by side.
+    #[inline(always)]
+    pub fn join(a: &Surface, b: &Surface) -> Surface<F8> {
+        Surface {
+            position: V3::join(a.position, b.position),
+            normal: V3::join(a.normal, b.normal),
+            raw_normal: V3::join(a.raw_normal, b.raw_normal),
+            uv: V2::join(a.uv, b.uv),
+        }
+    }
 }
 
 impl Surface {
     /// Reads the standard varyings of a quad.
-    #[inline]
+    #[inline(always)]
     pub fn from_quad(q: &Quad) -> Surface {
         let raw_normal = q.varying3(varyings::NORMAL);
         Surface {
@@ -107,8 +122,8 @@ pub enum ShaderLight {
 
 impl ShaderLight {
     /// Unit direction towards the light and the irradiance it delivers, per lane.
-    #[inline]
-    pub fn incident(&self, position: V3) -> (V3, V3) {
+    #[inline(always)]
+    pub fn incident<L: Lanes>(&self, position: V3<L>) -> (V3<L>, V3<L>) {
         match *self {
             ShaderLight::Point {
                 position: lp,
@@ -194,12 +209,17 @@ impl StandardShader<'_> {
     /// Base colour at the lanes: the material's, times the texture where there is one.
     #[inline]
     pub fn base_color(&self, uv: V2) -> V3 {
+        self.base_color_lanes(uv)
+    }
+
+    #[inline(always)]
+    fn base_color_lanes<L: PerQuad>(&self, uv: V2<L>) -> V3<L> {
         let base = V3::splat(self.material.base_color);
         match self.base_color_texture {
             Some((tex, sampler)) => {
                 let s = self.material.uv_scale;
                 let uv = V2::new(uv.x * s.x, uv.y * s.y);
-                base * tex.sample(&sampler, uv).xyz()
+                base * L::sample(tex, &sampler, uv).xyz()
             }
             None => base,
         }
@@ -230,24 +250,24 @@ impl StandardShader<'_> {
 
     /// The original shader: isotropic GGX, no filter. Keep its operations as they are:
     /// the goldens and the WGSL cross-check depend on every rounding.
-    #[inline]
-    fn radiance_original(&self, s: &Surface) -> V3 {
+    #[inline(always)]
+    fn radiance_original<L: PerQuad>(&self, s: &Surface<L>) -> V3<L> {
         let n = s.normal;
         let v = normalize_or(V3::splat(self.eye) - s.position, n);
-        let base = self.base_color(s.uv);
+        let base = self.base_color_lanes(s.uv);
         let m = &self.material;
-        let metallic = F4::splat(m.metallic);
-        let f0 = V3::splat(Vec3::splat(m.specular)) * (1.0 - metallic) + base * metallic;
-        let alpha = F4::splat(m.roughness);
-        let diffuse = base * lambert(1.0 - metallic);
+        let metallic = L::splat(m.metallic);
+        let f0 = V3::splat(Vec3::splat(m.specular)) * (L::ONE - metallic) + base * metallic;
+        let alpha = L::splat(m.roughness);
+        let diffuse = base * lambert(L::ONE - metallic);
         let mut c = base * V3::splat(self.ambient);
         for light in self.lights {
             let (l, e) = light.incident(s.position);
             let h = normalize_or(l + v, n);
-            let ndl = n.dot(l).max(F4::ZERO);
-            let ndv = n.dot(v).max(F4::splat(1e-4));
-            let ndh = n.dot(h).max(F4::ZERO);
-            let vdh = v.dot(h).max(F4::ZERO);
+            let ndl = n.dot(l).max(L::ZERO);
+            let ndv = n.dot(v).max(L::splat(1e-4));
+            let ndh = n.dot(h).max(L::ZERO);
+            let vdh = v.dot(h).max(L::ZERO);
             let spec = d_ggx(ndh, alpha) * v_smith_ggx_correlated(ndl, ndv, alpha);
             let f = V3::new(
                 f_schlick(f0.x, vdh),
@@ -264,40 +284,48 @@ impl StandardShader<'_> {
     /// perturbs the normal and frame and adds its variance. Glints are evaluated on
     /// `lanes` only (0 elsewhere): the other lanes' colour must not be used.
     fn radiance_general(&self, s: &Surface, t: V3, b: V3, lanes: LaneMask) -> V3 {
+        let (s, t, b, sigma) = self.normal_mapped(s, t, b);
+        self.radiance_general_with(&s, t, b, sigma, lanes)
+    }
+
+    /// The surface and frame the normal map perturbs, and the map's slope covariance;
+    /// without a normal map, the surface as it is.
+    #[inline(always)]
+    fn normal_mapped(&self, s: &Surface, t: V3, b: V3) -> (Surface, V3, V3, Option<AlphaMatrix>) {
         match (self.normal_map, self.material.normal_map) {
             (Some((map, sampler)), Some(params)) => {
                 let sc = self.material.uv_scale;
                 let uv = V2::new(s.uv.x * sc.x, s.uv.y * sc.y);
                 let nm = map.sample(&sampler, uv, params);
                 let (n, t, b) = perturb_frame(s.normal, t, b, nm.normal);
-                let s = Surface { normal: n, ..*s };
-                self.radiance_general_with(&s, t, b, nm.sigma, lanes)
+                (Surface { normal: n, ..*s }, t, b, nm.sigma)
             }
-            _ => self.radiance_general_with(s, t, b, None, lanes),
+            _ => (*s, t, b, None),
         }
     }
 
     /// [`Self::radiance_general`] in a given frame, with a slope covariance `sigma` to
     /// add (as `2 sigma`) to the squared alphas before the filter; `None` is the path
     /// without a normal map, operation for operation.
-    fn radiance_general_with(
+    #[inline(always)]
+    fn radiance_general_with<L: PerQuad>(
         &self,
-        s: &Surface,
-        t: V3,
-        b: V3,
-        sigma: Option<AlphaMatrix>,
-        lanes: LaneMask,
-    ) -> V3 {
+        s: &Surface<L>,
+        t: V3<L>,
+        b: V3<L>,
+        sigma: Option<AlphaMatrix<L>>,
+        lanes: L::Mask,
+    ) -> V3<L> {
         let n = s.normal;
         let v = normalize_or(V3::splat(self.eye) - s.position, n);
-        let base = self.base_color(s.uv);
+        let base = self.base_color_lanes(s.uv);
         let m = &self.material;
-        let metallic = F4::splat(m.metallic);
-        let f0 = V3::splat(Vec3::splat(m.specular)) * (1.0 - metallic) + base * metallic;
+        let metallic = L::splat(m.metallic);
+        let f0 = V3::splat(Vec3::splat(m.specular)) * (L::ONE - metallic) + base * metallic;
         let (at2, ab2) = m.alpha2();
-        let (at2, ab2) = (F4::splat(at2), F4::splat(ab2));
-        let diffuse = base * lambert(1.0 - metallic);
-        let ndv = n.dot(v).max(F4::splat(1e-4));
+        let (at2, ab2) = (L::splat(at2), L::splat(ab2));
+        let diffuse = base * lambert(L::ONE - metallic);
+        let ndv = n.dot(v).max(L::splat(1e-4));
         let v_local = (v.dot(t), v.dot(b), ndv);
         // Glints read the footprint of the scaled uv (the same uv the texture sees).
         let glint_uv = m.glints.map(|_| {
@@ -309,9 +337,9 @@ impl StandardShader<'_> {
         for light in self.lights {
             let (l, e) = light.incident(s.position);
             let h = normalize_or(l + v, n);
-            let ndl = n.dot(l).max(F4::ZERO);
-            let ndh = n.dot(h).max(F4::ZERO);
-            let vdh = v.dot(h).max(F4::ZERO);
+            let ndl = n.dot(l).max(L::ZERO);
+            let ndh = n.dot(h).max(L::ZERO);
+            let vdh = v.dot(h).max(L::ZERO);
             // The half vector is per light, and so is the filter.
             let a = match &sigma {
                 None => m.specular_aa.filter(at2, ab2, h, n, t, b),
@@ -326,7 +354,7 @@ impl StandardShader<'_> {
             };
             let h_local = (h.dot(t), h.dot(b), ndh);
             let l_local = (l.dot(t), l.dot(b), ndl);
-            let d = match (&m.glints, glint_uv) {
+            let spec = match (&m.glints, glint_uv) {
                 (Some(g), Some((uv, duv_dx, duv_dy))) => {
                     let input = GlintInput {
                         uv,
@@ -337,11 +365,11 @@ impl StandardShader<'_> {
                     // The filtered lobe is the glints' D_g (glints::filtered).
                     let smooth =
                         (!m.specular_aa.is_none()).then(|| filtered_smooth(m.ndf, input.h, &a));
-                    g.evaluate_lanes(&input, smooth, lanes).d
+                    L::glint_d(g, &input, smooth, lanes) * m.ndf.visibility(l_local, v_local, &a)
                 }
-                _ => m.ndf.d(h_local, &a),
+                // D and V clamp A once between them (the same bits as d() * visibility()).
+                _ => m.ndf.d_times_visibility(h_local, l_local, v_local, &a),
             };
-            let spec = d * m.ndf.visibility(l_local, v_local, &a);
             let f = V3::new(
                 f_schlick(f0.x, vdh),
                 f_schlick(f0.y, vdh),
@@ -356,6 +384,7 @@ impl StandardShader<'_> {
 impl StandardShader<'_> {
     /// The tangent frame at a quad: the mesh's tangents where the draw carries them,
     /// else one built from the normal, continuous over the quad.
+    #[inline(always)]
     pub fn tangent_frame(q: &Quad, s: &Surface) -> (V3, V3) {
         let fallback = quad_tangent_frame(s.normal);
         if q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT {
@@ -468,16 +497,114 @@ impl FragmentShader for StandardShader<'_> {
         if self.material.is_original() {
             return self.radiance_original(&s).extend(F4::ONE);
         }
-        let fallback = quad_tangent_frame(s.normal);
-        let (t, b) = if q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT {
-            let tangent = q.varying4(varyings::TANGENT);
-            frame_from_tangent(s.normal, tangent.xyz(), tangent.w, fallback)
-        } else {
-            fallback
-        };
+        let (t, b) = Self::tangent_frame(q, &s);
         // Nothing reads a helper lane's colour (it is not written, and the colour is
         // not differentiated), so the glints skip helper lanes: 18-57% of the lanes
         // of the glint table's scenes. The live lanes' bits are unchanged.
         self.radiance_general(&s, t, b, q.live).extend(F4::ONE)
+    }
+
+    /// Both quads' arithmetic in [`F8`]s, compiled for the active [`crate::simd`]
+    /// level (one AVX2 register holds both quads); the per-quad parts (varyings,
+    /// tangent frame, normal map, texture, glints) run a quad at a time. Every lane
+    /// computes what [`FragmentShader::shade`] computes, bit for bit.
+    fn shade_pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+        crate::simd::dispatch(crate::simd::level(), PairJob { shader: self, a, b })
+    }
+}
+
+/// [`StandardShader`] on two quads, as a [`crate::simd::Kernel`].
+struct PairJob<'s, 'q, 'a> {
+    shader: &'s StandardShader<'a>,
+    a: &'q Quad<'q>,
+    b: &'q Quad<'q>,
+}
+
+impl crate::simd::Kernel for PairJob<'_, '_, '_> {
+    type Output = [V4; 2];
+    #[inline(always)]
+    fn run(self) -> [V4; 2] {
+        let (sh, qa, qb) = (self.shader, self.a, self.b);
+        let (sa, sb) = (Surface::from_quad(qa), Surface::from_quad(qb));
+        let c = if sh.material.is_original() {
+            sh.radiance_original(&Surface::join(&sa, &sb))
+        } else {
+            let (ta, ba) = StandardShader::tangent_frame(qa, &sa);
+            let (tb, bb) = StandardShader::tangent_frame(qb, &sb);
+            let (sa, ta, ba, sigma_a) = sh.normal_mapped(&sa, ta, ba);
+            let (sb, tb, bb, sigma_b) = sh.normal_mapped(&sb, tb, bb);
+            let sigma = match (sigma_a, sigma_b) {
+                (Some(x), Some(y)) => Some(AlphaMatrix::join(&x, &y)),
+                (None, None) => None,
+                // A normal map gives both quads a covariance or neither.
+                _ => unreachable!("normal-map covariance on one quad of a pair only"),
+            };
+            sh.radiance_general_with(
+                &Surface::join(&sa, &sb),
+                V3::join(ta, tb),
+                V3::join(ba, bb),
+                sigma,
+                PairMask::join(qa.live, qb.live),
+            )
+        };
+        let (ca, cb) = c.split();
+        [ca.extend(F4::ONE), cb.extend(F4::ONE)]
+    }
+}
+
+/// What the standard shader computes a quad at a time even when it shades two: the
+/// texture filter (its LOD and anisotropy are per quad, and it is a
+/// [`crate::simd::Kernel`] of its own) and the glints (their footprints, cells and
+/// early exits are per quad). [`F4`] runs them as they are; [`F8`] splits, runs each
+/// quad and joins.
+trait PerQuad: Lanes {
+    /// `tex.sample(sampler, uv)`.
+    fn sample(tex: &Texture, sampler: &Sampler, uv: V2<Self>) -> V4<Self>;
+    /// The glint method's `D` on `lanes` (0 elsewhere).
+    fn glint_d(
+        g: &GlintMaterial,
+        input: &GlintInput<Self>,
+        smooth: Option<Self>,
+        lanes: Self::Mask,
+    ) -> Self;
+}
+
+impl PerQuad for F4 {
+    #[inline(always)]
+    fn sample(tex: &Texture, sampler: &Sampler, uv: V2) -> V4 {
+        tex.sample(sampler, uv)
+    }
+    #[inline(always)]
+    fn glint_d(g: &GlintMaterial, input: &GlintInput, smooth: Option<F4>, lanes: LaneMask) -> F4 {
+        g.evaluate_lanes(input, smooth, lanes).d
+    }
+}
+
+impl PerQuad for F8 {
+    #[inline(always)]
+    fn sample(tex: &Texture, sampler: &Sampler, uv: V2<F8>) -> V4<F8> {
+        let (a, b) = uv.split();
+        V4::join(tex.sample(sampler, a), tex.sample(sampler, b))
+    }
+    #[inline(always)]
+    fn glint_d(
+        g: &GlintMaterial,
+        input: &GlintInput<F8>,
+        smooth: Option<F8>,
+        lanes: PairMask,
+    ) -> F8 {
+        let (ia, ib) = input.split();
+        let (sa, sb) = match smooth {
+            Some(s) => {
+                let (a, b) = s.split();
+                (Some(a), Some(b))
+            }
+            None => (None, None),
+        };
+        let (la, lb) = lanes.split();
+        F8::join(
+            g.evaluate_lanes(&ia, sa, la).d,
+            g.evaluate_lanes(&ib, sb, lb).d,
+        )
     }
 }

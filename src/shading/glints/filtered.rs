@@ -34,13 +34,15 @@
 //! [`SpecularAa::None`]: crate::shading::specular_aa::SpecularAa::None
 
 use super::{GlintInput, GlintMaterial, GlintOutput};
-use crate::quad::{F4, V3};
+use crate::lanes::Lanes;
+use crate::quad::V3;
 use crate::shading::brdf::{AlphaMatrix, Ndf};
 
 /// The smooth filtered NDF at the lanes' tangent-frame half vectors `h` (z along the
 /// normal, clamped at 0 as the smooth path's `n.h`).
-pub fn filtered_smooth(ndf: Ndf, h: V3, a: &AlphaMatrix) -> F4 {
-    ndf.d((h.x, h.y, h.z.max(F4::ZERO)), a)
+#[inline(always)]
+pub fn filtered_smooth<L: Lanes>(ndf: Ndf, h: V3<L>, a: &AlphaMatrix<L>) -> L {
+    ndf.d((h.x, h.y, h.z.max(L::ZERO)), a)
 }
 
 impl GlintMaterial {

@@ -12,6 +12,7 @@ pub mod footprint;
 pub mod random;
 pub mod zirr_kaplanyan16;
 
+use crate::lanes::F8;
 use crate::quad::{LaneMask, F4, V2, V3};
 
 /// What every glint method reads, per material.
@@ -38,14 +39,41 @@ pub struct GlintParams {
 
 /// One quad's footprint and half vector, in the tangent frame.
 #[derive(Clone, Copy, Debug)]
-pub struct GlintInput {
+pub struct GlintInput<L = F4> {
     /// Texture coordinates of the four lanes.
-    pub uv: V2,
+    pub uv: V2<L>,
     /// `ddx_fine(uv)` and `ddy_fine(uv)`: the pixel footprint's parallelogram.
-    pub duv_dx: V2,
-    pub duv_dy: V2,
+    pub duv_dx: V2<L>,
+    pub duv_dy: V2<L>,
     /// Unit half vector in the tangent frame (z along the normal).
-    pub h: V3,
+    pub h: V3<L>,
+}
+
+impl GlintInput<F8> {
+    /// The first and the second quad's inputs.
+    #[inline(always)]
+    pub fn split(&self) -> (GlintInput, GlintInput) {
+        let (uv, dx, dy, h) = (
+            self.uv.split(),
+            self.duv_dx.split(),
+            self.duv_dy.split(),
+            self.h.split(),
+        );
+        (
+            GlintInput {
+                uv: uv.0,
+                duv_dx: dx.0,
+                duv_dy: dy.0,
+                h: h.0,
+            },
+            GlintInput {
+                uv: uv.1,
+                duv_dx: dx.1,
+                duv_dy: dy.1,
+                h: h.1,
+            },
+        )
+    }
 }
 
 /// What a glint method returns: the NDF value that replaces `D(h)` in Cook-Torrance,
