@@ -32,7 +32,9 @@
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign};
 
-use crate::lanes::{Lanes, F8};
+use crate::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::F8;
 
 /// Number of lanes in a quad.
 pub const LANES: usize = 4;
@@ -325,22 +327,27 @@ pub trait Derivatives: Sized + Copy {
     fn abs_sum(a: Self, b: Self) -> Self;
 
     /// Plain `dFdx`; quadraster computes it as fine, as lavapipe and most GPUs do.
+    #[inline(always)]
     fn ddx(self) -> Self {
         self.ddx_fine()
     }
     /// Plain `dFdy`; fine, like [`Derivatives::ddx`].
+    #[inline(always)]
     fn ddy(self) -> Self {
         self.ddy_fine()
     }
     /// `fwidth = |ddx| + |ddy|` with fine derivatives.
+    #[inline(always)]
     fn fwidth(self) -> Self {
         Self::abs_sum(self.ddx_fine(), self.ddy_fine())
     }
     /// `fwidthFine`.
+    #[inline(always)]
     fn fwidth_fine(self) -> Self {
         self.fwidth()
     }
     /// `fwidthCoarse`.
+    #[inline(always)]
     fn fwidth_coarse(self) -> Self {
         Self::abs_sum(self.ddx_coarse(), self.ddy_coarse())
     }
@@ -406,7 +413,7 @@ macro_rules! vector_type {
             #[inline(always)]
             pub fn normalize_or_zero(self) -> Self {
                 let len = self.length();
-                let inv = len.map(|l| if l > 0.0 && l.is_finite() { 1.0 / l } else { 0.0 });
+                let inv = L::select(len.gt(L::ZERO) & len.finite_mask(), L::ONE / len, L::ZERO);
                 self * inv
             }
             /// Applies `f` to every component.
@@ -428,13 +435,15 @@ macro_rules! vector_type {
                 Self { $($c: F4([l[0].$c, l[1].$c, l[2].$c, l[3].$c])),+ }
             }
         }
+        #[cfg(target_arch = "x86_64")]
+        #[allow(dead_code)] // not every vector type is joined and split
         impl $name<F8> {
             /// Two quads' vectors side by side.
             #[inline(always)]
-            pub fn join(a: $name, b: $name) -> Self { Self { $($c: F8::join(a.$c, b.$c)),+ } }
+            pub(crate) fn join(a: $name, b: $name) -> Self { Self { $($c: F8::join(a.$c, b.$c)),+ } }
             /// The first and the second quad's vectors.
             #[inline(always)]
-            pub fn split(self) -> ($name, $name) {
+            pub(crate) fn split(self) -> ($name, $name) {
                 $(let $c = self.$c.split();)+
                 ($name { $($c: $c.0),+ }, $name { $($c: $c.1),+ })
             }
@@ -534,7 +543,7 @@ impl Quad<'_> {
         )
     }
     /// Varying `i`, interpolated with perspective correction.
-    #[inline]
+    #[inline(always)]
     pub fn varying(&self, i: usize) -> F4 {
         let [a0, a1, a2] = [
             self.varyings[0][i],
@@ -556,17 +565,17 @@ impl Quad<'_> {
         F4::splat(a0) + self.bary_linear[1] * (a1 - a0) + self.bary_linear[2] * (a2 - a0)
     }
     /// Varyings `i` and `i + 1` as a 2-vector.
-    #[inline]
+    #[inline(always)]
     pub fn varying2(&self, i: usize) -> V2 {
         V2::new(self.varying(i), self.varying(i + 1))
     }
     /// Varyings `i .. i + 3` as a 3-vector.
-    #[inline]
+    #[inline(always)]
     pub fn varying3(&self, i: usize) -> V3 {
         V3::new(self.varying(i), self.varying(i + 1), self.varying(i + 2))
     }
     /// Varyings `i .. i + 4` as a 4-vector.
-    #[inline]
+    #[inline(always)]
     pub fn varying4(&self, i: usize) -> V4 {
         V4::new(
             self.varying(i),

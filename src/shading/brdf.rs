@@ -34,7 +34,9 @@
 //! forms, so that `alpha -> 0` (a mirror) never divides by zero; the old isotropic GGX
 //! functions keep their exact arithmetic and do no clamping.
 
-use crate::lanes::{Lanes, F8};
+use crate::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::F8;
 use crate::quad::F4;
 use std::f32::consts::PI;
 
@@ -52,39 +54,42 @@ pub const MAX_ALPHA: f32 = 100.0;
 /// `MAX_ALPHA^2`.
 pub const MAX_ALPHA2: f32 = MAX_ALPHA * MAX_ALPHA;
 
-/// `x` clamped to `lo..=hi`, NaN to `lo`.
+/// `x` clamped to `lo..=hi`, NaN to `lo`, as a compare and a select.
 #[inline(always)]
-fn clamp_or_low(x: f32, lo: f32, hi: f32) -> f32 {
-    if x >= lo {
-        x.min(hi)
-    } else {
-        lo
-    }
+fn clamp_or_low_lanes<L: Lanes>(x: L, lo: f32, hi: f32) -> L {
+    let lo = L::splat(lo);
+    L::select(x.ge(lo), x.min(L::splat(hi)), lo)
 }
 
 /// `alpha` clamped to `MIN_ALPHA..=MAX_ALPHA`, NaN to `MIN_ALPHA`.
 #[inline(always)]
 pub fn clamp_alpha<L: Lanes>(alpha: L) -> L {
-    alpha.map(|a| clamp_or_low(a, MIN_ALPHA, MAX_ALPHA))
+    clamp_or_low_lanes(alpha, MIN_ALPHA, MAX_ALPHA)
 }
 
 /// A squared alpha clamped to `MIN_ALPHA2..=MAX_ALPHA2`, NaN to `MIN_ALPHA2`.
 #[inline(always)]
 pub fn clamp_alpha2<L: Lanes>(alpha2: L) -> L {
-    alpha2.map(|a| clamp_or_low(a, MIN_ALPHA2, MAX_ALPHA2))
+    clamp_or_low_lanes(alpha2, MIN_ALPHA2, MAX_ALPHA2)
 }
 
-/// `x` where `x > 0`, else 0 (and `c / x` below): the guarded reciprocals of the
-/// visibility terms.
+/// `c / den` where `den > 0`, else 0: the guarded reciprocals of the visibility terms.
 #[inline(always)]
 fn div_if_positive<L: Lanes>(c: f32, den: L) -> L {
-    den.map(|d| if d > 0.0 { c / d } else { 0.0 })
+    den.div_where_positive(c)
 }
 
 /// `d` where `h_n > 0` and `d` is finite, else 0: the GGX forms' guard.
 #[inline(always)]
 fn upper_and_finite<L: Lanes>(h_n: L, d: L) -> L {
-    h_n.zip(d, |c, d| if c > 0.0 && d.is_finite() { d } else { 0.0 })
+    L::select(h_n.gt(L::ZERO) & d.finite_mask(), d, L::ZERO)
+}
+
+/// `v` where finite, shrunk into `[-lim, lim]`; NaN and infinities to 0: the cross
+/// terms' clamp.
+#[inline(always)]
+pub(crate) fn clamp_cross_term<L: Lanes>(v: L, lim: L) -> L {
+    L::select(v.finite_mask(), v.max(-lim).min(lim), L::ZERO)
 }
 
 /// A symmetric 2x2 matrix per lane: `[[xx, xy], [xy, yy]]`. As roughness it holds
@@ -111,32 +116,16 @@ impl AlphaMatrix {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
 impl AlphaMatrix<F8> {
     /// Two quads' matrices side by side.
     #[inline(always)]
-    pub fn join(a: &AlphaMatrix, b: &AlphaMatrix) -> AlphaMatrix<F8> {
+    pub(crate) fn join(a: &AlphaMatrix, b: &AlphaMatrix) -> AlphaMatrix<F8> {
         AlphaMatrix {
             xx: F8::join(a.xx, b.xx),
             xy: F8::join(a.xy, b.xy),
             yy: F8::join(a.yy, b.yy),
         }
-    }
-    /// The first and the second quad's matrices.
-    #[inline(always)]
-    pub fn split(&self) -> (AlphaMatrix, AlphaMatrix) {
-        let (xx, xy, yy) = (self.xx.split(), self.xy.split(), self.yy.split());
-        (
-            AlphaMatrix {
-                xx: xx.0,
-                xy: xy.0,
-                yy: yy.0,
-            },
-            AlphaMatrix {
-                xx: xx.1,
-                xy: xy.1,
-                yy: yy.1,
-            },
-        )
     }
 }
 
@@ -187,20 +176,14 @@ impl<L: Lanes> AlphaMatrix<L> {
     /// lane.
     #[inline(always)]
     pub fn clamped(&self) -> AlphaMatrix<L> {
-        let xx = self.xx.map(|v| clamp_or_low(v, MIN_ALPHA2, MAX_ALPHA2));
-        let yy = self.yy.map(|v| clamp_or_low(v, MIN_ALPHA2, MAX_ALPHA2));
+        let xx = clamp_or_low_lanes(self.xx, MIN_ALPHA2, MAX_ALPHA2);
+        let yy = clamp_or_low_lanes(self.yy, MIN_ALPHA2, MAX_ALPHA2);
         let p = xx * yy;
         let lim = (p - MIN_ALPHA2 * MIN_ALPHA2)
             .min(p * 0.9999)
             .max(L::ZERO)
             .sqrt();
-        let xy = self.xy.zip(lim, |v, lim| {
-            if v.is_finite() {
-                v.max(-lim).min(lim)
-            } else {
-                0.0
-            }
-        });
+        let xy = clamp_cross_term(self.xy, lim);
         AlphaMatrix { xx, xy, yy }
     }
 }
@@ -347,11 +330,7 @@ pub fn projected_alpha2<L: Lanes>(w_t: L, w_b: L, a: &AlphaMatrix<L>) -> L {
     let r2 = w_t * w_t + w_b * w_b;
     let q = a.quadratic_form(w_t, w_b);
     let mean = (a.xx + a.yy) * 0.5;
-    r2.zip3(
-        q,
-        mean,
-        |r2, q, mean| if r2 > 1e-12 { q / r2 } else { mean },
-    )
+    L::select(r2.gt(L::splat(1e-12)), q / r2, mean)
 }
 
 /// `sin^2` from `cos`, clamped to `[0, 1]`.

@@ -25,7 +25,7 @@ pub fn orthonormal_basis(n: V3) -> (V3, V3) {
 #[inline(always)]
 pub fn slope_space_half_vector<L: Lanes>(h: V3<L>, n: V3<L>, t: V3<L>, b: V3<L>) -> V2<L> {
     let hn = h.dot(n);
-    let inv = hn.map(|x| if x > 1e-4 { 1.0 / x } else { 0.0 });
+    let inv = L::select(hn.gt(L::splat(1e-4)), L::ONE / hn, L::ZERO);
     V2::new(h.dot(t) * inv, h.dot(b) * inv)
 }
 

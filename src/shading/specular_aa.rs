@@ -26,7 +26,7 @@
 //! * the isotropic filter from normal derivatives of the 2021 paper (its Eq. 14 and
 //!   Listing 5).
 
-use super::brdf::{AlphaMatrix, MIN_ALPHA2};
+use super::brdf::{clamp_cross_term, AlphaMatrix, MIN_ALPHA2};
 use super::frame::{normalize_or, orthonormal_basis, slope_space_half_vector};
 use crate::lanes::Lanes;
 use crate::quad::{Derivatives, F4, V3};
@@ -247,13 +247,7 @@ pub fn tokuyoshi21_full_matrix<L: Lanes>(
     let cap = |a: L| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
     let (ax, ay) = (cap(a.xx), cap(a.yy));
     let lim = ((ax * ay).min((L::ONE - ax) * (L::ONE - ay))).sqrt() * 0.9999;
-    let axy = a.xy.zip(lim, |v, lim| {
-        if v.is_finite() {
-            v.max(-lim).min(lim)
-        } else {
-            0.0
-        }
-    });
+    let axy = clamp_cross_term(a.xy, lim);
     let det_a = ax * ay - axy * axy;
     let det_ia = ((L::ONE - ax) * (L::ONE - ay) - axy * axy).max(L::splat(1e-12));
     let (px, pxy, py) = ((ax - det_a) / det_ia, axy / det_ia, (ay - det_a) / det_ia);

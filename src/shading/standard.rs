@@ -50,7 +50,9 @@ use super::glints::zirr_kaplanyan16::{self as zk, CellDraw};
 use super::glints::{GlintInput, GlintMaterial, GlintMethod, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::{frame_from_tangent, quad_tangent_frame, SpecularAa};
-use crate::lanes::{Lanes, PairMask, F8};
+use crate::lanes::Lanes;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::{PairMask, F8};
 use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, V2, V3, V4};
 use crate::texture::{Sampler, Texture};
 
@@ -84,10 +86,11 @@ pub struct Surface<L = F4> {
     pub uv: V2<L>,
 }
 
+#[cfg(target_arch = "x86_64")]
 impl Surface<F8> {
     /// Two quads' surfaces side by side.
     #[inline(always)]
-    pub fn join(a: &Surface, b: &Surface) -> Surface<F8> {
+    pub(crate) fn join(a: &Surface, b: &Surface) -> Surface<F8> {
         Surface {
             position: V3::join(a.position, b.position),
             normal: V3::join(a.normal, b.normal),
@@ -132,7 +135,7 @@ impl ShaderLight {
                 let d = V3::splat(lp) - position;
                 let d2 = d.length_squared();
                 let l = normalize_or(d, V3::splat(Vec3::Z));
-                let inv = d2.map(|x| if x > 0.0 { 1.0 / x } else { 0.0 });
+                let inv = d2.div_where_positive(1.0);
                 (l, V3::splat(intensity) * inv)
             }
             ShaderLight::Directional {
@@ -509,17 +512,28 @@ impl FragmentShader for StandardShader<'_> {
     /// tangent frame, normal map, texture, glints) run a quad at a time. Every lane
     /// computes what [`FragmentShader::shade`] computes, bit for bit.
     fn shade_pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
-        crate::simd::dispatch(crate::simd::level(), PairJob { shader: self, a, b })
+        #[cfg(target_arch = "x86_64")]
+        {
+            let level = crate::simd::level();
+            if level >= crate::simd::SimdLevel::Avx2 {
+                // F8 needs AVX: only made at these levels (crate::lanes).
+                return crate::simd::dispatch(level, PairJob { shader: self, a, b });
+            }
+        }
+        [self.shade(a), self.shade(b)]
     }
 }
 
-/// [`StandardShader`] on two quads, as a [`crate::simd::Kernel`].
+/// [`StandardShader`] on two quads, as a [`crate::simd::Kernel`]; dispatched at
+/// [`crate::simd::SimdLevel::Avx2`] or above only.
+#[cfg(target_arch = "x86_64")]
 struct PairJob<'s, 'q, 'a> {
     shader: &'s StandardShader<'a>,
     a: &'q Quad<'q>,
     b: &'q Quad<'q>,
 }
 
+#[cfg(target_arch = "x86_64")]
 impl crate::simd::Kernel for PairJob<'_, '_, '_> {
     type Output = [V4; 2];
     #[inline(always)]
@@ -580,6 +594,7 @@ impl PerQuad for F4 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
 impl PerQuad for F8 {
     #[inline(always)]
     fn sample(tex: &Texture, sampler: &Sampler, uv: V2<F8>) -> V4<F8> {

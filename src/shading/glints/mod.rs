@@ -12,6 +12,7 @@ pub mod footprint;
 pub mod random;
 pub mod zirr_kaplanyan16;
 
+#[cfg(target_arch = "x86_64")]
 use crate::lanes::F8;
 use crate::quad::{LaneMask, F4, V2, V3};
 
@@ -49,10 +50,11 @@ pub struct GlintInput<L = F4> {
     pub h: V3<L>,
 }
 
+#[cfg(target_arch = "x86_64")]
 impl GlintInput<F8> {
     /// The first and the second quad's inputs.
     #[inline(always)]
-    pub fn split(&self) -> (GlintInput, GlintInput) {
+    pub(crate) fn split(&self) -> (GlintInput, GlintInput) {
         let (uv, dx, dy, h) = (
             self.uv.split(),
             self.duv_dx.split(),
