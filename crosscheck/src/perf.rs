@@ -4,8 +4,11 @@
 //! For each scene [`bench_scene`] runs `N` rounds; each round times, in a rotating
 //! order so neither side always runs first after the other warmed the caches:
 //! - **quadraster**: one frame of the colour view, built from the public pieces
-//!   `render::render` uses (`frame_context`, `Target::new`, `draw_scene` with every
-//!   object's standard shader, `resolve_color`), so the resolve can be timed apart.
+//!   `render::render` uses (`frame_context`, `Target::new`, `draw_scene_with` with
+//!   every object's standard shader as a concrete type, `resolve_color`), so the
+//!   resolve can be timed apart. (Until session 3 the replica boxed the shader as a
+//!   `dyn Fn`, which `render::render` does not: the table timed a slower loop than
+//!   users run, and, once quads were shaded in pairs, missed the pairs entirely.)
 //!   The warm-up frame is a real `render::render` and the first timed frame must equal
 //!   it bit for bit, so the replica is the same frame. Tone mapping to 8-bit sRGB
 //!   (`resolve::to_rgb8`) is timed after it and not counted in the frame, since the
@@ -48,7 +51,7 @@ use std::time::{Duration, Instant};
 
 use quadraster::quad::{FragmentShader, Quad, F4, V4};
 use quadraster::raster::{DrawStats, PipelineState};
-use quadraster::render::{self, ObjectShader, RenderOptions};
+use quadraster::render::{self, RenderOptions};
 use quadraster::resolve::{self, Encoding};
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
@@ -229,13 +232,16 @@ pub struct Frame {
 }
 
 /// The colour view of `scene` as `render::render` draws it (default options), with
-/// object `i` shaded by `shader(ctx, i)`.
+/// object `i` shaded by `shader(i)`: a concrete shader type, as `render::render`'s
+/// colour view passes it (`draw_scene_with`), so the tile loop is monomorphized for it
+/// and quads are shaded in pairs where the shader can (a boxed `dyn Fn` would do
+/// neither, and timed a slower path than the one users run).
 /// The frame's target is `target`'s when it has the scene's size (cleared, as
 /// `render::render`'s colour view reuses its last target, and as lavapipe's frame
 /// keeps its render target), else a new one left there for the next frame.
-fn frame_with<'c>(
-    ctx: &'c render::FrameContext<'_>,
-    shader: impl Fn(usize) -> ObjectShader<'c>,
+fn frame_with<S: FragmentShader>(
+    ctx: &render::FrameContext<'_>,
+    shader: impl Fn(usize) -> S,
     start: Instant,
     target: &mut Option<Target>,
 ) -> Result<Frame, String> {
@@ -249,7 +255,7 @@ fn frame_with<'c>(
         }
         _ => target.insert(Target::new(scene.width, scene.height, clear)),
     };
-    let stats = render::draw_scene(ctx, target, &PipelineState::default(), None, shader)
+    let stats = render::draw_scene_with(ctx, target, &PipelineState::default(), None, shader)
         .map_err(|e| e.to_string())?;
     let t = Instant::now();
     let image = target.resolve_color();
@@ -269,10 +275,7 @@ pub fn standard_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Fram
     let ctx = &ctx;
     frame_with(
         ctx,
-        |i| {
-            let s = ctx.standard_shader(ctx.scene.objects[i].material);
-            Box::new(move |q: &Quad| s.shade(q))
-        },
+        |i| ctx.standard_shader(ctx.scene.objects[i].material),
         start,
         target,
     )
@@ -285,7 +288,7 @@ pub fn constant_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Fram
     let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
     frame_with(
         &ctx,
-        |_| Box::new(|_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE)),
+        |_| |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE),
         start,
         target,
     )
