@@ -19,7 +19,7 @@
 //! Each point is one warm-up frame, then K (default 3) rounds, each timing the frame
 //! with the material and the same draws with a constant shader; medians. The frame is
 //! `render::render`'s colour view rebuilt from its public pieces (frame context,
-//! `Target::new`, `draw_scene`, `resolve_color`) so the resolve is timed apart; the
+//! `Target::new`, `draw_scene_with`, `resolve_color`) so the resolve is timed apart; the
 //! first frame is checked bit for bit against `render::render`. Stages are
 //! `DrawStats`' (vertex, setup = clip + setup, binning, raster + shade); raster only is
 //! raster + shade of the constant shader (coverage, quads, depth, writes), shading the
@@ -42,9 +42,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use quadraster::chart::{Chart, ChartPoint};
-use quadraster::quad::{FragmentShader, Quad, F4, V4};
+use quadraster::quad::{Quad, F4, V4};
 use quadraster::raster::{DrawStats, PipelineState};
-use quadraster::render::{self, ObjectShader, RenderOptions};
+use quadraster::render::{self, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::study::{core_count, load_average};
 use quadraster::target::{Image, Target};
@@ -117,15 +117,18 @@ fn frame(scene: &Scene, constant: bool) -> Result<Frame, quadraster::Error> {
     let ctx = &ctx;
     let bg = scene.background;
     let mut target = Target::new(scene.width, scene.height, [bg.x, bg.y, bg.z, 1.0]);
-    let shader = |i: usize| -> ObjectShader<'_> {
-        if constant {
-            Box::new(|_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE))
-        } else {
-            let s = ctx.standard_shader(ctx.scene.objects[i].material);
-            Box::new(move |q: &Quad| s.shade(q))
-        }
+    // Concrete shader types, as render::render's colour view passes them
+    // (draw_scene_with): the tile loop is monomorphized for each, and the standard
+    // shader gets quad pairs.
+    let state = PipelineState::default();
+    let stats = if constant {
+        let flat = |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE);
+        render::draw_scene_with(ctx, &mut target, &state, None, |_| flat)?
+    } else {
+        render::draw_scene_with(ctx, &mut target, &state, None, |i| {
+            ctx.standard_shader(ctx.scene.objects[i].material)
+        })?
     };
-    let stats = render::draw_scene(ctx, &mut target, &PipelineState::default(), None, shader)?;
     let t = Instant::now();
     let image = target.resolve_color();
     let resolve = t.elapsed();
