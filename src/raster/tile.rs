@@ -73,6 +73,11 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
     let (tx1, ty1) = (tx0 + tile.width, ty0 + tile.height);
     // The quad held back to be shaded with the next one (across triangles too).
     let mut slots = QuadSlots::new();
+    // Counted here and added once: through the caller's `&mut` every quad's counts
+    // were a load and a store in the loop's critical path.
+    let mut local = QuadStats::default();
+    let stats_out = stats;
+    let stats = &mut local;
     for &ti in bin {
         let t = &draw.triangles[ti as usize];
         let x0 = t.bbox.x0.max(tx0);
@@ -93,6 +98,7 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
         }
     }
     slots.flush(draw, tile, stats);
+    *stats_out = *stats_out + local;
 }
 
 #[allow(clippy::too_many_arguments)]
