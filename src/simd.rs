@@ -18,12 +18,19 @@
 //! level this machine supports and compares them).
 //!
 //! What is dispatched: the per-tile loop ([`crate::raster::tile`]), setup chunks
-//! ([`crate::raster`]) and the texture filter ([`crate::texture::sampler`], which
-//! shaders reach through a call). A shader's own code gets the features only where it
-//! is inlined into the tile loop; `StandardShader::shade` is not (it is a plain method
-//! in another codegen unit), and neither are the glint kernels, so their `floorf`,
-//! `expf` and `logf` stay calls: they can implement [`Kernel`] themselves, as the
-//! texture filter does.
+//! ([`crate::raster`]), the texture filter ([`crate::texture::sampler`], which
+//! shaders reach through a call) and the standard shader on a pair of quads
+//! (`StandardShader::shade_pair`, which at `Avx2` and above runs two quads in one
+//! 256-bit register, [`crate::lanes`]). A shader's own code gets the features only
+//! where it is inlined into one of these; `StandardShader::shade` on a single quad is
+//! not (it is a plain method in another codegen unit), and neither are the glint
+//! kernels, so their `floorf`, `expf` and `logf` stay calls.
+//!
+//! Measured with quad pairs (`cargo run --release --example cost_curves -- --frame
+//! scenes/perf/fullscreen.toml --size 1920x1080 --shader standard`, raster+shade on
+//! one thread, best of 5 interleaved runs): portable 215.8 ms (no pairs: `F8` needs
+//! AVX), AVX2 99.6 ms, AVX-512 105.0 ms (the pair path is 8 lanes wide there too);
+//! Sponza (`scenes/perf/sponza.toml`, best of 3) 652.4 / 306.0 / 335.2 ms.
 //!
 //! Measured (callgrind instruction counts, one thread, so that other jobs on this
 //! machine do not blur them; valgrind cannot run AVX-512, so that level has wall times
