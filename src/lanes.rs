@@ -54,7 +54,7 @@ impl LaneSet for LaneMask {
 }
 
 /// One `f32` per lane, for a whole number of quads: the values shading code computes
-/// with. Implemented by [`F4`] (one quad) and [`F8`] (two).
+/// with. Implemented by [`F4`] (one quad) and `F8` (two, x86-64 with AVX only).
 pub trait Lanes:
     Copy
     + Debug

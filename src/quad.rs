@@ -385,7 +385,7 @@ impl Derivatives for F4 {
 macro_rules! vector_type {
     ($name:ident, $glam:ident, $($c:ident),+) => {
         /// A vector with one lane per pixel in each component: [`F4`] (one quad) by
-        /// default, [`crate::lanes::F8`] for two quads at once.
+        /// default, `F8` for two quads at once (inside the crate, see [`crate::lanes`]).
         #[derive(Clone, Copy, Debug, PartialEq, Default)]
         pub struct $name<L = F4> { $(pub $c: L),+ }
 

@@ -72,7 +72,7 @@ const DIRTY: u16 = 0x100;
 
 /// The 8-bit sRGB encode as a table over the bit patterns of `v` in `[0, 1]`: positive
 /// floats order like their bits, so `bits >> 16` splits `[0, 1]` into 16257 buckets
-/// of 65536 consecutive floats. A bucket whose floats all lie further than [`WINDOW`]
+/// of 65536 consecutive floats. A bucket whose floats all lie further than `WINDOW`
 /// from every code threshold stores its code; in the others (about 2%) the code is
 /// found among the thresholds, and `powf` runs only within `WINDOW` of one.
 /// The 1920x1080 PNG of the default scene: `to_rgb8` took 551 M instructions with a

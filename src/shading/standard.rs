@@ -32,6 +32,16 @@
 //! The tangent frame is the mesh's tangents where the draw carries them as varyings
 //! ([`varyings::TANGENT`]), else [`quad_tangent_frame`] built from the normal.
 //!
+//! The rasterizer hands the shader two quads at a time where it can
+//! ([`FragmentShader::shade_pair`]); at [`crate::simd::SimdLevel::Avx2`] and above
+//! both quads' arithmetic then runs in one 256-bit register (the code is generic over
+//! [`Lanes`], [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
+//! tangent frame, normal map, texture filter, glint cells) runs a quad at a time
+//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) went from 194 to
+//! 100 ms raster + shade on one thread with it (`examples/cost_curves.rs --frame`,
+//! best of 5); every lane's bits are those of [`FragmentShader::shade`]
+//! (`tests/quad_pairs.rs`).
+//!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
 //! and Zirr & Kaplanyan 2016 glints (not Deliot & Belcour 2023, not glints with NDF
@@ -74,7 +84,7 @@ pub mod varyings {
     pub const COUNT_WITH_TANGENT: usize = 12;
 }
 
-/// The surface at the four lanes of a quad (or the eight of two, [`F8`]), as every
+/// The surface at the four lanes of a quad (or the eight of two, `F8`), as every
 /// scene shader starts from.
 #[derive(Clone, Copy, Debug)]
 pub struct Surface<L = F4> {
@@ -507,7 +517,7 @@ impl FragmentShader for StandardShader<'_> {
         self.radiance_general(&s, t, b, q.live).extend(F4::ONE)
     }
 
-    /// Both quads' arithmetic in [`F8`]s, compiled for the active [`crate::simd`]
+    /// Both quads' arithmetic in `F8`s, compiled for the active [`crate::simd`]
     /// level (one AVX2 register holds both quads); the per-quad parts (varyings,
     /// tangent frame, normal map, texture, glints) run a quad at a time. Every lane
     /// computes what [`FragmentShader::shade`] computes, bit for bit.

@@ -30,7 +30,7 @@
 //!    normal blurred by its own lobe, falls in the bin) is the projected-area measure
 //!    of `D_m * D_l = D_g` over the bin, `p = min(D_g(h) h.z Omega, 1)`; the cell's
 //!    microdetail count `N` is `eN` rounded stochastically (so `E[N] = eN`); one draw
-//!    `k = Binomial(N, p)` ([`binomial`]) from the uniform of the 4D seed
+//!    `k = Binomial(N, p)` ([`super::binomial`]) from the uniform of the 4D seed
 //!    `pcg4d(cell x, cell y, material seed, bin)` with level-coherent cell coordinates
 //!    (below).
 //! 4. Size variation: the reflecting microdetails' mean size `m`, lognormal with
