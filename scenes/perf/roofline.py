@@ -22,8 +22,11 @@ How:
    raster+shade of the standard frame less the constant one's, over the lanes.
 3. Peak: the logical cores x the clock in /proc/cpuinfo x flops a cycle a core, for two
    FMA units (the Xeon server parts with AVX-512 have two; a VM does not say): AVX2
-   2 x 8 x 2 = 32, AVX-512 2 x 16 x 2 = 64, the SSE this crate is built for (no
-   target-cpu, no FMA) 2 x 4 = 8 (an add and a mul port each 4 wide).
+   2 x 8 x 2 = 32, AVX-512 2 x 16 x 2 = 64; without FMA (which would change the
+   rounding, so the goldens: quadraster never contracts), an add and a mul port each
+   as wide as the register: SSE 2 x 4 = 8, AVX2 2 x 8 = 16. The standard shader's
+   pair path runs 8 lanes wide (AVX2, `src/lanes/f8.rs`), so "AVX2, no FMA" is the
+   roof it can reach.
 4. Memory: bytes a pixel the frame must move (colour f32x4 written 16, depth read and
    written 4 + 4, the resolve reading the tiles 16 and writing the image 16 = 56) against
    `cost_curves --bandwidth`.
@@ -194,7 +197,8 @@ def main():
     gflops = fl / ns
     print("achieved: %.2f GFLOP/s on one core, %.2f instructions a cycle at %.2f GHz" %
           (gflops, instr / (ns * ghz), ghz))
-    for name, per_cycle in [("SSE (this build)", 8), ("AVX2 + FMA", 32), ("AVX-512 + FMA", 64)]:
+    peaks = [("SSE, no FMA", 8), ("AVX2, no FMA", 16), ("AVX2 + FMA", 32), ("AVX-512 + FMA", 64)]
+    for name, per_cycle in peaks:
         peak = ghz * per_cycle
         print("  %-17s peak %6.1f GFLOP/s a core (%5.1f for %d cores): at %.1f%% of it, "
               "the shader's flops alone would take %.2f ns a lane" %
