@@ -244,7 +244,7 @@ pub fn tokuyoshi21_full_matrix<L: Lanes>(
     dv: (L, L),
 ) -> AlphaMatrix<L> {
     let s2 = 2.0 * TOKUYOSHI21_SIGMA2;
-    let cap = |a: L| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
+    let cap = cap_projectable::<L>;
     let (ax, ay) = (cap(a.xx), cap(a.yy));
     let lim = ((ax * ay).min((L::ONE - ax) * (L::ONE - ay))).sqrt() * 0.9999;
     let axy = clamp_cross_term(a.xy, lim);
@@ -263,6 +263,13 @@ pub fn tokuyoshi21_full_matrix<L: Lanes>(
         xy: mxy / det_m,
         yy: myy / det_m,
     }
+}
+
+/// `alpha^2` clamped to [`MIN_ALPHA2`]`..=`[`MAX_PROJECTABLE_ALPHA2`] (a function, not
+/// a closure, so that it is inlined into the AVX2 pair kernel, see `crate::lanes`).
+#[inline(always)]
+fn cap_projectable<L: Lanes>(a: L) -> L {
+    a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2)
 }
 
 /// `min(2 sigma^2 d^2, kappa)` for one axis.
@@ -292,7 +299,7 @@ pub fn tokuyoshi21_full<L: Lanes>(
     dv: (L, L),
 ) -> AlphaMatrix<L> {
     let s2 = 2.0 * TOKUYOSHI21_SIGMA2;
-    let cap = |a: L| a.clamp(MIN_ALPHA2, MAX_PROJECTABLE_ALPHA2);
+    let cap = cap_projectable::<L>;
     let (ax, ay) = (cap(alpha2_t), cap(alpha2_b));
     let (px, py) = (ax / (L::ONE - ax), ay / (L::ONE - ay));
     let bxx = px + (du.0 * du.0 + dv.0 * dv.0) * s2;

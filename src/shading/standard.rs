@@ -341,11 +341,16 @@ impl StandardShader<'_> {
         let ndv = n.dot(v).max(L::splat(1e-4));
         let v_local = (v.dot(t), v.dot(b), ndv);
         // Glints read the footprint of the scaled uv (the same uv the texture sees).
-        let glint_uv = m.glints.map(|_| {
+        // (No closures on lane values here: a closure is a function of its own, which
+        // need not be inlined into the AVX2 kernel, and compiled without AVX it calls
+        // every F8 intrinsic out of line.)
+        let glint_uv = if m.glints.is_some() {
             let sc = m.uv_scale;
             let uv = V2::new(s.uv.x * sc.x, s.uv.y * sc.y);
-            (uv, uv.ddx_fine(), uv.ddy_fine())
-        });
+            Some((uv, uv.ddx_fine(), uv.ddy_fine()))
+        } else {
+            None
+        };
         let mut c = base * V3::splat(self.ambient);
         for light in self.lights {
             let (l, e) = light.incident(s.position);
@@ -376,8 +381,11 @@ impl StandardShader<'_> {
                         h: V3::new(h_local.0, h_local.1, h.dot(n)),
                     };
                     // The filtered lobe is the glints' D_g (glints::filtered).
-                    let smooth =
-                        (!m.specular_aa.is_none()).then(|| filtered_smooth(m.ndf, input.h, &a));
+                    let smooth = if m.specular_aa.is_none() {
+                        None
+                    } else {
+                        Some(filtered_smooth(m.ndf, input.h, &a))
+                    };
                     L::glint_d(g, &input, smooth, lanes) * m.ndf.visibility(l_local, v_local, &a)
                 }
                 // D and V clamp A once between them (the same bits as d() * visibility()).
