@@ -15,8 +15,9 @@
 //!
 //! `F8` is written with AVX intrinsics, not as a `[f32; 8]` whose lane loops LLVM
 //! would vectorise: it did not. Inlined into the long BRDF and filter chains, the
-//! SLP vectoriser gave up past its tree depth and left two thirds of the arithmetic
-//! scalar (vmulss, vminss), and the pair path was barely faster than two single quads.
+//! SLP vectoriser gave up past its tree depth and left about half of the arithmetic
+//! instructions scalar (vmulss, vminss): the full-screen pass took 134-137 ms raster +
+//! shade on one thread that way, 88-121 ms with the intrinsics (194 ms before pairs).
 //! Lane-wise conditions are written as compare-and-select ([`Lanes::select`] on a
 //! [`Lanes::gt`] mask) rather than closures with branches, for the same reason.
 //!

@@ -97,8 +97,10 @@ pub(crate) struct PendingQuad<'v> {
 /// The tile loop's two quad slots: a prepared quad is held in the first until a
 /// second fills the other, then both are shaded as a pair
 /// ([`FragmentShader::shade_pair`]). Quads are prepared in place: moving a `Quad`
-/// (224 bytes) in and out of an `Option` cost more than the pairing saved (its
-/// piecewise stores stall the wide loads that copy it).
+/// (192 bytes) in and out of an `Option` showed as store-forwarding stalls (its
+/// piecewise stores feeding the wide loads that copy it); in place, with the position
+/// compared as one word, the full-screen pass went 150-173 -> 134-137 ms (raster +
+/// shade, one thread, before `F8` used intrinsics).
 pub(crate) struct QuadSlots<'v> {
     slots: [PendingQuad<'v>; 2],
     /// Slots filled: 0 or 1 between calls.
