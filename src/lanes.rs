@@ -104,10 +104,16 @@ pub trait Lanes:
     fn min(self, o: Self) -> Self;
     /// `o > self ? o : self`, and `o` where `self` is NaN (as [`Lanes::min`]).
     fn max(self, o: Self) -> Self;
-    /// `max(lo).min(hi)` lane by lane.
+    /// `self > c ? self : c`, so `c` where `self` is NaN: `max` against a constant,
+    /// one `maxps` (what LLVM emits for `f32::max` when it knows the other operand is
+    /// not NaN, and so what the shading code computed before it was generic).
+    fn at_least(self, c: f32) -> Self;
+    /// `self < c ? self : c`, `c` where `self` is NaN: one `minps`.
+    fn at_most(self, c: f32) -> Self;
+    /// `at_least(lo).at_most(hi)` lane by lane (NaN to `lo`).
     #[inline(always)]
     fn clamp(self, lo: f32, hi: f32) -> Self {
-        self.max(Self::splat(lo)).min(Self::splat(hi))
+        self.at_least(lo).at_most(hi)
     }
     /// Clamps to `[0, 1]` (HLSL `saturate`).
     #[inline(always)]
@@ -181,6 +187,14 @@ impl Lanes for F4 {
     #[inline(always)]
     fn max(self, o: F4) -> F4 {
         self.zip(o, |a, b| if (b > a) | a.is_nan() { b } else { a })
+    }
+    #[inline(always)]
+    fn at_least(self, c: f32) -> F4 {
+        self.map(|a| if a > c { a } else { c })
+    }
+    #[inline(always)]
+    fn at_most(self, c: f32) -> F4 {
+        self.map(|a| if a < c { a } else { c })
     }
     #[inline(always)]
     fn select(mask: LaneMask, a: F4, b: F4) -> F4 {

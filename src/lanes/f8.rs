@@ -254,8 +254,15 @@ impl Lanes for F8 {
         }
     }
     #[inline(always)]
-    fn clamp(self, lo: f32, hi: f32) -> F8 {
-        self.max(F8::splat(lo)).min(F8::splat(hi))
+    fn at_least(self, c: f32) -> F8 {
+        // maxps(a, b) = a > b ? a : b.
+        // SAFETY: see the module docs.
+        unsafe { F8(_mm256_max_ps(self.0, _mm256_set1_ps(c))) }
+    }
+    #[inline(always)]
+    fn at_most(self, c: f32) -> F8 {
+        // SAFETY: see the module docs.
+        unsafe { F8(_mm256_min_ps(self.0, _mm256_set1_ps(c))) }
     }
     #[inline(always)]
     fn select(mask: PairMask, a: F8, b: F8) -> F8 {
@@ -425,6 +432,15 @@ mod tests {
                         Lanes::clamp(p, -1.0, 1.0),
                         (a.clamp(-1.0, 1.0), c.clamp(-1.0, 1.0)),
                     ),
+                    (
+                        p.at_least(0.0),
+                        (Lanes::at_least(a, 0.0), Lanes::at_least(c, 0.0)),
+                    ),
+                    (
+                        p.at_most(0.5),
+                        (Lanes::at_most(a, 0.5), Lanes::at_most(c, 0.5)),
+                    ),
+                    (Lanes::saturate(p), (Lanes::saturate(a), Lanes::saturate(c))),
                     (p.ddx_fine(), (a.ddx_fine(), c.ddx_fine())),
                     (p.ddy_fine(), (a.ddy_fine(), c.ddy_fine())),
                     (p.ddx_coarse(), (a.ddx_coarse(), c.ddx_coarse())),
@@ -463,6 +479,34 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `at_least` / `at_most` are `f32::max` / `min` against a constant, except that
+    /// a `-0` against a `+0` bound is defined (`+0` from `at_least(0.0)`), where
+    /// `f32::max` leaves it to the compiler (it gave `-0` here).
+    #[test]
+    fn bounds_are_f32_max_and_min_but_for_the_sign_of_zero() {
+        let zero_as_one = |x: F4| bits4(x).map(|b| if b == 0x8000_0000 { 0 } else { b });
+        for &x in &awkward() {
+            for c in [0.0f32, -1.0, 0.5, 1e-4, 1.0] {
+                let a = F4::splat(x);
+                assert_eq!(
+                    zero_as_one(Lanes::at_least(a, c)),
+                    zero_as_one(a.max(F4::splat(c))),
+                    "{x} at_least {c}"
+                );
+                assert_eq!(
+                    zero_as_one(Lanes::at_most(a, c)),
+                    zero_as_one(a.min(F4::splat(c))),
+                    "{x} at_most {c}"
+                );
+                if x.is_nan() {
+                    assert_eq!(Lanes::at_least(a, c).0[0], c);
+                    assert_eq!(Lanes::at_most(a, c).0[0], c);
+                }
+            }
+        }
+        assert_eq!(Lanes::at_least(F4::splat(-0.0), 0.0).0[0].to_bits(), 0);
     }
 
     #[test]

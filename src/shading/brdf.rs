@@ -58,7 +58,7 @@ pub const MAX_ALPHA2: f32 = MAX_ALPHA * MAX_ALPHA;
 #[inline(always)]
 fn clamp_or_low_lanes<L: Lanes>(x: L, lo: f32, hi: f32) -> L {
     let lo = L::splat(lo);
-    L::select(x.ge(lo), x.min(L::splat(hi)), lo)
+    L::select(x.ge(lo), x.at_most(hi), lo)
 }
 
 /// `alpha` clamped to `MIN_ALPHA..=MAX_ALPHA`, NaN to `MIN_ALPHA`.
@@ -181,7 +181,7 @@ impl<L: Lanes> AlphaMatrix<L> {
         let p = xx * yy;
         let lim = (p - MIN_ALPHA2 * MIN_ALPHA2)
             .min(p * 0.9999)
-            .max(L::ZERO)
+            .at_least(0.0)
             .sqrt();
         let xy = clamp_cross_term(self.xy, lim);
         AlphaMatrix { xx, xy, yy }
@@ -372,7 +372,7 @@ pub fn lambda_beckmann<L: Lanes>(cos: L, alpha_o2: L) -> L {
 /// `alpha_o sin / 3.535`).
 #[inline(always)]
 fn cos_lambda_beckmann<L: Lanes>(cos: L, alpha_o2: L) -> L {
-    let alpha_sin = (alpha_o2.max(L::ZERO) * sin2(cos)).sqrt();
+    let alpha_sin = (alpha_o2.at_least(0.0) * sin2(cos)).sqrt();
     cos.zip(alpha_sin, |c, s| {
         let c = c.max(0.0);
         if c >= 1.6 * s {
@@ -427,7 +427,7 @@ pub fn v_smith_beckmann_matrix<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &Alp
 /// [`v_smith_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
 fn v_smith_beckmann_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
-    let (nl, nv) = (l.2.max(L::ZERO), v.2.max(L::ZERO));
+    let (nl, nv) = (l.2.at_least(0.0), v.2.at_least(0.0));
     let cl = cos_lambda_beckmann(nl, projected_alpha2(l.0, l.1, a));
     let cv = cos_lambda_beckmann(nv, projected_alpha2(v.0, v.1, a));
     let den = (nl * nv + nv * cl + nl * cv) * 4.0;

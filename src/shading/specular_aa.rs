@@ -185,7 +185,7 @@ impl SpecularAa {
                 // kernel from the squared lengths of the normal's derivatives.
                 let (dx, dy) = (n.ddx_fine(), n.ddy_fine());
                 let k = (dx.length_squared() + dy.length_squared()) * sigma2;
-                let k = (k * factor).min(L::splat(KAPPA));
+                let k = (k * factor).at_most(KAPPA);
                 AlphaMatrix::diag((alpha2_t + k).saturate(), (alpha2_b + k).saturate())
             }
         }
@@ -249,15 +249,15 @@ pub fn tokuyoshi21_full_matrix<L: Lanes>(
     let lim = ((ax * ay).min((L::ONE - ax) * (L::ONE - ay))).sqrt() * 0.9999;
     let axy = clamp_cross_term(a.xy, lim);
     let det_a = ax * ay - axy * axy;
-    let det_ia = ((L::ONE - ax) * (L::ONE - ay) - axy * axy).max(L::splat(1e-12));
+    let det_ia = ((L::ONE - ax) * (L::ONE - ay) - axy * axy).at_least(1e-12);
     let (px, pxy, py) = ((ax - det_a) / det_ia, axy / det_ia, (ay - det_a) / det_ia);
     let bxx = px + (du.0 * du.0 + dv.0 * dv.0) * s2;
     let bxy = pxy + (du.0 * du.1 + dv.0 * dv.1) * s2;
     let byy = py + (du.1 * du.1 + dv.1 * dv.1) * s2;
-    let det_min = (px * py - pxy * pxy).max(L::splat(MIN_ALPHA2 * MIN_ALPHA2));
+    let det_min = (px * py - pxy * pxy).at_least(MIN_ALPHA2 * MIN_ALPHA2);
     let det = (bxx * byy - bxy * bxy).max(det_min);
     let (mxx, mxy, myy) = (bxx / det + 1.0, bxy / det, byy / det + 1.0);
-    let det_m = (mxx * myy - mxy * mxy).max(L::ONE);
+    let det_m = (mxx * myy - mxy * mxy).at_least(1.0);
     AlphaMatrix {
         xx: mxx / det_m,
         xy: mxy / det_m,
@@ -275,7 +275,7 @@ fn cap_projectable<L: Lanes>(a: L) -> L {
 /// `min(2 sigma^2 d^2, kappa)` for one axis.
 #[inline(always)]
 fn axis_kernel<L: Lanes>(d: L, sigma2: f32) -> L {
-    (d * d * (2.0 * sigma2)).min(L::splat(KAPPA))
+    (d * d * (2.0 * sigma2)).at_most(KAPPA)
 }
 
 /// Tokuyoshi and Kaplanyan 2021, the full non-axis-aligned filter, from the
@@ -309,7 +309,7 @@ pub fn tokuyoshi21_full<L: Lanes>(
     // det_min >= MIN_ALPHA2^2 = 1e-12: alpha^2 is raised to MIN_ALPHA2 above.
     let det = (bxx * byy - bxy * bxy).max(det_min);
     let (mxx, mxy, myy) = (bxx / det + 1.0, bxy / det, byy / det + 1.0);
-    let det_m = (mxx * myy - mxy * mxy).max(L::ONE);
+    let det_m = (mxx * myy - mxy * mxy).at_least(1.0);
     AlphaMatrix {
         xx: mxx / det_m,
         xy: mxy / det_m,

@@ -277,10 +277,10 @@ impl StandardShader<'_> {
         for light in self.lights {
             let (l, e) = light.incident(s.position);
             let h = normalize_or(l + v, n);
-            let ndl = n.dot(l).max(L::ZERO);
-            let ndv = n.dot(v).max(L::splat(1e-4));
-            let ndh = n.dot(h).max(L::ZERO);
-            let vdh = v.dot(h).max(L::ZERO);
+            let ndl = n.dot(l).at_least(0.0);
+            let ndv = n.dot(v).at_least(1e-4);
+            let ndh = n.dot(h).at_least(0.0);
+            let vdh = v.dot(h).at_least(0.0);
             let spec = d_ggx(ndh, alpha) * v_smith_ggx_correlated(ndl, ndv, alpha);
             let f = V3::new(
                 f_schlick(f0.x, vdh),
@@ -338,7 +338,7 @@ impl StandardShader<'_> {
         let (at2, ab2) = m.alpha2();
         let (at2, ab2) = (L::splat(at2), L::splat(ab2));
         let diffuse = base * lambert(L::ONE - metallic);
-        let ndv = n.dot(v).max(L::splat(1e-4));
+        let ndv = n.dot(v).at_least(1e-4);
         let v_local = (v.dot(t), v.dot(b), ndv);
         // Glints read the footprint of the scaled uv (the same uv the texture sees).
         // (No closures on lane values here: a closure is a function of its own, which
@@ -355,9 +355,9 @@ impl StandardShader<'_> {
         for light in self.lights {
             let (l, e) = light.incident(s.position);
             let h = normalize_or(l + v, n);
-            let ndl = n.dot(l).max(L::ZERO);
-            let ndh = n.dot(h).max(L::ZERO);
-            let vdh = v.dot(h).max(L::ZERO);
+            let ndl = n.dot(l).at_least(0.0);
+            let ndh = n.dot(h).at_least(0.0);
+            let vdh = v.dot(h).at_least(0.0);
             // The half vector is per light, and so is the filter.
             let a = match &sigma {
                 None => m.specular_aa.filter(at2, ab2, h, n, t, b),

@@ -42,7 +42,7 @@ use crate::shading::brdf::{AlphaMatrix, Ndf};
 /// normal, clamped at 0 as the smooth path's `n.h`).
 #[inline(always)]
 pub fn filtered_smooth<L: Lanes>(ndf: Ndf, h: V3<L>, a: &AlphaMatrix<L>) -> L {
-    ndf.d((h.x, h.y, h.z.max(L::ZERO)), a)
+    ndf.d((h.x, h.y, h.z.at_least(0.0)), a)
 }
 
 impl GlintMaterial {
