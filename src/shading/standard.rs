@@ -37,10 +37,10 @@
 //! both quads' arithmetic then runs in one 256-bit register (the code is generic over
 //! [`Lanes`], [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
 //! tangent frame, normal map, texture filter, glint cells) runs a quad at a time
-//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) went from 194 to
-//! 100 ms raster + shade on one thread with it (`examples/cost_curves.rs --frame`,
-//! best of 5); every lane's bits are those of [`FragmentShader::shade`]
-//! (`tests/quad_pairs.rs`).
+//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) took 194 ms raster +
+//! shade on one thread before pairs and 88-121 ms with them (`quadraster render
+//! --stats --threads 1`, three runs); every lane's bits are those of
+//! [`FragmentShader::shade`] (`tests/quad_pairs.rs`).
 //!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
@@ -568,8 +568,9 @@ impl crate::simd::Kernel for PairJob<'_, '_, '_> {
             let sigma = match (sigma_a, sigma_b) {
                 (Some(x), Some(y)) => Some(AlphaMatrix::join(&x, &y)),
                 (None, None) => None,
-                // A normal map gives both quads a covariance or neither.
-                _ => unreachable!("normal-map covariance on one quad of a pair only"),
+                // A normal map gives both quads a covariance or neither (its filtering
+                // is the material's); were it not so, one quad at a time is exact too.
+                _ => return [sh.shade(qa), sh.shade(qb)],
             };
             sh.radiance_general_with(
                 &Surface::join(&sa, &sb),
