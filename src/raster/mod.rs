@@ -90,6 +90,10 @@ impl std::ops::AddAssign for DrawStats {
 
 /// Triangles a setup worker takes at a time.
 const SETUP_CHUNK: usize = 2048;
+/// Chunks set up between two copies into the output: their buffers (about 11 MB of
+/// triangles) are reused from round to round, so they stay in cache and are paged in
+/// once per draw, not once per chunk.
+const SETUP_ROUND: usize = 32;
 
 /// Draws an indexed triangle list into `target`.
 pub fn draw<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
@@ -187,6 +191,13 @@ pub fn draw_with_progress<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized
 /// Clips and sets up every triangle of an indexed list for a `width` x `height`
 /// target, keeping submission order; vertices made by clipping are appended to
 /// `vertices`. Indices must be in range (as [`draw`] checks).
+///
+/// The list is cut into chunks of [`SETUP_CHUNK`] triangles, set up in parallel
+/// [`SETUP_ROUND`] chunks at a time into reused buffers, each round then copied (in
+/// parallel too) to its place in the output. Writing every chunk to a fresh vector and
+/// concatenating them afterwards cost more than the setup itself: two passes over
+/// hundreds of megabytes at 1M triangles, each page faulted in on first touch, and
+/// the concatenation serial.
 pub fn clip_and_setup(
     width: u32,
     height: u32,
@@ -197,42 +208,83 @@ pub fn clip_and_setup(
     let viewport = Viewport { width, height };
     let planes = ClipPlanes::new(width, height);
     let base = vertices.clip.len() as u32;
-    let vb: &VertexBuffer = vertices;
     let level = crate::simd::level();
-    let chunks: Vec<(Vec<SetupTriangle>, NewVertices)> = indices
-        .par_chunks(SETUP_CHUNK * 3)
-        .enumerate()
-        .map(|(chunk, idx)| {
-            let job = SetupChunk {
-                viewport: &viewport,
-                planes: &planes,
-                cull,
-                vb,
-                base,
-                first_id: (chunk * SETUP_CHUNK) as u32,
-                idx,
-            };
-            crate::simd::dispatch(level, job)
-        })
+    let chunk_count = indices.len().div_ceil(SETUP_CHUNK * 3);
+    let mut buffers: Vec<(Vec<SetupTriangle>, NewVertices)> = (0..chunk_count.min(SETUP_ROUND))
+        .map(|_| (Vec::new(), NewVertices::default()))
         .collect();
-
-    // Give each chunk's new vertices their final rows, in chunk order.
+    // Without clipping a triangle gives at most one: enough room for the usual case.
     let mut triangles = Vec::with_capacity(indices.len() / 3);
-    let mut offset = 0u32;
-    for (mut tris, new) in chunks {
-        if offset != 0 {
-            for t in &mut tris {
-                for v in &mut t.vertex {
-                    if *v >= base {
-                        *v += offset;
-                    }
-                }
-            }
+    // Rows added so far to `vertices` (by earlier rounds), and within this round.
+    let mut added = 0u32;
+    let mut offsets = vec![0u32; buffers.len()];
+    for (round, idx) in indices.chunks(SETUP_CHUNK * 3 * SETUP_ROUND).enumerate() {
+        let vb: &VertexBuffer = vertices;
+        let first_chunk = round * SETUP_ROUND;
+        buffers
+            .par_iter_mut()
+            .zip(idx.par_chunks(SETUP_CHUNK * 3))
+            .enumerate()
+            .for_each(|(k, ((tris, new), idx))| {
+                tris.clear();
+                new.clip.clear();
+                new.varyings.clear();
+                // Rows are numbered from the input's end, renumbered on copy.
+                new.base = base;
+                let job = SetupChunk {
+                    viewport: &viewport,
+                    planes: &planes,
+                    cull,
+                    vb,
+                    base,
+                    first_id: ((first_chunk + k) * SETUP_CHUNK) as u32,
+                    idx,
+                    out: tris,
+                    new,
+                };
+                crate::simd::dispatch(level, job)
+            });
+        let used = idx.len().div_ceil(SETUP_CHUNK * 3);
+        let round = &buffers[..used];
+
+        // Give each chunk's new vertices their final rows, in chunk order.
+        for ((_, new), offset) in round.iter().zip(&mut offsets) {
+            *offset = added;
+            added += new.clip.len() as u32;
+            vertices.clip.extend_from_slice(&new.clip);
+            vertices.varyings.extend_from_slice(&new.varyings);
         }
-        offset += new.clip.len() as u32;
-        vertices.clip.extend_from_slice(&new.clip);
-        vertices.varyings.extend_from_slice(&new.varyings);
-        triangles.extend(tris);
+
+        let count: usize = round.iter().map(|(t, _)| t.len()).sum();
+        triangles.reserve(count);
+        let mut rest = &mut triangles.spare_capacity_mut()[..count];
+        let mut parts = Vec::with_capacity(used);
+        for (tris, _) in round {
+            let (part, tail) = rest.split_at_mut(tris.len());
+            parts.push(part);
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .zip(round.par_iter())
+            .zip(offsets.par_iter())
+            .for_each(|((part, (tris, _)), &offset)| {
+                for (slot, t) in part.iter_mut().zip(tris) {
+                    let mut t = *t;
+                    if offset != 0 {
+                        for v in &mut t.vertex {
+                            if *v >= base {
+                                *v += offset;
+                            }
+                        }
+                    }
+                    slot.write(t);
+                }
+            });
+        let len = triangles.len() + count;
+        // SAFETY: the parts tile the `count` slots after the initialized ones, and
+        // each was written above (a part is exactly as long as its chunk's triangles).
+        unsafe { triangles.set_len(len) };
     }
     triangles
 }
@@ -247,10 +299,14 @@ struct SetupChunk<'a> {
     base: u32,
     first_id: u32,
     idx: &'a [u32],
+    /// Empty on entry; the chunk's triangles, in order.
+    out: &'a mut Vec<SetupTriangle>,
+    /// Empty on entry, `base` set; rows made by clipping.
+    new: &'a mut NewVertices,
 }
 
 impl crate::simd::Kernel for SetupChunk<'_> {
-    type Output = (Vec<SetupTriangle>, NewVertices);
+    type Output = ();
     #[inline(always)]
     fn run(self) -> Self::Output {
         let SetupChunk {
@@ -261,12 +317,10 @@ impl crate::simd::Kernel for SetupChunk<'_> {
             base,
             first_id,
             idx,
+            out,
+            new,
         } = self;
-        let mut out = Vec::with_capacity(idx.len() / 3);
-        let mut new = NewVertices {
-            base,
-            ..Default::default()
-        };
+        out.reserve(idx.len() / 3);
         for (k, tri) in idx.chunks_exact(3).enumerate() {
             let primitive_id = first_id + k as u32;
             let rows = [tri[0], tri[1], tri[2]];
@@ -289,7 +343,7 @@ impl crate::simd::Kernel for SetupChunk<'_> {
                 continue;
             }
             let var = rows.map(|r| vb.row(r));
-            for sub in clip_triangle(planes, code, clip, rows, var, vb.stride, &mut new) {
+            for sub in clip_triangle(planes, code, clip, rows, var, vb.stride, new) {
                 let c = sub.map(|r| {
                     if r >= base {
                         new.clip[(r - base) as usize]
@@ -300,6 +354,78 @@ impl crate::simd::Kernel for SetupChunk<'_> {
                 out.extend(setup_triangle(viewport, cull, c, sub, primitive_id));
             }
         }
-        (out, new)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::Kernel;
+    use glam::Vec4;
+
+    /// The whole list as one chunk, serially: what the rounds must reproduce.
+    fn serial(width: u32, height: u32, vb: &mut VertexBuffer, idx: &[u32]) -> Vec<SetupTriangle> {
+        let base = vb.clip.len() as u32;
+        let (mut out, mut new) = (Vec::new(), NewVertices::default());
+        new.base = base;
+        SetupChunk {
+            viewport: &Viewport { width, height },
+            planes: &ClipPlanes::new(width, height),
+            cull: CullMode::None,
+            vb,
+            base,
+            first_id: 0,
+            idx,
+            out: &mut out,
+            new: &mut new,
+        }
+        .run();
+        vb.clip.extend_from_slice(&new.clip);
+        vb.varyings.extend_from_slice(&new.varyings);
+        out
+    }
+
+    #[test]
+    fn rounds_and_chunks_match_one_serial_pass() {
+        // More than two rounds of triangles; every 7th crosses the near plane (and
+        // some the guard band), so new vertices are made in many chunks and rounds.
+        let n = 2 * SETUP_ROUND * SETUP_CHUNK + 1000;
+        let mut h = 1u32;
+        let mut rnd = || {
+            h = h.wrapping_mul(747796405).wrapping_add(2891336453);
+            (h >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut clip = Vec::new();
+        let mut varyings = Vec::new();
+        for t in 0..n {
+            let (cx, cy) = (rnd(), rnd());
+            for _ in 0..3 {
+                let z = if t % 7 == 0 { rnd() } else { 0.5 + 0.4 * rnd() };
+                let x = if t % 61 == 0 {
+                    40.0 * rnd()
+                } else {
+                    cx + 0.05 * rnd()
+                };
+                clip.push(Vec4::new(x, cy + 0.05 * rnd(), z, 1.0));
+                varyings.extend([rnd(), rnd()]);
+            }
+        }
+        let indices: Vec<u32> = (0..3 * n as u32).collect();
+        let vb = VertexBuffer {
+            clip,
+            varyings,
+            stride: 2,
+        };
+        let (mut a, mut b) = (vb.clone(), vb);
+        let expected = serial(300, 200, &mut a, &indices);
+        let got = clip_and_setup(300, 200, CullMode::None, &mut b, &indices);
+        assert!(
+            a.clip.len() > 3 * n + 1000,
+            "the test clips: {}",
+            a.clip.len()
+        );
+        assert_eq!(got, expected);
+        assert_eq!(b.clip, a.clip);
+        assert_eq!(b.varyings, a.varyings);
     }
 }

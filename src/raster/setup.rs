@@ -111,7 +111,7 @@ pub struct PixelRect {
 }
 
 /// A triangle ready to rasterize.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SetupTriangle {
     /// Edges opposite vertices 0, 1, 2 (so `E_i / area2` is barycentric `b_i`).
     pub edges: [Edge; 3],
