@@ -63,15 +63,26 @@ impl ClipPlanes {
 }
 
 /// Outcodes against the viewport frustum itself (|x|, |y| <= w, 0 <= z <= w), used to
-/// reject triangles wholly outside the view before any clipping.
+/// reject triangles wholly outside the view before any clipping: bit 0 `x < -w`, 1
+/// `x > w`, 2 `y < -w`, 3 `y > w`, 4 `z < 0`, 5 `z > w` (false for NaN).
 #[inline]
 pub fn frustum_outcode(p: Vec4) -> u8 {
-    ((p.x < -p.w) as u8)
-        | (((p.x > p.w) as u8) << 1)
-        | (((p.y < -p.w) as u8) << 2)
-        | (((p.y > p.w) as u8) << 3)
-        | (((p.z < 0.0) as u8) << 4)
-        | (((p.z > p.w) as u8) << 5)
+    // `a > w` is `-a < -w` exactly (negation is exact), so four lanes of one compare
+    // give bits 0..3 in order.
+    let xy = Vec4::new(p.x, -p.x, p.y, -p.y).cmplt(Vec4::splat(-p.w));
+    (xy.bitmask() as u8) | (((p.z < 0.0) as u8) << 4) | (((p.z > p.w) as u8) << 5)
+}
+
+/// Whether a triangle whose vertices are all inside the frustum is also inside every
+/// plane of `ClipPlanes` (its outcode is 0), without the dot products: true when the
+/// vertices are finite. Inside the frustum `w >= |x|, |y|` and `0 <= z <= w`; the
+/// guard-band dots reduce to `x + g w` with `g >= 1` (other terms are exact zeros), and
+/// `fl(x + fl(g w)) >= 0` follows from `x + w >= 0` since rounding is monotonic; near
+/// is `z`, far `fl(w - z) >= 0`. A non-finite coordinate can make a dot NaN (`0 * inf`),
+/// which the full outcode counts as outside.
+#[inline]
+pub fn inside_frustum_is_inside_planes(clip: &[Vec4; 3]) -> bool {
+    clip[0].is_finite() && clip[1].is_finite() && clip[2].is_finite()
 }
 
 /// A vertex of a clipped polygon: either an input vertex or a new one.
@@ -211,5 +222,65 @@ mod tests {
         clip_triangle(&planes, 1, [b, a, d], [1, 0, 3], var, 0, &mut o2);
         // Both produce the intersection of edge ab with the near plane, bit for bit.
         assert!(o1.clip.iter().any(|p| o2.clip.contains(p)));
+    }
+
+    /// Coordinates at and around the frustum's planes, and non-finite ones.
+    fn awkward_vertices() -> Vec<Vec4> {
+        let w = [1.0, 0.25, 3.5e-3, 7.0e4, 0.0, -1.0, f32::INFINITY, f32::NAN];
+        let mut out = Vec::new();
+        let mut h = 7u32;
+        for &w in &w {
+            let near = [-w, w, 0.0, -0.0, f32::from_bits(w.to_bits() + 1), 0.5 * w];
+            let extra = [f32::INFINITY, f32::NAN, -f32::INFINITY];
+            for _ in 0..400 {
+                h = h.wrapping_mul(747796405).wrapping_add(2891336453);
+                let mut c = [0f32; 3];
+                for (k, c) in c.iter_mut().enumerate() {
+                    let r = (h >> (4 * k)) as usize;
+                    *c = if r % 23 == 0 {
+                        extra[r / 23 % 3]
+                    } else {
+                        near[r % near.len()] * if k == 2 { 1.0 } else { 0.999 }
+                    };
+                }
+                out.push(Vec4::new(c[0], c[1], c[2].abs().min(w.abs()), w));
+                out.push(Vec4::new(c[1], c[0], c[2], w));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn frustum_outcode_is_the_six_comparisons() {
+        for p in awkward_vertices() {
+            let reference = ((p.x < -p.w) as u8)
+                | (((p.x > p.w) as u8) << 1)
+                | (((p.y < -p.w) as u8) << 2)
+                | (((p.y > p.w) as u8) << 3)
+                | (((p.z < 0.0) as u8) << 4)
+                | (((p.z > p.w) as u8) << 5);
+            assert_eq!(frustum_outcode(p), reference, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn finite_and_inside_the_frustum_is_inside_the_planes() {
+        let v = awkward_vertices();
+        let mut checked = 0;
+        for (width, height) in [(1, 1), (1920, 1080), (16384, 16384)] {
+            let planes = ClipPlanes::new(width, height);
+            for t in v.chunks_exact(3) {
+                let clip = [t[0], t[1], t[2]];
+                if clip.iter().all(|&p| frustum_outcode(p) == 0)
+                    && inside_frustum_is_inside_planes(&clip)
+                {
+                    checked += 1;
+                    for p in clip {
+                        assert_eq!(planes.outcode(p), 0, "{p:?}");
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "only {checked} triangles inside");
     }
 }

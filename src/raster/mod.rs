@@ -22,7 +22,9 @@ use rayon::prelude::*;
 
 use crate::quad::FragmentShader;
 use crate::target::Target;
-use clip::{clip_triangle, frustum_outcode, ClipPlanes, NewVertices};
+use clip::{
+    clip_triangle, frustum_outcode, inside_frustum_is_inside_planes, ClipPlanes, NewVertices,
+};
 pub use setup::CullMode;
 pub use setup::SetupTriangle;
 use setup::{setup_triangle, Viewport};
@@ -337,7 +339,12 @@ impl crate::simd::Kernel for SetupChunk<'_> {
             if f[0] & f[1] & f[2] != 0 {
                 continue; // wholly outside one plane of the view frustum
             }
-            let code = planes.outcode(clip[0]) | planes.outcode(clip[1]) | planes.outcode(clip[2]);
+            // Most triangles are wholly inside the frustum: no guard-band dots for them.
+            let code = if f[0] | f[1] | f[2] == 0 && inside_frustum_is_inside_planes(&clip) {
+                0
+            } else {
+                planes.outcode(clip[0]) | planes.outcode(clip[1]) | planes.outcode(clip[2])
+            };
             if code == 0 {
                 out.extend(setup_triangle(viewport, cull, clip, rows, primitive_id));
                 continue;
