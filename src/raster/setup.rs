@@ -44,6 +44,18 @@ impl Fixed24_8 {
         // round() is ties-away-from-zero, like C's lround that llvmpipe uses.
         Fixed24_8(((window - 0.5) * FIXED_ONE as f32).round() as i32)
     }
+
+    /// [`Fixed24_8::snap`] of four coordinates at once, bit for bit: `round` as
+    /// `trunc(v + copysign(0.5 - 2^-25, v))`, which is how LLVM lowers it with SSE4.1
+    /// (adding the largest float below one half cannot carry a value below a tie past
+    /// it, and a tie's sum rounds up to the next integer).
+    #[inline(always)]
+    pub fn snap4(window: Vec4) -> [i32; 4] {
+        let v = (window - 0.5) * FIXED_ONE as f32;
+        let below_half = Vec4::splat(f32::from_bits(0x3eff_ffff));
+        let r = (v + below_half.copysign(v)).trunc();
+        [r.x as i32, r.y as i32, r.z as i32, r.w as i32]
+    }
 }
 
 /// Which faces to cull.
@@ -163,23 +175,20 @@ pub fn setup_triangle(
     vertex: [u32; 3],
     primitive_id: u32,
 ) -> Option<SetupTriangle> {
-    let mut win = [[0f32; 3]; 3];
-    let mut inv_w = [0f32; 3];
-    for i in 0..3 {
-        let (w, iw) = viewport.to_window(clip[i]);
-        if !(w[0].is_finite() && w[1].is_finite() && w[2].is_finite() && iw.is_finite()) {
-            return None;
-        }
-        win[i] = w;
-        inv_w[i] = iw;
+    // The vertices in lanes 0..3 (lane 3 repeats vertex 0), through the same float
+    // operations as Viewport::to_window.
+    let [c0, c1, c2] = clip;
+    let inv_w = Vec4::ONE / Vec4::new(c0.w, c1.w, c2.w, c0.w);
+    let half_w = viewport.width as f32 * 0.5;
+    let half_h = viewport.height as f32 * 0.5;
+    let wx = Vec4::new(c0.x, c1.x, c2.x, c0.x) * inv_w * half_w + half_w;
+    let wy = Vec4::new(c0.y, c1.y, c2.y, c0.y) * inv_w * -half_h + half_h;
+    let wz = Vec4::new(c0.z, c1.z, c2.z, c0.z) * inv_w;
+    if !(wx.is_finite() && wy.is_finite() && wz.is_finite() && inv_w.is_finite()) {
+        return None;
     }
-    let fx = |i: usize| -> (i64, i64) {
-        (
-            Fixed24_8::snap(win[i][0]).0 as i64,
-            Fixed24_8::snap(win[i][1]).0 as i64,
-        )
-    };
-    let mut p = [fx(0), fx(1), fx(2)];
+    let (sx, sy) = (Fixed24_8::snap4(wx), Fixed24_8::snap4(wy));
+    let mut p = [0, 1, 2].map(|i| (sx[i] as i64, sy[i] as i64));
     let area2 = (p[1].0 - p[0].0) * (p[2].1 - p[0].1) - (p[2].0 - p[0].0) * (p[1].1 - p[0].1);
     if area2 == 0 {
         return None;
@@ -228,7 +237,7 @@ pub fn setup_triangle(
         edges,
         inv_area2: 1.0 / area2 as f64,
         bbox,
-        z: order.map(|i| win[i][2]),
+        z: order.map(|i| wz[i]),
         inv_w: order.map(|i| inv_w[i]),
         vertex: order.map(|i| vertex[i]),
         front_facing,
@@ -257,6 +266,24 @@ mod tests {
         assert_eq!(Fixed24_8::snap(1.5).0, 256);
         assert_eq!(Fixed24_8::snap(1.0).0, 128);
         assert_eq!(Fixed24_8::snap(0.5 + 1.0 / 512.0).0, 1); // tie rounds away from zero
+    }
+
+    #[test]
+    fn snap4_is_snap_bit_for_bit() {
+        // A spread over every binade (bit patterns of both signs, including
+        // infinities and NaNs, whose casts saturate or give 0), and the ties
+        // `0.5 + (k + 1/2) / 256` with their neighbours, where rounding decides.
+        let mut values: Vec<f32> = (0..=u32::MAX).step_by(4093).map(f32::from_bits).collect();
+        for k in -70_000i32..70_000 {
+            let tie = 0.5 + (k as f32 + 0.5) / FIXED_ONE as f32;
+            let b = tie.to_bits();
+            values.extend([tie, f32::from_bits(b + 1), f32::from_bits(b - 1)]);
+        }
+        for v in values.chunks(4) {
+            let w = Vec4::from_slice(&[v[0], v[1 % v.len()], v[2 % v.len()], v[3 % v.len()]]);
+            let expected = w.to_array().map(|x| Fixed24_8::snap(x).0);
+            assert_eq!(Fixed24_8::snap4(w), expected, "{w:?}");
+        }
     }
 
     #[test]
