@@ -12,9 +12,10 @@
 //! Stages, per scene (every object of the scene, in draw order):
 //!
 //! * `vertex`: `raster::vertex::run_vertex_stage` with `render::ObjectVertexShader`;
-//! * `setup`: frustum rejection, clipping where needed and `raster::setup::setup_triangle`,
-//!   chunked over rayon as `raster::draw` does (the library's own `clip_and_setup` is
-//!   private, so this is a faithful copy built from the public pieces);
+//! * `setup`: `raster::clip_and_setup` (frustum rejection, clipping where needed and
+//!   setup), as `raster::draw` runs it, on copies of the vertex buffers made outside
+//!   the timing (clipping appends to them); `benches/setup.rs` times it on larger
+//!   scenes;
 //! * `binning`: `raster::bin::bin_triangles` on the set-up triangles;
 //! * `raster_trivial`: a full draw with a constant-colour shader: vertex + setup +
 //!   binning + rasterization + the cheapest possible shading;
@@ -137,10 +138,10 @@ fn bench_pipeline(c: &mut Criterion) {
         let stats = draw_all(&ctx, &mut fresh_target(&scene), standard);
         let set_up: u64 = setup.iter().map(|t| t.len() as u64).sum();
         if set_up != stats.triangles_setup {
-            // The copy of the private clip_and_setup has drifted from the library's.
+            // raster::draw and raster::clip_and_setup disagree.
             eprintln!(
                 "warning: {name}: the bench set up {set_up} triangles, raster::draw {}; \
-                 update clip_and_setup in benches/pipeline.rs",
+                 raster::draw's setup has drifted from raster::clip_and_setup",
                 stats.triangles_setup
             );
         }
@@ -163,13 +164,26 @@ fn bench_pipeline(c: &mut Criterion) {
         g.throughput(Throughput::Elements(triangles));
         g.bench_function("vertex", |b| b.iter(|| vertex_stage(&ctx)));
         g.bench_function("setup", |b| {
-            b.iter(|| {
-                vertices
-                    .iter()
-                    .zip(&scene.objects)
-                    .map(|(vb, o)| clip_and_setup(vb, &o.mesh.indices, CullMode::None))
-                    .collect::<Vec<_>>()
-            })
+            b.iter_batched(
+                || vertices.clone(),
+                |mut vbs| {
+                    let tris: Vec<_> = vbs
+                        .iter_mut()
+                        .zip(&scene.objects)
+                        .map(|(vb, o)| {
+                            raster::clip_and_setup(
+                                WIDTH,
+                                HEIGHT,
+                                CullMode::None,
+                                vb,
+                                &o.mesh.indices,
+                            )
+                        })
+                        .collect();
+                    (vbs, tris)
+                },
+                BatchSize::PerIteration,
+            )
         });
         g.bench_function("binning", |b| {
             b.iter(|| {
