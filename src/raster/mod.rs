@@ -194,8 +194,8 @@ pub fn draw_with_progress<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized
 /// target, keeping submission order; vertices made by clipping are appended to
 /// `vertices`. Indices must be in range (as [`draw`] checks).
 ///
-/// The list is cut into chunks of [`SETUP_CHUNK`] triangles, set up in parallel
-/// [`SETUP_ROUND`] chunks at a time into reused buffers, each round then copied (in
+/// The list is cut into chunks of `SETUP_CHUNK` (2048) triangles, set up in parallel
+/// `SETUP_ROUND` (32) chunks at a time into reused buffers, each round then copied (in
 /// parallel too) to its place in the output. Writing every chunk to a fresh vector and
 /// concatenating them afterwards cost more than the setup itself: two passes over
 /// hundreds of megabytes at 1M triangles, each page faulted in on first touch, and
