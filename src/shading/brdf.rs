@@ -73,12 +73,6 @@ pub fn clamp_alpha2<L: Lanes>(alpha2: L) -> L {
     clamp_or_low_lanes(alpha2, MIN_ALPHA2, MAX_ALPHA2)
 }
 
-/// `c / den` where `den > 0`, else 0: the guarded reciprocals of the visibility terms.
-#[inline(always)]
-fn div_if_positive<L: Lanes>(c: f32, den: L) -> L {
-    den.div_where_positive(c)
-}
-
 /// `d` where `h_n > 0` and `d` is finite, else 0: the GGX forms' guard.
 #[inline(always)]
 fn upper_and_finite<L: Lanes>(h_n: L, d: L) -> L {
@@ -206,7 +200,7 @@ pub fn v_smith_ggx_correlated<L: Lanes>(n_dot_l: L, n_dot_v: L, alpha: L) -> L {
     let one_minus = L::ONE - a2;
     let gv = n_dot_l * (n_dot_v * n_dot_v * one_minus + a2).sqrt();
     let gl = n_dot_v * (n_dot_l * n_dot_l * one_minus + a2).sqrt();
-    div_if_positive(0.5, gv + gl)
+    (gv + gl).div_where_positive(0.5)
 }
 
 /// Schlick's Fresnel: `F = F0 + (1 - F0) (1 - v.h)^5` (Schlick 1994).
@@ -412,7 +406,7 @@ fn v_smith_ggx_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix
     let al = projected_alpha2(l.0, l.1, a) * sin2(nl);
     let av = projected_alpha2(v.0, v.1, a) * sin2(nv);
     let den = nv * (nl * nl + al).sqrt() + nl * (nv * nv + av).sqrt();
-    div_if_positive(0.5, den)
+    den.div_where_positive(0.5)
 }
 
 /// Height-correlated Smith visibility `G2 / (4 n.l n.v)` for Beckmann with the
@@ -431,7 +425,7 @@ fn v_smith_beckmann_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaM
     let cl = cos_lambda_beckmann(nl, projected_alpha2(l.0, l.1, a));
     let cv = cos_lambda_beckmann(nv, projected_alpha2(v.0, v.1, a));
     let den = (nl * nv + nv * cl + nl * cv) * 4.0;
-    div_if_positive(1.0, den)
+    den.div_where_positive(1.0)
 }
 
 /// Which microfacet distribution a material uses; each comes with its own Smith term.
