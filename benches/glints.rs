@@ -47,7 +47,7 @@ fn capture(stem: &str) -> Vec<(GlintParams, GlintInput)> {
     let mut s = scene::load(&path).unwrap_or_else(|e| panic!("{stem}: {e}"));
     s.width = 1920;
     s.height = 1080;
-    let ctx = render::frame_context(&s).expect("bench scene context");
+    let ctx = render::PreparedScene::new(&s).expect("bench scene context");
     let found = Mutex::new(Vec::new());
     let shader = |i: usize| -> ObjectShader<'_> {
         let material = s.objects[i].material;

@@ -20,7 +20,7 @@
 //! * `raster_trivial`: a full draw with a constant-colour shader: vertex + setup +
 //!   binning + rasterization + the cheapest possible shading;
 //! * `shade_standard`: a full draw with the standard material shader
-//!   (`FrameContext::standard_shader`); shading cost = this minus `raster_trivial`;
+//!   (`PreparedScene::standard_shader`); shading cost = this minus `raster_trivial`;
 //! * `frame`: `render::render`, everything a CLI frame does except writing the file.
 //!
 //! The SIMD level is `quadraster::simd::SimdLevel::preferred()` (AVX2 where the CPU
@@ -39,7 +39,7 @@ use quadraster::quad::{FragmentShader, Quad, V4};
 use quadraster::raster::bin::bin_triangles;
 use quadraster::raster::vertex::run_vertex_stage;
 use quadraster::raster::{self, CullMode, DrawStats, PipelineState, SetupTriangle, VertexBuffer};
-use quadraster::render::{self, FrameContext, ObjectVertexShader, RenderOptions};
+use quadraster::render::{self, ObjectVertexShader, PreparedScene, RenderOptions};
 use quadraster::scene::{self, Scene};
 use quadraster::target::Target;
 
@@ -80,7 +80,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
 }
 
 /// Vertex stage of every object.
-fn vertex_stage(ctx: &FrameContext<'_>) -> Vec<VertexBuffer> {
+fn vertex_stage(ctx: &PreparedScene<'_>) -> Vec<VertexBuffer> {
     ctx.scene
         .objects
         .iter()
@@ -101,7 +101,7 @@ fn clip_and_setup(vb: &VertexBuffer, indices: &[u32], cull: CullMode) -> Vec<Set
 /// Draws every object of the scene with `shader(object)` into a fresh target. The
 /// shader's concrete type reaches the per-tile loop, as in `render::render`.
 fn draw_all<S: FragmentShader>(
-    ctx: &FrameContext<'_>,
+    ctx: &PreparedScene<'_>,
     target: &mut Target,
     shader: impl Fn(usize) -> S,
 ) -> DrawStats {
@@ -120,7 +120,7 @@ fn fresh_target(s: &Scene) -> Target {
 
 fn bench_pipeline(c: &mut Criterion) {
     for (name, scene) in scenes() {
-        let ctx = render::frame_context(&scene).expect("benchmark scene context");
+        let ctx = render::PreparedScene::new(&scene).expect("benchmark scene context");
         let standard = |i: usize| ctx.standard_shader(scene.objects[i].material);
         let triangles: u64 = scene
             .objects

@@ -53,7 +53,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
 
 fn bench_setup(c: &mut Criterion) {
     for (name, scene) in scenes() {
-        let ctx = render::frame_context(&scene).expect("scene context");
+        let ctx = render::PreparedScene::new(&scene).expect("scene context");
         let vertices: Vec<VertexBuffer> = scene
             .objects
             .iter()

@@ -113,7 +113,7 @@ struct Frame {
 /// `render::render`'s colour view, object `i` shaded by `shader(i)` (see the doc).
 fn frame(scene: &Scene, constant: bool) -> Result<Frame, quadraster::Error> {
     let start = Instant::now();
-    let ctx = render::frame_context(scene)?;
+    let ctx = render::PreparedScene::new(scene)?;
     let ctx = &ctx;
     let bg = scene.background;
     let mut target = Target::new(scene.width, scene.height, [bg.x, bg.y, bg.z, 1.0]);

@@ -67,7 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
     let png = out_dir.join(format!("{stem}.png"));
     let exr = out_dir.join(format!("{stem}.exr"));
-    resolve::save(&rendered.display, &png, rendered.encoding)?;
+    resolve::save(rendered.display(), &png, rendered.encoding)?;
     resolve::save(&rendered.data, &exr, rendered.encoding)?;
 
     let s = &rendered.stats;

@@ -16,7 +16,7 @@
 //!     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
 //!     let scene = scene::load(&root.join("scenes/spheres.toml")).unwrap();
 //!     let out = render::render(&scene, &render::RenderOptions::default()).unwrap();
-//!     let rgb = resolve::to_rgb8(&out.display, out.encoding);
+//!     let rgb = resolve::to_rgb8(out.display(), out.encoding);
 //!     if let Err(e) = golden::check(&root.join("golden"), "spheres", &rgb) {
 //!         panic!("{e}");
 //!     }
@@ -57,7 +57,7 @@ fn check_scene(
         ..RenderOptions::default()
     };
     let out = render::render(&scene, &opts)?;
-    let rgb = resolve::to_rgb8(&out.display, out.encoding);
+    let rgb = resolve::to_rgb8(out.display(), out.encoding);
     golden::check(golden_dir, name, &rgb)?;
     Ok(())
 }

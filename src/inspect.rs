@@ -9,7 +9,7 @@ use std::sync::Mutex;
 use crate::error::Error;
 use crate::quad::{Derivatives, FragmentShader, LaneMask, Quad, F4, LANE_OFFSETS, V2};
 use crate::raster::{CullMode, PipelineState};
-use crate::render::{draw_scene, frame_context};
+use crate::render::{draw_scene, PreparedScene};
 use crate::scene::Scene;
 use crate::shading::standard::{StandardShader, Surface};
 use crate::target::Target;
@@ -92,7 +92,7 @@ pub fn inspect(
     quantity: Quantity,
     cull: CullMode,
 ) -> Result<Report, Error> {
-    let ctx = frame_context(scene)?;
+    let ctx = PreparedScene::new(scene)?;
     let (qx, qy) = (x & !1, y & !1);
     let records = Mutex::new(Vec::new());
     let bg = scene.background;

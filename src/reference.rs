@@ -24,9 +24,9 @@
 //! else `target/quadraster-cache` relative to the working directory), named by a
 //! 64-bit FNV-1a key ([`cache_key`]) of:
 //! * a format tag ([`CACHE_FORMAT`]) and the crate version;
-//! * the bytes of the scene file, of every mesh it names, of the MTL libraries those
-//!   meshes name, and of every texture the materials use (missing files hash as
-//!   "missing");
+//! * the bytes of every file the scene was built from ([`crate::render::scene_files`]:
+//!   the scene file, its meshes, their MTL libraries, the materials' textures and
+//!   normal maps; missing files hash as "missing");
 //! * the resolved [`Scene`] itself, field by field: size, background, ambient, camera,
 //!   lights, every mesh's vertex data, transforms and materials (so a scene built in
 //!   code, or one whose camera the caller replaced, has its own key);
@@ -46,7 +46,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{parameter, Error};
-use crate::render::{render, RenderOptions};
+use crate::render::{RenderOptions, Renderer};
 use crate::scene::{Camera, Light, Material, Mesh, Object, Scene};
 use crate::target::Image;
 use crate::views::View;
@@ -293,60 +293,9 @@ fn hash_file(h: &mut Fnv1a64, path: &Path) {
     };
 }
 
-/// The files the scene was built from, as far as they can be found: the scene file,
-/// its meshes, their MTL libraries, and the materials' textures.
-pub fn referenced_files(scene: &Scene) -> Vec<PathBuf> {
-    let mut files = Vec::new();
-    let mut objs = Vec::new();
-    let source = &scene.source;
-    if source.is_file() {
-        files.push(source.clone());
-        let ext = source
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        match ext.as_deref() {
-            Some("obj") => objs.push(source.clone()),
-            Some("toml") => {
-                let dir = source.parent().map(Path::to_path_buf).unwrap_or_default();
-                let parsed = std::fs::read_to_string(source)
-                    .ok()
-                    .and_then(|t| toml::from_str::<crate::scene::file::SceneFile>(&t).ok());
-                if let Some(f) = parsed {
-                    for o in &f.objects {
-                        if let Some(m) = &o.get_ref().mesh {
-                            objs.push(dir.join(m));
-                        }
-                    }
-                }
-            }
-            _ => {}
-        }
-    }
-    for obj in &objs {
-        files.push(obj.clone());
-        let dir = obj.parent().map(Path::to_path_buf).unwrap_or_default();
-        if let Ok(text) = std::fs::read_to_string(obj) {
-            for line in text.lines() {
-                let line = line.trim();
-                if let Some(("mtllib", name)) = line.split_once(char::is_whitespace) {
-                    files.push(dir.join(name.trim()));
-                }
-            }
-        }
-    }
-    for m in &scene.materials {
-        if let Some(t) = &m.base_color_texture {
-            files.push(t.clone());
-        }
-    }
-    files.sort();
-    files.dedup();
-    files
-}
-
 fn hash_files(h: &mut Fnv1a64, scene: &Scene) {
-    let files = referenced_files(scene);
+    // The same list the prepared scene keeps (`PreparedScene::files`).
+    let files = crate::render::scene_files(scene);
     h.u64(files.len() as u64);
     for f in &files {
         hash_file(h, f);
@@ -580,6 +529,9 @@ fn supersample(
     let offsets = sample_offsets(opts.spp)?;
     let passes = offsets.len();
     let mut sum = vec![[0f64; 4]; (scene.width * scene.height) as usize];
+    // One prepared renderer for every pass: textures decoded once, target reused.
+    let mut renderer = Renderer::new(scene)?;
+    let mut img = Image::new(1, 1, [0.0; 4]);
     for (pass, &jitter) in offsets.iter().enumerate() {
         let report = |tiles_done: usize, tiles_total: usize| {
             if let Some(p) = opts.progress {
@@ -596,7 +548,7 @@ fn supersample(
             progress: Some(&report),
             ..*base
         };
-        let img = render(scene, &pass_opts)?.data;
+        renderer.render_into(&pass_opts, &mut img)?;
         for (s, p) in sum.iter_mut().zip(&img.pixels) {
             for c in 0..4 {
                 s[c] += p[c] as f64;

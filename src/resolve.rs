@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::target::Image;
+use crate::target::{Image, Target, TILE_SIZE};
 
 /// The sRGB transfer function (linear to encoded), IEC 61966-2-1.
 #[inline]
@@ -220,6 +220,82 @@ pub fn to_rgb8(img: &Image, encoding: Encoding) -> image::RgbImage {
         }),
     }
     image::RgbImage::from_raw(img.width, img.height, out).expect("buffer matches the size")
+}
+
+/// The byte layout of an 8-bit frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelLayout {
+    /// Red, green, blue, alpha (255).
+    Rgba8,
+    /// Red, green, blue.
+    Rgb8,
+}
+
+impl PixelLayout {
+    /// Bytes a pixel.
+    pub fn channels(self) -> usize {
+        match self {
+            PixelLayout::Rgba8 => 4,
+            PixelLayout::Rgb8 => 3,
+        }
+    }
+}
+
+/// The tone map of [`to_rgb8`] (`Encoding::Radiance { exposure }`) read straight from
+/// a tiled target into `out` (row-major, `layout`), in parallel by row of tiles: each
+/// worker reads its tiles' rows in place and writes its own band of rows, so there is
+/// one pass over the pixels and no float image in between. The bytes equal
+/// `to_rgb8(&target.resolve_color(), ..)`'s (plus alpha 255 for RGBA), whatever the
+/// number of threads. `out` must be `width * height * layout.channels()` bytes.
+pub fn target_to_srgb8(target: &Target, exposure: f32, layout: PixelLayout, out: &mut [u8]) {
+    use rayon::prelude::*;
+    let (w, h) = (target.width() as usize, target.height() as usize);
+    let ch = layout.channels();
+    assert_eq!(out.len(), w * h * ch, "8-bit frame size");
+    let table = srgb8_table();
+    let (tiles_x, _) = target.tiles();
+    let band = w * ch * TILE_SIZE as usize;
+    let encode = |x: f32| {
+        let v = (x * exposure).clamp(0.0, 1.0);
+        // NaN fails the clamp's comparisons and stays NaN: black.
+        table.encode(if v.is_nan() { 0.0 } else { v })
+    };
+    out.par_chunks_mut(band).enumerate().for_each(|(ty, rows)| {
+        for (y, row) in rows.chunks_exact_mut(w * ch).enumerate() {
+            for tx in 0..tiles_x {
+                let src = target.tile_row(tx, ty as u32, y as u32);
+                let x0 = (tx * TILE_SIZE) as usize;
+                let dst = &mut row[x0 * ch..(x0 + src.len()) * ch];
+                match layout {
+                    PixelLayout::Rgba8 => {
+                        for (o, p) in dst.chunks_exact_mut(4).zip(src) {
+                            o.copy_from_slice(&[encode(p[0]), encode(p[1]), encode(p[2]), 255]);
+                        }
+                    }
+                    PixelLayout::Rgb8 => {
+                        for (o, p) in dst.chunks_exact_mut(3).zip(src) {
+                            o.copy_from_slice(&[encode(p[0]), encode(p[1]), encode(p[2])]);
+                        }
+                    }
+                }
+            }
+        }
+    });
+}
+
+/// Saves 8-bit RGB bytes (row-major, `width * height * 3`) as PNG, atomically.
+pub fn save_rgb8_png(
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+    path: &Path,
+) -> Result<(), crate::Error> {
+    let img =
+        image::RgbImage::from_raw(width, height, rgb).ok_or_else(|| crate::Error::Parameter {
+            name: "rgb".into(),
+            message: format!("not a {width}x{height} RGB8 buffer"),
+        })?;
+    write_atomically(path, |p| img.save_with_format(p, image::ImageFormat::Png))
 }
 
 /// A temporary path beside `path`, unique to this process.

@@ -54,7 +54,7 @@ use crate::chart::{Chart, ChartPoint};
 use crate::error::{parameter, Error};
 use crate::metrics;
 use crate::reference::{self, CacheDir, ReferenceOptions, MAX_SPP};
-use crate::render::{render, RenderOptions};
+use crate::render::{RenderOptions, Renderer};
 use crate::scene::Scene;
 use crate::shading::specular_aa::SpecularAa;
 use crate::target::Image;
@@ -279,28 +279,30 @@ pub fn render_frame(
         );
     }
     let offsets = reference::sample_offsets(spp)?;
+    // One prepared renderer for every sample: textures decoded once, target reused.
+    let mut renderer = Renderer::new(&scene)?;
+    let mut img = Image::new(1, 1, [0.0; 4]);
     if offsets.len() == 1 {
-        return Ok(render(
-            &scene,
+        renderer.render_into(
             &RenderOptions {
                 jitter: offsets[0],
                 progress: None,
                 ..*opts
             },
-        )?
-        .data);
+            &mut img,
+        )?;
+        return Ok(img);
     }
     let mut sum = vec![[0f64; 4]; (scene.width * scene.height) as usize];
     for &jitter in &offsets {
-        let img = render(
-            &scene,
+        renderer.render_into(
             &RenderOptions {
                 jitter,
                 progress: None,
                 ..*opts
             },
-        )?
-        .data;
+            &mut img,
+        )?;
         for (s, p) in sum.iter_mut().zip(&img.pixels) {
             for c in 0..4 {
                 s[c] += p[c] as f64;

@@ -132,8 +132,22 @@ impl Target {
 
     /// Also count colour writes and helper invocations per pixel.
     pub fn with_invocation_counts(mut self) -> Target {
-        self.invocations = Some(vec![Invocations::default(); self.color.len()]);
+        self.count_invocations();
         self
+    }
+
+    /// Starts counting colour writes and helper invocations per pixel, from zero.
+    pub fn count_invocations(&mut self) {
+        self.invocations = Some(vec![Invocations::default(); self.color.len()]);
+    }
+
+    /// The colour of tile-local row `y` of tile `(tx, ty)`: the pixels of that row
+    /// inside the target, left to right.
+    #[inline]
+    pub(crate) fn tile_row(&self, tx: u32, ty: u32, y: u32) -> &[[f32; 4]] {
+        let base = self.index(tx * TILE_SIZE, ty * TILE_SIZE + y);
+        let n = (self.width - tx * TILE_SIZE).min(TILE_SIZE) as usize;
+        &self.color[base..base + n]
     }
 
     pub fn width(&self) -> u32 {
@@ -196,20 +210,36 @@ impl Target {
 
     /// Colour resolved to a row-major image (tile rows copied as slices).
     pub fn resolve_color(&self) -> Image {
+        let mut out = Image {
+            width: 0,
+            height: 0,
+            pixels: Vec::new(),
+        };
+        self.resolve_color_into(&mut out);
+        out
+    }
+
+    /// [`Target::resolve_color`] into `out`, resized to the target (no allocation
+    /// when it already has this size).
+    pub fn resolve_color_into(&self, out: &mut Image) {
         use rayon::prelude::*;
         let w = self.width as usize;
-        let mut pixels = vec![[0f32; 4]; w * self.height as usize];
-        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            for (tx, chunk) in row.chunks_mut(TILE_SIZE as usize).enumerate() {
-                let base = self.index(tx as u32 * TILE_SIZE, y as u32);
-                chunk.copy_from_slice(&self.color[base..base + chunk.len()]);
-            }
-        });
-        Image {
-            width: self.width,
-            height: self.height,
-            pixels,
+        let n = w * self.height as usize;
+        if out.pixels.len() != n {
+            out.pixels.clear();
+            out.pixels.resize(n, [0.0; 4]);
         }
+        out.width = self.width;
+        out.height = self.height;
+        out.pixels
+            .par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(y, row)| {
+                for (tx, chunk) in row.chunks_mut(TILE_SIZE as usize).enumerate() {
+                    let base = self.index(tx as u32 * TILE_SIZE, y as u32);
+                    chunk.copy_from_slice(&self.color[base..base + chunk.len()]);
+                }
+            });
     }
     /// Depth resolved to a row-major image (depth in every colour channel, alpha 1).
     pub fn resolve_depth(&self) -> Image {

@@ -38,7 +38,7 @@ fn fingerprint(r: &Rendered) -> (Vec<u32>, Vec<u32>, Option<String>, [u64; 7]) {
     let q = &s.quads;
     (
         bits(&r.data),
-        bits(&r.display),
+        bits(r.display()),
         r.legend.clone(),
         [
             s.triangles_in,

@@ -184,7 +184,7 @@ fn talk_scenes_match_their_goldens() {
         scene.set_specular_aa(aa);
         let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         let name = golden_name(stem, method, aa);
-        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(r.display(), r.encoding)) {
             failures.push(e.to_string());
         }
     }
@@ -209,7 +209,7 @@ fn elongated_cells_match_their_goldens() {
         }
         let r = render(&scene, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
         let name = format!("glints-brushed_sphere-zk16-{suffix}");
-        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(&r.display, r.encoding)) {
+        if let Err(e) = quadraster::golden::check(&dir, &name, &to_rgb8(r.display(), r.encoding)) {
             failures.push(e.to_string());
         }
     }

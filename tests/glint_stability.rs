@@ -14,7 +14,7 @@ use quadraster::metrics;
 use quadraster::quad::{Derivatives, Quad, F4, V2, V3, V4};
 use quadraster::raster::PipelineState;
 use quadraster::reference::sample_offsets;
-use quadraster::render::{draw_scene, frame_context, jitter_matrix, render, RenderOptions};
+use quadraster::render::{draw_scene, jitter_matrix, render, PreparedScene, RenderOptions};
 use quadraster::scene::{Camera, Scene};
 use quadraster::shading::frame::normalize_or;
 use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
@@ -106,7 +106,7 @@ fn glint_shader<'a>(
 
 /// `shader` over `scene`, every pixel sampled at its centre plus `jitter`.
 fn draw(scene: &Scene, jitter: [f32; 2], shader: &(dyn Fn(&Quad) -> V4 + Sync)) -> Image {
-    let mut ctx = frame_context(scene).unwrap_or_else(|e| panic!("{e}"));
+    let mut ctx = PreparedScene::new(scene).unwrap_or_else(|e| panic!("{e}"));
     ctx.view_proj = jitter_matrix(jitter, scene.width, scene.height) * ctx.view_proj;
     let mut target = Target::new(scene.width, scene.height, [0.0, 0.0, 0.0, 1.0]);
     draw_scene(&ctx, &mut target, &PipelineState::default(), None, |_| {

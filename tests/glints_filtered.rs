@@ -257,7 +257,7 @@ fn cli_specular_aa_applies_to_glint_materials() {
     scene.height = 72;
     let rgb = |s: &Scene| {
         let r = render(s, &RenderOptions::default()).unwrap_or_else(|e| panic!("{e}"));
-        to_rgb8(&r.display, r.encoding)
+        to_rgb8(r.display(), r.encoding)
     };
     let plain = rgb(&scene);
     scene.set_specular_aa(T21);

@@ -20,7 +20,7 @@ use common::{golden_dir, load_scene, render_view, scene_files, TempDir};
 
 /// The 8-bit image the CLI would write for `rendered` as PNG.
 fn png_pixels(rendered: &Rendered) -> image::RgbImage {
-    to_rgb8(&rendered.display, rendered.encoding)
+    to_rgb8(rendered.display(), rendered.encoding)
 }
 
 /// Renders `view` of `scene` and checks it against `golden/NAME.png`.
@@ -201,7 +201,7 @@ fn closeups_match_their_goldens() {
     for (name, file, view, [x, y, w, h], zoom) in closeups() {
         let scene = load_scene(file);
         let rendered = render_view(&scene, view, None);
-        let big = quadraster::views::magnify(&rendered.display, x, y, w, h, zoom);
+        let big = quadraster::views::magnify(rendered.display(), x, y, w, h, zoom);
         let rgb = to_rgb8(&big, quadraster::resolve::Encoding::Display);
         if let Err(e) = golden::check(&golden_dir(), name, &rgb) {
             failures.push(e.to_string());

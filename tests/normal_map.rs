@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use glam::Vec3;
 use quadraster::quad::{FragmentShader, Quad, F4, V2};
 use quadraster::raster::PipelineState;
-use quadraster::render::{draw_scene, frame_context, FrameContext};
+use quadraster::render::{draw_scene, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::normal_map::{
     lean_sigma, NormalMap, NormalMapFiltering, NormalMapParams, MIN_NORMAL_Z,
@@ -64,7 +64,7 @@ fn scene(dir: &common::TempDir, nm: &str, extra: &str) -> Scene {
     Scene::from_toml_file(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn draw(ctx: &FrameContext<'_>) -> Image {
+fn draw(ctx: &PreparedScene<'_>) -> Image {
     let scene = ctx.scene;
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
     let shaders: Vec<_> = (0..scene.materials.len())
@@ -106,7 +106,7 @@ fn flat_map_renders_as_no_map() {
             );
             // Tangents are attached for the normal map only.
             assert!(with.objects.iter().all(|o| !o.mesh.tangents.is_empty()));
-            let mut ctx = frame_context(&with).unwrap();
+            let mut ctx = PreparedScene::new(&with).unwrap();
             let flat = NormalMap::from_normals(4, 4, &[Vec3::Z; 16], filtering == "lean");
             for v in ctx.normal_maps.values_mut() {
                 *v = flat.clone();
@@ -114,7 +114,7 @@ fn flat_map_renders_as_no_map() {
             let a = draw(&ctx);
             let without = scene(&dir, "", extra);
             assert!(without.objects.iter().all(|o| o.mesh.tangents.is_empty()));
-            let b = draw(&frame_context(&without).unwrap());
+            let b = draw(&PreparedScene::new(&without).unwrap());
             let d = max_rel_diff(&a, &b);
             assert!(d <= tol, "{extra:?} {filtering}: {d}");
             assert!(a.pixels.iter().any(|p| p[0] > 0.1), "lit");
@@ -296,7 +296,7 @@ fn degenerate_normals_make_no_nan() {
             ),
             &format!("specular_aa = \"{aa}\""),
         );
-        let mut ctx = frame_context(&s).unwrap();
+        let mut ctx = PreparedScene::new(&s).unwrap();
         let m = NormalMap::from_normals(4, 2, &normals, filtering == "lean");
         for v in ctx.normal_maps.values_mut() {
             *v = m.clone();
@@ -426,7 +426,7 @@ fn normal_mapped_scene_renders() {
         height: 60,
         ..s
     };
-    let ctx = frame_context(&s).unwrap();
+    let ctx = PreparedScene::new(&s).unwrap();
     assert!(ctx.normal_maps.values().all(|m| m.moments().is_some()));
     let filtered = draw(&ctx);
     assert!(filtered
@@ -436,6 +436,6 @@ fn normal_mapped_scene_renders() {
     for m in &mut s.materials {
         m.normal_map_filtering = NormalMapFiltering::None;
     }
-    let plain = draw(&frame_context(&s).unwrap());
+    let plain = draw(&PreparedScene::new(&s).unwrap());
     assert!(max_rel_diff(&filtered, &plain) > 1e-2);
 }

@@ -26,7 +26,7 @@ use std::sync::Mutex;
 use glam::{Vec2, Vec4};
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
 use quadraster::raster::{self, Blend, ClipSpaceVertices, CullMode, PipelineState, QuadStats};
-use quadraster::render::{draw_scene_with, frame_context, FrameContext, ObjectVertexShader};
+use quadraster::render::{draw_scene_with, ObjectVertexShader, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::brdf::Ndf;
 use quadraster::shading::glints::GlintMethod;
@@ -299,7 +299,7 @@ fn one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 
 /// Draws object `i` of the scene with `fs`.
 fn draw_object<FS: FragmentShader>(
-    ctx: &FrameContext,
+    ctx: &PreparedScene,
     target: &mut Target,
     state: &PipelineState,
     i: usize,
@@ -347,7 +347,7 @@ fn first_diff(a: &[u32; 16], b: &[u32; 16]) -> String {
 /// order (one thread), each draw into the same target (so later objects have
 /// depth-failed lanes), and per object the indices of the tile loop's own pairs.
 fn record_mix(scene: &Scene) -> Vec<(Vec<OwnedQuad>, Vec<Call>)> {
-    let ctx = frame_context(scene).unwrap();
+    let ctx = PreparedScene::new(scene).unwrap();
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
     one_thread(|| {
         (0..scene.objects.len())
@@ -414,7 +414,7 @@ fn pairs_to_check(n: usize, calls: &[Call], special: &[usize]) -> Vec<(usize, us
 /// elongated cells, normal maps with each filtering, a base-colour texture, the
 /// original path; with a point and a directional light, each alone, and none.
 fn variants<'a>(
-    ctx: &'a FrameContext,
+    ctx: &'a PreparedScene,
     both: &'a [ShaderLight],
     point: &'a [ShaderLight],
     directional: &'a [ShaderLight],
@@ -491,7 +491,7 @@ fn variants<'a>(
 fn shade_pair_is_two_shades_bit_for_bit() {
     let _lock = lock();
     let scene = mix_scene();
-    let ctx = frame_context(&scene).unwrap();
+    let ctx = PreparedScene::new(&scene).unwrap();
     let lights = quadraster::render::shader_lights(&scene);
     let point: Vec<ShaderLight> = lights
         .iter()
@@ -596,7 +596,7 @@ fn shade_pair_is_two_shades_bit_for_bit() {
 #[test]
 fn variants_cover_every_material_family() {
     let scene = mix_scene();
-    let ctx = frame_context(&scene).unwrap();
+    let ctx = PreparedScene::new(&scene).unwrap();
     let l = quadraster::render::shader_lights(&scene);
     let v = variants(&ctx, &l, &l[..1], &l[1..]);
     let any = |f: &dyn Fn(&StandardShader) -> bool| v.iter().any(|(_, s)| f(s));
@@ -644,7 +644,7 @@ fn variants_cover_every_material_family() {
 /// Draws MIX with `shader(material)` per object into a fresh target, returning the
 /// colour and depth bits and the stats.
 fn draw_mix<S: FragmentShader>(
-    ctx: &FrameContext,
+    ctx: &PreparedScene,
     state: &PipelineState,
     shader: impl Fn(usize) -> S,
 ) -> (Vec<u32>, Vec<u32>, QuadStats) {
@@ -685,7 +685,7 @@ fn pairing_does_not_change_images() {
         if let Some(aa) = aa {
             scene.set_specular_aa(aa);
         }
-        let ctx = frame_context(&scene).unwrap();
+        let ctx = PreparedScene::new(&scene).unwrap();
         for &level in &SimdLevel::supported() {
             simd::set_level(level).unwrap();
             for state in &states {
@@ -1024,7 +1024,7 @@ fn stats_match_the_quads_the_shader_sees() {
     };
     // MIX, object by object into one target.
     let scene = mix_scene();
-    let ctx = frame_context(&scene).unwrap();
+    let ctx = PreparedScene::new(&scene).unwrap();
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
     let mut culled = 0;
     for i in 0..scene.objects.len() {

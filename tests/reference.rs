@@ -258,6 +258,33 @@ fn cache_key_follows_referenced_file_bytes() {
     assert!(!c.from_cache, "scene bytes changed");
 }
 
+/// A normal map is one of the files the key hashes: a reference cached before the
+/// normal map's PNG changed is not reused (it was, when the key listed only meshes,
+/// MTL libraries and base-colour textures).
+#[test]
+fn cache_key_follows_normal_map_bytes() {
+    let dir = TempDir::new("refkey-normal-map");
+    let png = |tilt: u8| {
+        let img = image::RgbImage::from_fn(4, 4, |x, _| {
+            image::Rgb([128u8.wrapping_add(tilt * (x as u8 & 1)), 128, 255])
+        });
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+        bytes.into_inner()
+    };
+    std::fs::write(dir.join("bumps.png"), png(0)).unwrap();
+    let toml = "width = 32\nheight = 24\n[camera]\neye = [0, 3, 3]\ntarget = [0, 0, 0]\n\
+                [[materials]]\nname = \"m\"\nnormal_map = \"bumps.png\"\n\
+                [[objects]]\nshape = \"plane\"\nmaterial = \"m\"\n";
+    let path = dir.write("s.toml", toml);
+    let load = || quadraster::scene::load(&path).unwrap();
+    let o = opts(1, CacheDir::Off);
+    let before = cache_key(&load(), &o);
+    assert_eq!(before, cache_key(&load(), &o), "the key is stable");
+    std::fs::write(dir.join("bumps.png"), png(40)).unwrap();
+    assert_ne!(cache_key(&load(), &o), before, "normal map bytes changed");
+}
+
 #[test]
 fn one_sample_reference_is_the_plain_render() {
     let scene = glossy_sphere();

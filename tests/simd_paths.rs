@@ -91,7 +91,7 @@ fn every_level_renders_identical_bytes() {
             simd::set_level(level).unwrap();
             assert_eq!(simd::level(), level);
             let r = render(&scene, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
-            let got = (bits(&r.data), bits(&r.display));
+            let got = (bits(&r.data), bits(r.display()));
             match &reference {
                 None => reference = Some(got),
                 Some(want) if *want != got => {
@@ -99,7 +99,7 @@ fn every_level_renders_identical_bytes() {
                 }
                 Some(_) => {}
             }
-            let png = to_rgb8(&r.display, r.encoding);
+            let png = to_rgb8(r.display(), r.encoding);
             if let Err(e) = golden::check(&golden_dir(), &name, &png) {
                 failures.push(format!("{name} on {}: {e}", level.name()));
             }

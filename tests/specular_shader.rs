@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use glam::Vec3;
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V3, V4};
 use quadraster::raster::PipelineState;
-use quadraster::render::{draw_scene, frame_context};
+use quadraster::render::{draw_scene, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::brdf::{d_ggx, f_schlick, lambert, v_smith_ggx_correlated, Ndf};
 use quadraster::shading::frame::normalize_or;
@@ -106,7 +106,7 @@ fn methods() -> Vec<SpecularAa> {
 
 /// Draws `scene` with `shader(material index)` run on every quad, returning the image.
 fn draw(scene: &Scene, shader: &(dyn Fn(usize, &Quad) -> V4 + Sync)) -> Image {
-    let ctx = frame_context(scene).unwrap();
+    let ctx = PreparedScene::new(scene).unwrap();
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
     draw_scene(&ctx, &mut target, &PipelineState::default(), None, |i| {
         let m = scene.objects[i].material;
@@ -123,7 +123,7 @@ fn every_method_is_finite_on_every_lane() {
     for method in methods() {
         let mut s = scene(SPHERES);
         s.set_specular_aa(method);
-        let ctx = frame_context(&s).unwrap();
+        let ctx = PreparedScene::new(&s).unwrap();
         let shaders: Vec<StandardShader> = (0..s.materials.len())
             .map(|m| ctx.standard_shader(m))
             .collect();
@@ -158,7 +158,7 @@ fn every_method_is_finite_on_every_lane() {
 #[test]
 fn every_method_is_finite_on_garbage_surfaces() {
     let s = scene(SPHERES);
-    let ctx = frame_context(&s).unwrap();
+    let ctx = PreparedScene::new(&s).unwrap();
     let z = Vec3::ZERO;
     let surfaces = [
         // Zero-length normal (the fallback normal is +z) and positions at the eye.
@@ -283,7 +283,7 @@ fn none_is_bit_identical_to_the_previous_shader() {
         .materials
         .iter()
         .all(|m| m.specular_aa == SpecularAa::None));
-    let ctx = frame_context(&s).unwrap();
+    let ctx = PreparedScene::new(&s).unwrap();
     let shaders: Vec<StandardShader> = (0..s.materials.len())
         .map(|m| ctx.standard_shader(m))
         .collect();
@@ -316,7 +316,7 @@ fn none_is_bit_identical_to_the_previous_shader() {
 #[test]
 fn general_path_agrees_with_the_original_for_isotropic_ggx() {
     let s = scene(ISO);
-    let ctx = frame_context(&s).unwrap();
+    let ctx = PreparedScene::new(&s).unwrap();
     let original: Vec<StandardShader> = (0..s.materials.len())
         .map(|m| ctx.standard_shader(m))
         .collect();

@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use glam::Vec3;
 use quadraster::error::parameter;
 use quadraster::raster::CullMode;
-use quadraster::render::{render, RenderOptions};
+use quadraster::render::RenderOptions;
 use quadraster::scene::{self, Scene};
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::views::{Quantity, View};
@@ -414,12 +414,35 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
         progress: Some(&report),
         jitter: [0.0, 0.0],
     };
-    let rendered = render(&scene, &opts)?;
+    let is_exr =
+        quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
+    let mut renderer = quadraster::render::Renderer::new(&scene)?;
+    if view == View::Color && !is_exr && crop.is_none() && p.zoom == 1 {
+        // The PNG of the colour view: the tone map reads the tiled target and writes
+        // the 8-bit buffer in one pass (no float image in between).
+        let mut rgb = vec![0u8; scene.width as usize * scene.height as usize * 3];
+        let s =
+            renderer.render_srgb8_into(&opts, quadraster::render::PixelLayout::Rgb8, &mut rgb)?;
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        quadraster::resolve::save_rgb8_png(scene.width, scene.height, rgb, output)?;
+        eprintln!(
+            "wrote {} ({}x{}, {})",
+            output.display(),
+            scene.width,
+            scene.height,
+            view.slug()
+        );
+        if stats {
+            print_stats(&s);
+        }
+        return Ok(());
+    }
+    let rendered = renderer.render(&opts)?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let is_exr =
-        quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
     if is_exr {
         quadraster::resolve::save(
             &rendered.data,
@@ -431,14 +454,14 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
         // Magnify in display space, so the tone map runs first.
         let display = match rendered.encoding {
             quadraster::resolve::Encoding::Radiance { exposure } => {
-                quadraster::render::display_of_radiance(&rendered.display, exposure)
+                quadraster::render::display_of_radiance(rendered.display(), exposure)
             }
-            quadraster::resolve::Encoding::Display => rendered.display.clone(),
+            quadraster::resolve::Encoding::Display => rendered.display().clone(),
         };
         let big = quadraster::views::magnify(&display, x, y, w, h, p.zoom);
         quadraster::resolve::save(&big, output, quadraster::resolve::Encoding::Display)?;
     } else {
-        quadraster::resolve::save(&rendered.display, output, rendered.encoding)?;
+        quadraster::resolve::save(rendered.display(), output, rendered.encoding)?;
     }
     eprintln!(
         "wrote {} ({}x{}, {})",
@@ -451,17 +474,20 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
         eprintln!("  {legend}");
     }
     if stats {
-        let s = &rendered.stats;
-        eprintln!(
-            "  triangles {} in, {} after clip/cull; bin entries {}; quads shaded {} ({} live lanes, {} helper lanes, {} quads depth-culled)",
-            s.triangles_in, s.triangles_setup, s.bin_entries, s.quads.quads_shaded, s.quads.live_lanes, s.quads.helper_lanes, s.quads.quads_depth_culled
-        );
-        eprintln!(
-            "  vertex {:.2?}, setup {:.2?}, binning {:.2?}, raster+shade {:.2?}",
-            s.time_vertex, s.time_setup, s.time_binning, s.time_raster_shade
-        );
+        print_stats(&rendered.stats);
     }
     Ok(())
+}
+
+fn print_stats(s: &quadraster::raster::DrawStats) {
+    eprintln!(
+        "  triangles {} in, {} after clip/cull; bin entries {}; quads shaded {} ({} live lanes, {} helper lanes, {} quads depth-culled)",
+        s.triangles_in, s.triangles_setup, s.bin_entries, s.quads.quads_shaded, s.quads.live_lanes, s.quads.helper_lanes, s.quads.quads_depth_culled
+    );
+    eprintln!(
+        "  vertex {:.2?}, setup {:.2?}, binning {:.2?}, raster+shade {:.2?}",
+        s.time_vertex, s.time_setup, s.time_binning, s.time_raster_shade
+    );
 }
 
 /// `render --spp N`: the supersampled, unfiltered reference, from the cache when it is

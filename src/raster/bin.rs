@@ -18,6 +18,7 @@ use crate::target::TILE_SIZE;
 pub struct TileId(pub u32);
 
 /// Triangle indices per tile, each list in submission order.
+#[derive(Default)]
 pub struct Bins {
     pub tiles_x: u32,
     pub tiles_y: u32,
@@ -52,9 +53,23 @@ pub fn may_touch(t: &SetupTriangle, r: &PixelRect) -> bool {
 
 /// Bins the triangles into tiles of [`TILE_SIZE`] over a `width` x `height` target.
 pub fn bin_triangles(triangles: &[SetupTriangle], width: u32, height: u32) -> Bins {
+    let mut bins = Bins::default();
+    bin_triangles_into(triangles, width, height, &mut bins);
+    bins
+}
+
+/// [`bin_triangles`] into `out`, keeping the capacity of its lists (a frame that bins
+/// the same scene again allocates nothing).
+pub fn bin_triangles_into(triangles: &[SetupTriangle], width: u32, height: u32, out: &mut Bins) {
     let tiles_x = width.div_ceil(TILE_SIZE);
     let tiles_y = height.div_ceil(TILE_SIZE);
-    let mut bins = vec![Vec::new(); (tiles_x * tiles_y) as usize];
+    out.tiles_x = tiles_x;
+    out.tiles_y = tiles_y;
+    let bins = &mut out.bins;
+    bins.resize_with((tiles_x * tiles_y) as usize, Vec::new);
+    for b in bins.iter_mut() {
+        b.clear();
+    }
     for (i, t) in triangles.iter().enumerate() {
         let b = &t.bbox;
         let (tx0, ty0) = (b.x0 / TILE_SIZE, b.y0 / TILE_SIZE);
@@ -76,10 +91,5 @@ pub fn bin_triangles(triangles: &[SetupTriangle], width: u32, height: u32) -> Bi
                 }
             }
         }
-    }
-    Bins {
-        tiles_x,
-        tiles_y,
-        bins,
     }
 }

@@ -38,12 +38,30 @@ const CHUNK: usize = 1024;
 
 /// Runs the vertex shader over `vertex_count` vertices.
 pub fn run_vertex_stage<VS: VertexShader + ?Sized>(vs: &VS, vertex_count: u32) -> VertexBuffer {
+    let mut out = VertexBuffer::default();
+    run_vertex_stage_into(vs, vertex_count, &mut out);
+    out
+}
+
+/// [`run_vertex_stage`] into `out`, reusing its vectors (every row is rewritten).
+pub fn run_vertex_stage_into<VS: VertexShader + ?Sized>(
+    vs: &VS,
+    vertex_count: u32,
+    out: &mut VertexBuffer,
+) {
     let stride = vs.varying_count();
     let n = vertex_count as usize;
-    let mut clip = vec![Vec4::ZERO; n];
+    let VertexBuffer {
+        clip,
+        varyings,
+        stride: out_stride,
+    } = out;
+    clip.clear();
+    clip.resize(n, Vec4::ZERO);
     // A zero stride still needs one chunk per vertex chunk for the zip below.
     let alloc = stride.max(1);
-    let mut varyings = vec![0f32; n * alloc];
+    varyings.clear();
+    varyings.resize(n * alloc, 0.0);
     clip.par_chunks_mut(CHUNK)
         .zip(varyings.par_chunks_mut(CHUNK * alloc))
         .enumerate()
@@ -56,11 +74,7 @@ pub fn run_vertex_stage<VS: VertexShader + ?Sized>(vs: &VS, vertex_count: u32) -
     if stride == 0 {
         varyings.clear();
     }
-    VertexBuffer {
-        clip,
-        varyings,
-        stride,
-    }
+    *out_stride = stride;
 }
 
 /// A vertex shader that returns positions already in clip space, with their varyings:

@@ -1,0 +1,173 @@
+//! A scene prepared for drawing: what every frame of it reads, made once.
+//!
+//! [`PreparedScene::new`] decodes the materials' base-colour textures (with their mip
+//! chains) and normal maps (with LEAN moments where a material filters with LEAN),
+//! converts the lights to what the shaders read, computes the camera's
+//! view-projection, and lists every file the scene was built from. Frames
+//! ([`super::Renderer`]), supersampled references and studies all draw through one,
+//! so a 1024-sample reference decodes its textures once, not 1024 times, and its cache
+//! key hashes exactly the files listed here ([`PreparedScene::files`]).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::Mat4;
+
+use super::{jitter_matrix, load_normal_maps, load_textures, material_sampler, shader_lights};
+use crate::error::{parameter, Error};
+use crate::scene::{Camera, Scene};
+use crate::shading::normal_map::{NormalMap, NormalMapParams};
+use crate::shading::standard::{ShaderLight, StandardMaterial, StandardShader};
+use crate::texture::Texture;
+
+/// Everything a view's per-object shader may read, prepared once per scene.
+pub struct PreparedScene<'a> {
+    pub scene: &'a Scene,
+    /// The camera frames are drawn from (the scene's unless replaced with
+    /// [`PreparedScene::set_camera`]).
+    pub camera: Camera,
+    pub lights: Vec<ShaderLight>,
+    /// Decoded base-colour textures, by path.
+    pub textures: HashMap<PathBuf, Texture>,
+    /// Decoded normal maps, by path.
+    pub normal_maps: HashMap<PathBuf, NormalMap>,
+    /// `camera`'s view-projection (times the jitter of the frame being drawn).
+    pub view_proj: Mat4,
+    files: Vec<PathBuf>,
+}
+
+impl<'a> PreparedScene<'a> {
+    /// Validates the target size, decodes textures and normal maps, and lists the
+    /// scene's files.
+    pub fn new(scene: &'a Scene) -> Result<PreparedScene<'a>, Error> {
+        super::check_size(scene.width, scene.height)?;
+        Ok(PreparedScene {
+            scene,
+            camera: scene.camera,
+            lights: shader_lights(scene),
+            textures: load_textures(scene)?,
+            normal_maps: load_normal_maps(scene)?,
+            view_proj: scene.camera.view_proj(scene.aspect()),
+            files: scene_files(scene),
+        })
+    }
+
+    /// Draws later frames from `camera` (the scene's materials, lights and
+    /// textures stay prepared).
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.camera = camera;
+        self.view_proj = camera.view_proj(self.scene.aspect());
+    }
+
+    /// Sets the sub-pixel jitter of the next draws (see
+    /// [`super::RenderOptions::jitter`]); `[0, 0]` is the camera's matrix bit for bit.
+    pub fn set_jitter(&mut self, jitter: [f32; 2]) -> Result<(), Error> {
+        let [jx, jy] = jitter;
+        if !(jx.is_finite() && jy.is_finite()) {
+            return Err(parameter(
+                "jitter",
+                format!("must be finite, got [{jx}, {jy}]"),
+            ));
+        }
+        let base = self.camera.view_proj(self.scene.aspect());
+        self.view_proj = if jitter == [0.0, 0.0] {
+            base
+        } else {
+            jitter_matrix(jitter, self.scene.width, self.scene.height) * base
+        };
+        Ok(())
+    }
+
+    /// Every file the scene was built from, sorted: the scene file, its meshes, their
+    /// MTL libraries, the materials' textures and normal maps.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    /// The standard shader of material `material`.
+    pub fn standard_shader(&self, material: usize) -> StandardShader<'_> {
+        let m = &self.scene.materials[material];
+        StandardShader {
+            eye: self.camera.eye,
+            ambient: self.scene.ambient,
+            lights: &self.lights,
+            material: StandardMaterial {
+                base_color: m.base_color,
+                roughness: m.roughness,
+                metallic: m.metallic,
+                specular: m.specular,
+                uv_scale: m.uv_scale,
+                anisotropic_roughness: m.anisotropic_roughness,
+                ndf: m.ndf,
+                specular_aa: m.specular_aa,
+                glints: m.glints,
+                normal_map: m.normal_map.as_ref().map(|_| NormalMapParams {
+                    strength: m.normal_map_strength,
+                    filtering: m.normal_map_filtering,
+                }),
+            },
+            base_color_texture: m.base_color_texture.as_ref().and_then(|p| {
+                self.textures
+                    .get(p)
+                    .map(|t| (t, material_sampler(m.texture_filter, m.max_anisotropy)))
+            }),
+            normal_map: m.normal_map.as_ref().and_then(|p| {
+                self.normal_maps
+                    .get(p)
+                    .map(|t| (t, material_sampler(m.texture_filter, m.max_anisotropy)))
+            }),
+        }
+    }
+}
+
+/// The files `scene` was built from, as far as they can be found: the scene file,
+/// the meshes it names, their MTL libraries, and the materials' textures and normal
+/// maps. A mesh's MTL libraries are found from its `mtllib` lines.
+pub fn scene_files(scene: &Scene) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut objs = Vec::new();
+    let source = &scene.source;
+    if source.is_file() {
+        files.push(source.clone());
+        let ext = source
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("obj") => objs.push(source.clone()),
+            Some("toml") => {
+                let dir = source.parent().map(Path::to_path_buf).unwrap_or_default();
+                let parsed = std::fs::read_to_string(source)
+                    .ok()
+                    .and_then(|t| toml::from_str::<crate::scene::file::SceneFile>(&t).ok());
+                if let Some(f) = parsed {
+                    for o in &f.objects {
+                        if let Some(m) = &o.get_ref().mesh {
+                            objs.push(dir.join(m));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    for obj in &objs {
+        files.push(obj.clone());
+        let dir = obj.parent().map(Path::to_path_buf).unwrap_or_default();
+        if let Ok(text) = std::fs::read_to_string(obj) {
+            for line in text.lines() {
+                let line = line.trim();
+                if let Some(("mtllib", name)) = line.split_once(char::is_whitespace) {
+                    files.push(dir.join(name.trim()));
+                }
+            }
+        }
+    }
+    for m in &scene.materials {
+        files.extend(m.base_color_texture.iter().cloned());
+        files.extend(m.normal_map.iter().cloned());
+    }
+    files.sort();
+    files.dedup();
+    files
+}
