@@ -21,7 +21,10 @@
 //!   binning + rasterization + the cheapest possible shading;
 //! * `shade_standard`: a full draw with the standard material shader
 //!   (`PreparedScene::standard_shader`); shading cost = this minus `raster_trivial`;
-//! * `frame`: `render::render`, everything a CLI frame does except writing the file.
+//! * `frame_rgba8`, `frame_float`: a kept `render::Renderer`'s `render_srgb8_into` and
+//!   `render_into`, the frame calls a host makes (what `crosscheck bench` times);
+//! * `frame_one_shot`: `render::render`, which prepares the scene and allocates its
+//!   target on every call.
 //!
 //! The SIMD level is `quadraster::simd::SimdLevel::preferred()` (AVX2 where the CPU
 //! has it); `QUADRASTER_SIMD=portable|avx2|avx512`
@@ -39,9 +42,11 @@ use quadraster::quad::{FragmentShader, Quad, V4};
 use quadraster::raster::bin::bin_triangles;
 use quadraster::raster::vertex::run_vertex_stage;
 use quadraster::raster::{self, CullMode, DrawStats, PipelineState, SetupTriangle, VertexBuffer};
-use quadraster::render::{self, ObjectVertexShader, PreparedScene, RenderOptions};
+use quadraster::render::{
+    self, ObjectVertexShader, PixelLayout, PreparedScene, RenderOptions, Renderer,
+};
 use quadraster::scene::{self, Scene};
-use quadraster::target::Target;
+use quadraster::target::{Image, Target};
 
 const WIDTH: u32 = 1920;
 const HEIGHT: u32 = 1080;
@@ -218,8 +223,24 @@ fn bench_pipeline(c: &mut Criterion) {
                 BatchSize::PerIteration,
             )
         });
-        g.bench_function("frame", |b| {
-            b.iter(|| render::render(&scene, &RenderOptions::default()).expect("render"))
+        // What hosts call: a kept Renderer's 8-bit and float frames, and the one-shot
+        // render::render (prepares the scene and allocates its target every call).
+        let mut renderer = Renderer::new(&scene).expect("renderer");
+        let mut rgba = vec![0u8; (WIDTH * HEIGHT * 4) as usize];
+        let mut image = Image::new(1, 1, [0.0; 4]);
+        let o = RenderOptions::default();
+        g.bench_function("frame_rgba8", |b| {
+            b.iter(|| {
+                renderer
+                    .render_srgb8_into(&o, PixelLayout::Rgba8, &mut rgba)
+                    .expect("frame")
+            })
+        });
+        g.bench_function("frame_float", |b| {
+            b.iter(|| renderer.render_into(&o, &mut image).expect("frame"))
+        });
+        g.bench_function("frame_one_shot", |b| {
+            b.iter(|| render::render(&scene, &o).expect("render"))
         });
         g.finish();
     }

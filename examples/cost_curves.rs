@@ -18,10 +18,11 @@
 //!
 //! Each point is one warm-up frame, then K (default 3) rounds, each timing the frame
 //! with the material and the same draws with a constant shader; medians. The frame is
-//! `render::render`'s colour view rebuilt from its public pieces (frame context,
-//! `Target::new`, `draw_scene_with`, `resolve_color`) so the resolve is timed apart; the
-//! first frame is checked bit for bit against `render::render`. Stages are
-//! `DrawStats`' (vertex, setup = clip + setup, binning, raster + shade); raster only is
+//! what a host calls: a kept `render::Renderer`'s `render_srgb8_into` (RGB8), timed
+//! around the call; its first frame is checked byte for byte against the tone map of
+//! `render::render`. Stages are `DrawStats`' (vertex, setup = clip + setup, binning,
+//! raster + shade) and "resolve", the frame less those (the clear and the fused tone
+//! map); raster only is
 //! raster + shade of the constant shader (coverage, quads, depth, writes), shading the
 //! difference (varying interpolation and the material on every lane, helpers too).
 //!
@@ -43,11 +44,12 @@ use std::time::{Duration, Instant};
 
 use quadraster::chart::{Chart, ChartPoint};
 use quadraster::quad::{Quad, F4, V4};
-use quadraster::raster::{DrawStats, PipelineState};
-use quadraster::render::{self, RenderOptions};
+use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
+use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
+use quadraster::resolve;
 use quadraster::scene::Scene;
 use quadraster::study::{core_count, load_average};
-use quadraster::target::{Image, Target};
+use quadraster::target::Target;
 
 /// Grid segments a side for ~1k, 4k, 16k, 64k, 256k and 1M triangles (2 s^2).
 const SEGMENTS: [u32; 6] = [23, 45, 91, 181, 362, 724];
@@ -102,42 +104,23 @@ fn grid(segments: u32, width: u32, height: u32) -> Result<Scene, quadraster::Err
     )?)
 }
 
-/// One frame: the image, draw stats, resolve time and the whole frame's time.
-struct Frame {
-    image: Image,
-    stats: DrawStats,
-    resolve: Duration,
-    total: Duration,
-}
-
-/// `render::render`'s colour view, object `i` shaded by `shader(i)` (see the doc).
-fn frame(scene: &Scene, constant: bool) -> Result<Frame, quadraster::Error> {
-    let start = Instant::now();
-    let ctx = render::PreparedScene::new(scene)?;
-    let ctx = &ctx;
-    let bg = scene.background;
-    let mut target = Target::new(scene.width, scene.height, [bg.x, bg.y, bg.z, 1.0]);
-    // Concrete shader types, as render::render's colour view passes them
-    // (draw_scene_with): the tile loop is monomorphized for each, and the standard
-    // shader gets quad pairs.
-    let state = PipelineState::default();
-    let stats = if constant {
-        let flat = |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE);
-        render::draw_scene_with(ctx, &mut target, &state, None, |_| flat)?
-    } else {
-        render::draw_scene_with(ctx, &mut target, &state, None, |i| {
-            ctx.standard_shader(ctx.scene.objects[i].material)
-        })?
-    };
-    let t = Instant::now();
-    let image = target.resolve_color();
-    let resolve = t.elapsed();
-    Ok(Frame {
-        image,
-        stats,
-        resolve,
-        total: start.elapsed(),
-    })
+/// The constant-shader draws of a frame, into a kept target and buffers.
+fn constant_frame(
+    ctx: &PreparedScene<'_>,
+    target: &mut Target,
+    buffers: &mut DrawBuffers,
+) -> Result<DrawStats, quadraster::Error> {
+    let bg = ctx.scene.background;
+    target.clear([bg.x, bg.y, bg.z, 1.0]);
+    let flat = |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE);
+    render::draw_scene_into(
+        buffers,
+        ctx,
+        target,
+        &PipelineState::default(),
+        None,
+        |_| flat,
+    )
 }
 
 fn median(mut v: Vec<Duration>) -> f64 {
@@ -190,34 +173,49 @@ fn measure(
         .num_threads(threads)
         .build()?;
     pool.install(|| -> Result<Point, String> {
-        // Warm-up, and the check that the rebuilt frame is render's.
+        // The renderer a host keeps; warm-up, and the check that its 8-bit frame is the
+        // tone map of render::render's.
         let err = |e: quadraster::Error| e.to_string();
-        let reference = render::render(scene, &RenderOptions::default())
-            .map_err(err)?
-            .data;
-        let first = frame(scene, false).map_err(err)?;
-        if first.image.pixels != reference.pixels {
+        let o = RenderOptions::default();
+        let want = resolve::to_rgb8(
+            &render::render(scene, &o).map_err(err)?.data,
+            resolve::Encoding::Radiance { exposure: 1.0 },
+        );
+        let mut renderer = Renderer::new(scene).map_err(err)?;
+        let mut rgb = vec![0u8; scene.width as usize * scene.height as usize * 3];
+        let mut stats = renderer
+            .render_srgb8_into(&o, PixelLayout::Rgb8, &mut rgb)
+            .map_err(err)?;
+        if rgb != want.as_raw()[..] {
             return Err("the timed frame differs from render::render's".into());
         }
-        frame(scene, true).map_err(err)?;
+        let ctx = PreparedScene::new(scene).map_err(err)?;
+        let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
+        let mut buffers = DrawBuffers::default();
+        constant_frame(&ctx, &mut target, &mut buffers).map_err(err)?;
         let mut t: [Vec<Duration>; 7] = Default::default();
-        let mut stats = first.stats;
         for round in 0..frames {
             for k in 0..2 {
-                let constant = (round + k) % 2 == 1;
-                let f = frame(scene, constant).map_err(err)?;
-                std::hint::black_box(&f.image);
-                if constant {
-                    t[6].push(f.stats.time_raster_shade);
+                if (round + k) % 2 == 1 {
+                    let s = constant_frame(&ctx, &mut target, &mut buffers).map_err(err)?;
+                    t[6].push(s.time_raster_shade);
                     continue;
                 }
-                t[0].push(f.total);
-                t[1].push(f.stats.time_vertex);
-                t[2].push(f.stats.time_setup);
-                t[3].push(f.stats.time_binning);
-                t[4].push(f.stats.time_raster_shade);
-                t[5].push(f.resolve);
-                stats = f.stats;
+                let start = Instant::now();
+                let s = renderer
+                    .render_srgb8_into(&o, PixelLayout::Rgb8, &mut rgb)
+                    .map_err(err)?;
+                let total = start.elapsed();
+                std::hint::black_box(&rgb);
+                t[0].push(total);
+                t[1].push(s.time_vertex);
+                t[2].push(s.time_setup);
+                t[3].push(s.time_binning);
+                t[4].push(s.time_raster_shade);
+                t[5].push(total.saturating_sub(
+                    s.time_vertex + s.time_setup + s.time_binning + s.time_raster_shade,
+                ));
+                stats = s;
             }
         }
         let [frame_ms, vertex_ms, setup_ms, binning_ms, raster_shade_ms, resolve_ms, raster_only_ms] =
@@ -327,8 +325,23 @@ fn one_frame(path: &Path, size: &str, shader: &str) -> Result<(), Box<dyn std::e
     scene.width = w;
     scene.height = h;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let f = pool.install(|| frame(&scene, constant))?;
-    let q = f.stats.quads;
+    let (stats, total) = pool.install(|| -> Result<(DrawStats, Duration), quadraster::Error> {
+        let start = Instant::now();
+        let stats = if constant {
+            let ctx = PreparedScene::new(&scene)?;
+            let mut target = Target::new(w, h, [0.0; 4]);
+            constant_frame(&ctx, &mut target, &mut DrawBuffers::default())?
+        } else {
+            let mut rgb = vec![0u8; w as usize * h as usize * 3];
+            Renderer::new(&scene)?.render_srgb8_into(
+                &RenderOptions::default(),
+                PixelLayout::Rgb8,
+                &mut rgb,
+            )?
+        };
+        Ok((stats, start.elapsed()))
+    })?;
+    let q = stats.quads;
     println!(
         "{} at {w}x{h}, {shader} shader, 1 thread: {} quads, {} live + {} helper lanes, \
          frame {:.3} ms, raster+shade {:.3} ms",
@@ -336,8 +349,8 @@ fn one_frame(path: &Path, size: &str, shader: &str) -> Result<(), Box<dyn std::e
         q.quads_shaded,
         q.live_lanes,
         q.helper_lanes,
-        f.total.as_secs_f64() * 1e3,
-        f.stats.time_raster_shade.as_secs_f64() * 1e3
+        total.as_secs_f64() * 1e3,
+        stats.time_raster_shade.as_secs_f64() * 1e3
     );
     Ok(())
 }

@@ -6,7 +6,7 @@
 
 use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
 use quadraster::raster::PipelineState;
-use quadraster::render::{self, FrameContext};
+use quadraster::render::{self, PreparedScene};
 use quadraster::shading::brdf::f_schlick;
 use quadraster::shading::frame::normalize_or;
 use quadraster::shading::glints::footprint::Footprint;
@@ -20,7 +20,7 @@ use quadraster::views::half_vector;
 use crate::gpu::{GlintSample, MODE_COUNT};
 
 /// What mode `mode` writes for one quad; the channel layout is the WGSL's `fs_main`.
-fn pack(mode: u32, q: &Quad, ctx: &FrameContext<'_>, shader: &StandardShader<'_>) -> V4 {
+fn pack(mode: u32, q: &Quad, ctx: &PreparedScene<'_>, shader: &StandardShader<'_>) -> V4 {
     let s = Surface::from_quad(q);
     let zero = F4::ZERO;
     let hpp = || {
@@ -146,7 +146,7 @@ pub fn eval_glint(g: &GlintMaterial, s: &GlintSample) -> [f32; 4] {
 /// (`StandardShader::glint_probe`) and the object's index, for the pixels of
 /// Zirr & Kaplanyan 2016 glint materials; `None` elsewhere.
 pub fn render_glint_inputs(
-    ctx: &FrameContext<'_>,
+    ctx: &PreparedScene<'_>,
 ) -> Result<Vec<Option<(usize, GlintSample)>>, quadraster::Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let state = PipelineState::default();
@@ -194,7 +194,7 @@ pub fn render_glint_inputs(
 /// Geometry behind each pixel, for the tolerances (not compared): `(object index,
 /// triangle index, sum |b_i| over this lane and its x neighbour, the same with its y
 /// neighbour)`, `b` the screen-space barycentrics of the quad's lanes. Uncovered: -1.
-pub fn render_geometry(ctx: &FrameContext<'_>) -> Result<Vec<[f32; 4]>, quadraster::Error> {
+pub fn render_geometry(ctx: &PreparedScene<'_>) -> Result<Vec<[f32; 4]>, quadraster::Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let mut target = Target::new(w, h, [-1.0; 4]);
     render::draw_scene(ctx, &mut target, &PipelineState::default(), None, |i| {
@@ -229,7 +229,7 @@ pub const FILTER_INPUT_ULPS: f32 = crate::compare::VALUE_ULPS;
 /// bound). D and V take the unmoved h: their own rounding is the n.h term. Zero for the
 /// original path and for `SpecularAa::None`. Quadraster's values give the sensitivity
 /// only, never a gradient.
-pub fn render_filter_bound(ctx: &FrameContext<'_>) -> Result<Vec<[f32; 4]>, quadraster::Error> {
+pub fn render_filter_bound(ctx: &PreparedScene<'_>) -> Result<Vec<[f32; 4]>, quadraster::Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let mut target = Target::new(w, h, [0.0; 4]);
     let eps = FILTER_INPUT_ULPS * f32::EPSILON;
@@ -296,7 +296,7 @@ pub fn render_filter_bound(ctx: &FrameContext<'_>) -> Result<Vec<[f32; 4]>, quad
 /// Renders `modes` with quadraster; row-major, top row first, uncovered pixels zero.
 /// Base-colour textures are off (`base_color_texture: None`), as on the wgpu side.
 pub fn render_modes(
-    ctx: &FrameContext<'_>,
+    ctx: &PreparedScene<'_>,
     modes: &[u32],
 ) -> Result<Vec<Vec<[f32; 4]>>, quadraster::Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);

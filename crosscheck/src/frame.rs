@@ -2,7 +2,7 @@
 //! lights, so both renderers start from bit-identical inputs.
 
 use glam::{Mat4, Vec3};
-use quadraster::render::{FrameContext, ObjectVertexShader};
+use quadraster::render::{ObjectVertexShader, PreparedScene};
 use quadraster::scene::{Light, Scene};
 use quadraster::shading::glints::GlintMethod;
 
@@ -10,7 +10,7 @@ use crate::gpu::{GpuDraw, GpuFrame, GpuLight, GpuMaterial};
 
 /// The scene as the wgpu side draws it. Base-colour textures are dropped (the WGSL has
 /// no sampler), so compare against quadraster with `base_color_texture: None`.
-pub fn gpu_frame(ctx: &FrameContext<'_>) -> GpuFrame {
+pub fn gpu_frame(ctx: &PreparedScene<'_>) -> GpuFrame {
     let scene = ctx.scene;
     let draws = scene
         .objects
@@ -64,10 +64,10 @@ pub fn gpu_frame(ctx: &FrameContext<'_>) -> GpuFrame {
     }
 }
 
-/// The material as quadraster's standard shader sees it ([`FrameContext::standard_shader`]):
+/// The material as quadraster's standard shader sees it ([`PreparedScene::standard_shader`]):
 /// the original path's uniforms, or the general path's NDF, squared alphas, filter and
 /// glints (with the uv scale their footprint reads).
-pub fn gpu_material(ctx: &FrameContext<'_>, material: usize) -> GpuMaterial {
+pub fn gpu_material(ctx: &PreparedScene<'_>, material: usize) -> GpuMaterial {
     let m = &ctx.standard_shader(material).material;
     let (at2, ab2) = m.alpha2();
     GpuMaterial {

@@ -43,9 +43,9 @@ pub const MODE_GLINT: u32 = 10;
 /// Number of modes; valid modes are `0..MODE_COUNT`.
 pub const MODE_COUNT: u32 = 11;
 
-const SHADER: &str = include_str!("shader.wgsl");
+pub(crate) const SHADER: &str = include_str!("shader.wgsl");
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const TEXEL_BYTES: u32 = 16;
 /// Per-draw uniforms sit at this stride so one buffer serves all draws via dynamic offsets.
 const DRAW_STRIDE: u64 = 512;
@@ -112,7 +112,7 @@ fn glint_uniform(g: Option<&GpuGlints>) -> GlintUniform {
 }
 
 /// `(method, param0, param1)` of the WGSL's `Draw` for a filter.
-fn specular_aa_uniform(aa: GpuSpecularAa) -> (u32, f32, f32) {
+pub(crate) fn specular_aa_uniform(aa: GpuSpecularAa) -> (u32, f32, f32) {
     match aa {
         GpuSpecularAa::None => (0, 0.0, 0.0),
         GpuSpecularAa::Kaplanyan16 { clamp } => (1, clamp, 0.0),
@@ -272,7 +272,7 @@ struct LightUniform {
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-struct FrameUniform {
+pub(crate) struct FrameUniform {
     eye: [f32; 3],
     mode: u32,
     ambient: [f32; 3],
@@ -329,11 +329,11 @@ const _: () = assert!(std::mem::size_of::<FrameUniform>() == 160);
 
 /// A device, queue and the two pipelines (cull on/off).
 pub struct GpuContext {
-    device: wgpu::Device,
-    queue: wgpu::Queue,
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
     info: AdapterReport,
     max_texture_dim: u32,
-    bind_group_layout: wgpu::BindGroupLayout,
+    pub(crate) bind_group_layout: wgpu::BindGroupLayout,
     pipeline_cull: wgpu::RenderPipeline,
     pipeline_no_cull: wgpu::RenderPipeline,
     /// The same, specialised to [`MODE_SHADED`] (`SHADED_ONLY`), with glints and
@@ -356,32 +356,34 @@ pub struct GlintSample {
     pub h: [f32; 3],
 }
 
-struct GpuMesh {
-    positions: wgpu::Buffer,
-    normals: wgpu::Buffer,
-    uvs: wgpu::Buffer,
-    tangents: wgpu::Buffer,
-    indices: wgpu::Buffer,
-    index_count: u32,
-    uniform_offset: u32,
+pub(crate) struct GpuMesh {
+    pub(crate) positions: wgpu::Buffer,
+    pub(crate) normals: wgpu::Buffer,
+    pub(crate) uvs: wgpu::Buffer,
+    pub(crate) tangents: wgpu::Buffer,
+    pub(crate) indices: wgpu::Buffer,
+    pub(crate) index_count: u32,
+    pub(crate) uniform_offset: u32,
+    /// Its index in `GpuFrame::draws`.
+    pub(crate) draw: usize,
 }
 
 /// A frame uploaded once; re-rendered per mode or per timing iteration.
-struct Prepared {
-    width: u32,
-    height: u32,
-    padded_row: u32,
-    cull: bool,
+pub(crate) struct Prepared {
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) padded_row: u32,
+    pub(crate) cull: bool,
     /// Some material of the frame has glints.
-    glints: bool,
-    frame_uniform: FrameUniform,
-    frame_buffer: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
-    meshes: Vec<GpuMesh>,
-    color_view: wgpu::TextureView,
-    color: wgpu::Texture,
-    depth_view: wgpu::TextureView,
-    readback: wgpu::Buffer,
+    pub(crate) glints: bool,
+    pub(crate) frame_uniform: FrameUniform,
+    pub(crate) frame_buffer: wgpu::Buffer,
+    pub(crate) bind_group: wgpu::BindGroup,
+    pub(crate) meshes: Vec<GpuMesh>,
+    pub(crate) color_view: wgpu::TextureView,
+    pub(crate) color: wgpu::Texture,
+    pub(crate) depth_view: wgpu::TextureView,
+    pub(crate) readback: wgpu::Buffer,
 }
 
 fn device_type_rank(t: wgpu::DeviceType) -> u8 {
@@ -464,7 +466,7 @@ pub fn available_adapters() -> Vec<AdapterReport> {
         .collect()
 }
 
-fn wait_idle(device: &wgpu::Device) -> Result<(), GpuError> {
+pub(crate) fn wait_idle(device: &wgpu::Device) -> Result<(), GpuError> {
     device
         .poll(wgpu::PollType::wait_indefinitely())
         .map(|_| ())
@@ -676,7 +678,10 @@ impl GpuContext {
 
     /// Runs `f` inside a validation error scope: a wgpu validation error becomes
     /// [`GpuError::Wgpu`] instead of a panic in the device's error handler.
-    fn validated<T>(&self, f: impl FnOnce() -> Result<T, GpuError>) -> Result<T, GpuError> {
+    pub(crate) fn validated<T>(
+        &self,
+        f: impl FnOnce() -> Result<T, GpuError>,
+    ) -> Result<T, GpuError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let result = f();
         let err = pollster::block_on(scope.pop());
@@ -883,7 +888,7 @@ impl GpuContext {
         Ok(())
     }
 
-    fn prepare(&self, frame: &GpuFrame) -> Result<Prepared, GpuError> {
+    pub(crate) fn prepare(&self, frame: &GpuFrame) -> Result<Prepared, GpuError> {
         let (w, h) = (frame.width, frame.height);
         if w == 0 || h == 0 || w > self.max_texture_dim || h > self.max_texture_dim {
             return Err(GpuError::InvalidFrame(format!(
@@ -1041,6 +1046,7 @@ impl GpuContext {
                     }),
                 index_count: d.indices.len() as u32,
                 uniform_offset,
+                draw: i,
             });
         }
         if draw_uniforms.is_empty() {

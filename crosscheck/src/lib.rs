@@ -4,6 +4,7 @@ pub mod compare;
 pub mod cpu;
 pub mod frame;
 pub mod gpu;
+pub mod peer;
 pub mod synthetic;
 
 use std::path::Path;
@@ -27,7 +28,7 @@ pub struct Rendered {
 /// dropped, [`frame::without_unported_glints`]) on both sides.
 pub fn render_both(gpu: &GpuContext, scene: &Scene) -> Result<Rendered, String> {
     let scene = frame::without_unported_glints(&frame::untextured(scene));
-    let ctx = quadraster::render::frame_context(&scene).map_err(|e| e.to_string())?;
+    let ctx = quadraster::render::PreparedScene::new(&scene).map_err(|e| e.to_string())?;
     let frame = frame::gpu_frame(&ctx);
     let modes: Vec<u32> = (0..MODE_COUNT).collect();
     let quadraster = cpu::render_modes(&ctx, &modes).map_err(|e| e.to_string())?;

@@ -45,7 +45,8 @@ struct CheckArgs {
 struct BenchArgs {
     /// Scene files (with --table: added after the table's).
     scenes: Vec<PathBuf>,
-    /// The ten scenes of the talk's table, scenes/perf/*.toml, in its order.
+    /// The ten scenes of the talk's table (scenes/perf/*.toml, in its order), then the
+    /// top-level scenes (scenes/*.toml).
     #[arg(long)]
     table: bool,
     #[arg(long, default_value_t = 1920)]
@@ -59,6 +60,9 @@ struct BenchArgs {
     #[arg(long)]
     out: Option<PathBuf>,
 }
+
+/// The top-level scenes, after the talk's table in `--table`.
+const TOP_LEVEL: [&str; 4] = ["default", "checker_plane", "spheres", "teapot"];
 
 /// The talk's table (GTX 980, 1080p, anisotropy 16x), each scene isotropic then grazing.
 const TABLE: [&str; 10] = [
@@ -291,13 +295,18 @@ fn cpu_model() -> String {
 fn bench(args: BenchArgs) -> Result<ExitCode, String> {
     let mut scenes: Vec<PathBuf> = Vec::new();
     if args.table {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/perf");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
         // Shown relative to the working directory where it is inside it.
-        let dir = match (dir.canonicalize(), std::env::current_dir()) {
+        let root = match (root.canonicalize(), std::env::current_dir()) {
             (Ok(d), Ok(cwd)) => d.strip_prefix(&cwd).map(Path::to_path_buf).unwrap_or(d),
-            _ => dir,
+            _ => root,
         };
-        scenes.extend(TABLE.iter().map(|s| dir.join(format!("{s}.toml"))));
+        scenes.extend(
+            TABLE
+                .iter()
+                .map(|s| root.join("perf").join(format!("{s}.toml"))),
+        );
+        scenes.extend(TOP_LEVEL.iter().map(|s| root.join(format!("{s}.toml"))));
     }
     scenes.extend(args.scenes.iter().cloned());
     if scenes.is_empty() {
@@ -328,57 +337,66 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
         .unwrap_or_else(|| "?".into());
     let header = format!(
         "{}x{}, median of {} interleaved rounds after a warm-up; {} ({} logical cores, load \
-         average {load} at the start); quadraster on {threads} rayon threads; wgpu adapter: {} \
-         (LP_NUM_THREADS={}). quadraster: frame context, vertex, clip, setup, binning, raster \
-         + shade, resolve to a float image (render::render's colour view); wgpu: draw + \
-         readback of the shaded mode. Base-colour textures off on both sides; peak MB = the \
-         scene's mesh data + quadraster's peak heap above it during the frame.",
+         average {load} at the start); quadraster on {threads} rayon threads, SIMD level {}; \
+         wgpu adapter: {} (LP_NUM_THREADS={}). quadraster: a kept `Renderer`, timed around \
+         `render_srgb8_into` (RGBA8) and `render_into` (float image); peer: `fs_peer` \
+         specialised per material, draw + full readback of an rgba8unorm-srgb / rgba32float \
+         target. Base-colour textures off on both sides; peak MB = the scene's meshes + what \
+         the renderer keeps + a frame's peak heap above that. Ratio below 1: quadraster faster.",
         opts.width,
         opts.height,
         opts.rounds,
         cpu_model(),
         cores,
+        quadraster::simd::level().name(),
         gpu.adapter_info(),
         std::env::var("LP_NUM_THREADS").unwrap_or_else(|_| "unset".into()),
     );
     println!("{header}\n");
-    let mut outcomes = Vec::new();
+    let mut rows = Vec::new();
     for path in &scenes {
-        let o = perf::bench_scene(&gpu, path, &opts)?;
-        match &o {
-            perf::Outcome::Row(r) => println!(
-                "{} ({}): {} triangles, quadraster {:.1} ms, lavapipe {:.1} ms, ratio {:.2}, \
-                 peak {:.0} MB{}",
-                r.name,
-                r.view,
-                r.triangles,
-                r.quadraster_ms,
-                r.lavapipe_ms,
-                r.ratio(),
-                r.peak_mb(),
-                r.not_same
-                    .as_ref()
-                    .map_or(String::new(), |w| format!(" (not the same work: {w})"))
-            ),
-            perf::Outcome::Skipped { path, reason } => {
-                println!("skipped {}: {reason}", path.display())
-            }
-        }
-        outcomes.push(o);
+        let r = perf::bench_scene(&gpu, path, &opts)?;
+        println!(
+            "{} ({}): {} triangles; 8-bit: quadraster {:.1} ms, peer {:.1} ms, ratio {:.2}; \
+             float: quadraster {:.1} ms, peer {:.1} ms, ratio {:.2}; {} faults/frame, peak {:.0} MB{}",
+            r.name,
+            r.view,
+            r.triangles,
+            r.q8_ms,
+            r.peer8_ms,
+            r.ratio8(),
+            r.qf_ms,
+            r.peerf_ms,
+            r.ratio_float(),
+            r.minor_faults,
+            r.peak_mb(),
+            r.not_same
+                .as_ref()
+                .map_or(String::new(), |w| format!(" (not the same work: {w})"))
+        );
+        rows.push(r);
     }
-    let md = perf::markdown(&outcomes, &header);
-    println!("\n{md}\nRatio below 1: quadraster faster.");
+    let md = perf::markdown(&rows, &header);
+    println!("\n{md}");
     if let Some(dir) = &args.out {
-        let rows: Vec<perf::Row> = outcomes
-            .iter()
-            .filter_map(|o| match o {
-                perf::Outcome::Row(r) => Some((**r).clone()),
-                _ => None,
-            })
-            .collect();
         perf::write_atomically(&dir.join("perf.md"), &md)?;
         perf::write_atomically(&dir.join("perf.csv"), &perf::csv(&rows))?;
         println!("wrote {} and perf.csv", dir.join("perf.md").display());
+    }
+    let not_lean: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            r.leanness()
+                .filter(|&l| l > 1.2)
+                .map(|l| format!("{} ({}): {l:.2}x", r.name, r.view))
+        })
+        .collect();
+    if !not_lean.is_empty() {
+        eprintln!(
+            "the peer is not lean: more than 1.2x the minimal shader on {}",
+            not_lean.join(", ")
+        );
+        return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,46 +1,39 @@
-//! The performance table of issue 6: quadraster against lavapipe (wgpu) on the talk's
-//! scenes, in one run, with quadraster's stage breakdown and peak heap.
+//! The performance table: quadraster's public frame calls against a lean lavapipe
+//! peer, on the talk's scenes and the top-level ones, in one run, with quadraster's
+//! stage breakdown, page faults and peak heap.
 //!
-//! For each scene [`bench_scene`] runs `N` rounds; each round times, in a rotating
-//! order so neither side always runs first after the other warmed the caches:
-//! - **quadraster**: one frame of the colour view, built from the public pieces
-//!   `render::render` uses (`frame_context`, `Target::new`, `draw_scene_with` with
-//!   every object's standard shader as a concrete type, `resolve_color`), so the
-//!   resolve can be timed apart. (Until session 3 the replica boxed the shader as a
-//!   `dyn Fn`, which `render::render` does not: the table timed a slower loop than
-//!   users run, and, once quads were shaded in pairs, missed the pairs entirely.)
-//!   The warm-up frame is a real `render::render` and the first timed frame must equal
-//!   it bit for bit, so the replica is the same frame. Tone mapping to 8-bit sRGB
-//!   (`resolve::to_rgb8`) is timed after it and not counted in the frame, since the
-//!   wgpu side reads back linear floats too;
-//! - **raster only**: the same draws with a constant fragment shader, so
-//!   `raster+shade - raster only` is what shading (varying interpolation, the
-//!   material, its derivatives) costs; coverage, quads and depth test are the same;
-//! - **lavapipe**: `GpuContext::time_frame(frame, MODE_SHADED, 1)`: draw plus full
-//!   readback, the upload and three warm-up frames outside the timing. Only one side
-//!   runs at a time: `time_frame` waits for the device before it returns.
+//! For each scene [`bench_scene`] keeps one [`Renderer`] (what a host keeps) and one
+//! uploaded peer frame per target, and runs `N` rounds; each round times, in a
+//! rotating order so no side always runs first after another warmed the caches:
+//! - **quadraster 8-bit**: `Renderer::render_srgb8_into(.., Rgba8, ..)`, the call a
+//!   host makes for a displayable frame (what `render -o x.png` runs), timed around the
+//!   call: clear, draws, fused tone map into the caller's buffer;
+//! - **quadraster float**: `Renderer::render_into`, linear radiance into the caller's
+//!   float image (EXR, references);
+//! - **raster only**: the same draws with a constant fragment shader (through
+//!   `render::draw_scene_into` with kept buffers), so `raster+shade - raster only` is
+//!   what shading costs;
+//! - **the peer** ([`crosscheck::peer`]): `fs_peer` specialised per material, into an
+//!   `rgba8unorm-srgb` target (tone map in the shader) and into `rgba32float`, draw
+//!   plus full readback into a kept buffer; on the full-screen scene also the
+//!   hand-written minimal shader of its model, the leanness check (specialised /
+//!   minimal at most 1.2).
 //!
-//! Every figure is the median over the rounds (stages separately), peak memory the
-//! largest over the rounds.
+//! Before the rounds, one 8-bit frame is checked byte for byte against the tone map of
+//! `render::render`, so the timed call is the library's frame. Every figure is the
+//! median over the rounds; page faults are the most minor faults (`getrusage`) any
+//! steady-state 8-bit frame took, heap the most any took above what was live before it.
 //!
 //! **Peak heap**: [`CountingAlloc`] wraps the system allocator with a live-byte
 //! counter and a high-water mark; the `crosscheck` binary installs it as its
 //! `#[global_allocator]`. [`HeapMark::now`] resets the mark to the bytes live before
-//! the quadraster frame, [`HeapMark::since`] reads how far above that the frame went
-//! (vertex buffers, bins, tile scratch, the resolved image) and how many allocations
-//! it made. The scene's meshes are counted apart ([`mesh_bytes`]), since they are
-//! loaded once, not per frame, and so is the target, which frames reuse (as
-//! `render::render`'s colour view does, and as lavapipe's frame keeps its render
-//! target): its bytes are measured when the first frame creates it.
+//! a frame, [`HeapMark::since`] reads how far above that the frame went and how many
+//! allocations it made. The scene's meshes ([`mesh_bytes`]) and the renderer's kept
+//! target and buffers (measured when the first frame makes them) are reported apart.
 //!
-//! **Same work**: the wgpu side draws the shaded mode with pipelines specialised by
-//! WGSL overrides (`SHADED_ONLY`, and `GLINTS` off where no material has glints), so
-//! lavapipe compiles neither the debug modes' derivatives nor unused glint code (before
-//! that, lavapipe took 2.4-3.4x longer on the top-level scenes). Base-colour textures
-//! are dropped on both sides (the WGSL has no sampler). The WGSL has Zirr & Kaplanyan
-//! 2016 glints; a material with Deliot & Belcour 2023 glints or glints with NDF
-//! filtering is drawn [`frame::without_glints`] (the smooth NDF) on the wgpu side, and
-//! the row says so. Normal maps are not in the WGSL either.
+//! **Same work**: base-colour textures are dropped on both sides (the WGSL has no
+//! sampler); normal maps and glint methods other than Zirr & Kaplanyan 2016 are not in
+//! the WGSL, and a row where a material uses them says so ([`wgpu_frame`]).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::fmt::Write as _;
@@ -49,9 +42,9 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use quadraster::quad::{FragmentShader, Quad, F4, V4};
-use quadraster::raster::{DrawStats, PipelineState};
-use quadraster::render::{self, RenderOptions};
+use quadraster::quad::{Quad, F4, V4};
+use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
+use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
 use quadraster::resolve::{self, Encoding};
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
@@ -59,7 +52,8 @@ use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::target::{Image, Target};
 
 use crosscheck::frame;
-use crosscheck::gpu::{GpuContext, GpuFrame, MODE_SHADED};
+use crosscheck::gpu::{GpuContext, GpuFrame};
+use crosscheck::peer::{PeerShader, PeerTarget};
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
@@ -188,7 +182,7 @@ pub fn triangle_count(scene: &Scene) -> usize {
 /// Whether the wgpu side can draw `scene` as quadraster does: `Ok(frame)` when it
 /// can, else the frame of the scene without glints and the reason.
 pub fn wgpu_frame(scene: &Scene) -> Result<(GpuFrame, Option<String>), String> {
-    let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
+    let ctx = render::PreparedScene::new(scene).map_err(|e| e.to_string())?;
     let mut unported = Vec::new();
     let used: Vec<usize> = scene.objects.iter().map(|o| o.material).collect();
     if used
@@ -208,7 +202,7 @@ pub fn wgpu_frame(scene: &Scene) -> Result<(GpuFrame, Option<String>), String> {
     if unported_glints {
         unported.push("glints not in the WGSL: smooth NDF on lavapipe".into());
         let smooth = frame::without_glints(scene);
-        let ctx = render::frame_context(&smooth).map_err(|e| e.to_string())?;
+        let ctx = render::PreparedScene::new(&smooth).map_err(|e| e.to_string())?;
         return Ok((frame::gpu_frame(&ctx), Some(unported.join("; "))));
     }
     let reason = (!unported.is_empty()).then(|| unported.join("; "));
@@ -222,76 +216,44 @@ fn median_ms(v: &[Duration]) -> f64 {
     s[s.len() / 2].as_secs_f64() * 1e3
 }
 
-/// One quadraster frame and where its time went.
-pub struct Frame {
-    pub image: Image,
-    pub stats: DrawStats,
-    /// Frame context + target + draws + resolve: the frame.
-    pub total: Duration,
-    pub resolve: Duration,
+/// Minor page faults of this process so far (`getrusage(RUSAGE_SELF)`).
+pub fn minor_faults() -> u64 {
+    // SAFETY: getrusage writes one rusage into the zeroed struct we own.
+    unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        if libc::getrusage(libc::RUSAGE_SELF, &mut u) == 0 {
+            u.ru_minflt as u64
+        } else {
+            0
+        }
+    }
 }
 
-/// The colour view of `scene` as `render::render` draws it (default options), with
-/// object `i` shaded by `shader(i)`: a concrete shader type, as `render::render`'s
-/// colour view passes it (`draw_scene_with`), so the tile loop is monomorphized for it
-/// and quads are shaded in pairs where the shader can (a boxed `dyn Fn` would do
-/// neither, and timed a slower path than the one users run).
-/// The frame's target is `target`'s when it has the scene's size (cleared, as
-/// `render::render`'s colour view reuses its last target, and as lavapipe's frame
-/// keeps its render target), else a new one left there for the next frame.
-fn frame_with<S: FragmentShader>(
-    ctx: &render::FrameContext<'_>,
-    shader: impl Fn(usize) -> S,
-    start: Instant,
+/// The draws of the colour view with a constant fragment shader: rasterization,
+/// quads, depth test and writes without shading, into a kept target and buffers.
+pub fn constant_frame(
+    ctx: &PreparedScene<'_>,
     target: &mut Option<Target>,
-) -> Result<Frame, String> {
-    let scene = ctx.scene;
-    let bg = scene.background;
-    let clear = [bg.x, bg.y, bg.z, 1.0];
+    buffers: &mut DrawBuffers,
+) -> Result<DrawStats, String> {
+    let s = ctx.scene;
+    let clear = [s.background.x, s.background.y, s.background.z, 1.0];
     let target = match target {
-        Some(t) if (t.width(), t.height()) == (scene.width, scene.height) => {
+        Some(t) => {
             t.clear(clear);
             t
         }
-        _ => target.insert(Target::new(scene.width, scene.height, clear)),
+        None => target.insert(Target::new(s.width, s.height, clear)),
     };
-    let stats = render::draw_scene_with(ctx, target, &PipelineState::default(), None, shader)
-        .map_err(|e| e.to_string())?;
-    let t = Instant::now();
-    let image = target.resolve_color();
-    let resolve = t.elapsed();
-    Ok(Frame {
-        image,
-        stats,
-        total: start.elapsed(),
-        resolve,
-    })
-}
-
-/// A colour-view frame with the scene's materials.
-pub fn standard_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Frame, String> {
-    let start = Instant::now();
-    let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
-    let ctx = &ctx;
-    frame_with(
+    render::draw_scene_into(
+        buffers,
         ctx,
-        |i| ctx.standard_shader(ctx.scene.objects[i].material),
-        start,
         target,
-    )
-}
-
-/// The same draws with a constant fragment shader: rasterization, quads, depth test
-/// and writes without shading.
-pub fn constant_frame(scene: &Scene, target: &mut Option<Target>) -> Result<Frame, String> {
-    let start = Instant::now();
-    let ctx = render::frame_context(scene).map_err(|e| e.to_string())?;
-    frame_with(
-        &ctx,
+        &PipelineState::default(),
+        None,
         |_| |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE),
-        start,
-        target,
     )
+    .map_err(|e| e.to_string())
 }
 
 /// The view a scene file is for: `grazing` when its stem ends in `_grazing`.
@@ -317,8 +279,15 @@ pub struct Row {
     pub width: u32,
     pub height: u32,
     pub rounds: usize,
-    pub quadraster_ms: f64,
-    pub lavapipe_ms: f64,
+    /// `Renderer::render_srgb8_into` (RGBA8).
+    pub q8_ms: f64,
+    /// `Renderer::render_into` (float image).
+    pub qf_ms: f64,
+    /// The peer into `rgba8unorm-srgb`, and into `rgba32float`.
+    pub peer8_ms: f64,
+    pub peerf_ms: f64,
+    /// The minimal hand-written shader (full-screen scene only), 8-bit and float.
+    pub minimal_ms: Option<(f64, f64)>,
     /// Why the two sides did not do the same work; `None`: they did.
     pub not_same: Option<String>,
     pub vertex_ms: f64,
@@ -327,34 +296,39 @@ pub struct Row {
     pub raster_shade_ms: f64,
     /// `raster_shade_ms` of the constant-shader frame.
     pub raster_only_ms: f64,
-    pub resolve_ms: f64,
-    pub tonemap_ms: f64,
+    /// The 8-bit frame less its draw stages: the clear and the fused tone map.
+    pub clear_resolve_ms: f64,
+    /// Most minor page faults of one steady-state 8-bit frame.
+    pub minor_faults: u64,
     pub mesh_bytes: usize,
-    /// The render target the frames reuse (colour and depth).
-    pub target_bytes: usize,
+    /// What the renderer keeps between frames (target, draw buffers), measured on the
+    /// first frame.
+    pub kept_bytes: usize,
     pub frame_heap: HeapUse,
     pub stats: DrawStats,
 }
 
 impl Row {
-    pub fn ratio(&self) -> f64 {
-        self.quadraster_ms / self.lavapipe_ms
+    /// quadraster's 8-bit frame over the peer's rgba8 frame.
+    pub fn ratio8(&self) -> f64 {
+        self.q8_ms / self.peer8_ms
+    }
+    /// quadraster's float frame over the peer's rgba32float frame.
+    pub fn ratio_float(&self) -> f64 {
+        self.qf_ms / self.peerf_ms
+    }
+    /// The peer's leanness: specialised over minimal (8-bit), where measured.
+    pub fn leanness(&self) -> Option<f64> {
+        self.minimal_ms.map(|(m8, _)| self.peer8_ms / m8)
     }
     /// Raster+shade less the constant shader's: the cost of shading.
     pub fn shading_ms(&self) -> f64 {
         self.raster_shade_ms - self.raster_only_ms
     }
-    /// Scene meshes plus the frame's peak heap, in MB (10^6 bytes).
+    /// Scene meshes, the renderer's kept memory and a frame's peak heap, in MB.
     pub fn peak_mb(&self) -> f64 {
-        (self.mesh_bytes + self.target_bytes + self.frame_heap.peak_above) as f64 / 1e6
+        (self.mesh_bytes + self.kept_bytes + self.frame_heap.peak_above) as f64 / 1e6
     }
-}
-
-/// A scene the table could not time, and why.
-#[derive(Clone, Debug)]
-pub enum Outcome {
-    Row(Box<Row>),
-    Skipped { path: PathBuf, reason: String },
 }
 
 /// Benchmark settings.
@@ -366,133 +340,178 @@ pub struct BenchOptions {
     pub rounds: usize,
 }
 
-/// Loads `path` at the bench size without textures; `Ok(None)` with the reason when a
-/// mesh it names is missing (the scenes that need `../shared`).
-pub fn load(path: &Path, width: u32, height: u32) -> Result<Result<Scene, String>, String> {
-    match quadraster::scene::load(path) {
-        Ok(s) => Ok(Ok(frame::untextured(&frame::resized(
-            &s,
-            Some(width),
-            Some(height),
-        )))),
-        Err(e)
-            if e.parameter.as_deref().is_some_and(|p| p.ends_with(".mesh"))
-                && e.message.contains("not found") =>
-        {
-            Ok(Err(format!(
-                "{e} (the scene needs ../shared beside this checkout; dress also needs \
-                 `python3 scenes/glints/gen_glint_meshes.py` once)"
-            )))
-        }
-        Err(e) => Err(e.to_string()),
-    }
+/// Loads `path` at the bench size without base-colour textures.
+pub fn load(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
+    let s = quadraster::scene::load(path).map_err(|e| e.to_string())?;
+    Ok(frame::untextured(&frame::resized(
+        &s,
+        Some(width),
+        Some(height),
+    )))
 }
 
 /// Times one scene (see the module doc).
-pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result<Outcome, String> {
-    let scene = match load(path, opts.width, opts.height)? {
-        Ok(s) => s,
-        Err(reason) => {
-            return Ok(Outcome::Skipped {
-                path: path.to_path_buf(),
-                reason,
-            })
-        }
-    };
+pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result<Row, String> {
+    let scene = load(path, opts.width, opts.height)?;
     let (gframe, not_same) = wgpu_frame(&scene)?;
     let n = opts.rounds.max(1);
+    let e = |e: quadraster::Error| e.to_string();
+    let g = |e: crosscheck::gpu::GpuError| e.to_string();
+    let (w, h) = (scene.width as usize, scene.height as usize);
+    let fullscreen = path
+        .file_stem()
+        .is_some_and(|s| s == "fullscreen" || s == "fullscreen_grazing");
 
-    // Warm-up: the library's own frame, kept to check the replica against.
-    let reference = render::render(&scene, &RenderOptions::default())
-        .map_err(|e| e.to_string())?
-        .data;
-    let mut target = None;
+    // The renderer a host keeps, and what its first frame made.
     let before = live_bytes();
-    constant_frame(&scene, &mut target)?;
-    let target_bytes = live_bytes().saturating_sub(before);
+    let mut renderer = Renderer::new(&scene).map_err(e)?;
+    let mut rgba = vec![0u8; w * h * 4];
+    let mut image = Image::new(1, 1, [0.0; 4]);
+    let o = RenderOptions::default();
+    renderer
+        .render_srgb8_into(&o, PixelLayout::Rgba8, &mut rgba)
+        .map_err(e)?;
+    let kept_bytes = live_bytes().saturating_sub(before) - rgba.len();
+    renderer.render_into(&o, &mut image).map_err(e)?;
+    // The timed call is the library's frame: the tone map of render::render's.
+    let want = resolve::to_rgb8(
+        &render::render(&scene, &o).map_err(e)?.data,
+        Encoding::Radiance { exposure: 1.0 },
+    );
+    if rgba
+        .chunks_exact(4)
+        .zip(want.as_raw().chunks_exact(3))
+        .any(|(a, b)| a[..3] != b[..])
+    {
+        return Err(format!(
+            "{}: the 8-bit frame differs from render::render's",
+            path.display()
+        ));
+    }
+    let ctx = PreparedScene::new(&scene).map_err(e)?;
+    let (mut const_target, mut const_buffers) = (None, DrawBuffers::default());
+    constant_frame(&ctx, &mut const_target, &mut const_buffers)?;
 
-    let mut total = Vec::with_capacity(n);
-    let mut stages: [Vec<Duration>; 6] = Default::default();
+    // The peer, uploaded and compiled once; one untimed frame each.
+    let mut peer_out = Vec::new();
+    let mut peers = vec![
+        gpu.peer_frame(&gframe, PeerShader::Specialised, PeerTarget::Rgba8Srgb, 1.0)
+            .map_err(g)?,
+        gpu.peer_frame(
+            &gframe,
+            PeerShader::Specialised,
+            PeerTarget::Rgba32Float,
+            1.0,
+        )
+        .map_err(g)?,
+    ];
+    if fullscreen {
+        for t in [PeerTarget::Rgba8Srgb, PeerTarget::Rgba32Float] {
+            peers.push(
+                gpu.peer_frame(&gframe, PeerShader::Minimal, t, 1.0)
+                    .map_err(g)?,
+            );
+        }
+    }
+    for p in &peers {
+        gpu.draw_peer(p, &mut peer_out).map_err(g)?;
+    }
+
+    let mut q8 = Vec::with_capacity(n);
+    let mut qf = Vec::with_capacity(n);
+    let mut stages: [Vec<Duration>; 5] = Default::default();
     let mut raster_only = Vec::with_capacity(n);
-    let mut lavapipe = Vec::with_capacity(n);
+    let mut peer_times: Vec<Vec<Duration>> = vec![Vec::with_capacity(n); peers.len()];
     let mut heap = HeapUse::default();
+    let mut faults = 0u64;
     let mut stats = DrawStats::default();
+    let sides = 3 + peers.len();
     for round in 0..n {
-        for k in 0..3 {
-            match (round + k) % 3 {
+        for k in 0..sides {
+            match (round + k) % sides {
                 0 => {
                     let mark = HeapMark::now();
-                    let f = standard_frame(&scene, &mut target)?;
+                    let f0 = minor_faults();
+                    let t = Instant::now();
+                    let s = renderer
+                        .render_srgb8_into(&o, PixelLayout::Rgba8, &mut rgba)
+                        .map_err(e)?;
+                    let total = t.elapsed();
+                    faults = faults.max(minor_faults() - f0);
                     let used = mark.since();
                     heap.peak_above = heap.peak_above.max(used.peak_above);
                     heap.allocations = heap.allocations.max(used.allocations);
-                    if round == 0 && f.image.pixels != reference.pixels {
-                        return Err(format!(
-                            "{}: the timed frame differs from render::render's",
-                            path.display()
-                        ));
-                    }
-                    let t = Instant::now();
-                    let rgb = resolve::to_rgb8(&f.image, Encoding::Radiance { exposure: 1.0 });
-                    stages[5].push(t.elapsed());
-                    std::hint::black_box(rgb);
-                    total.push(f.total);
-                    let s = f.stats;
+                    q8.push(total);
+                    let drawn = s.time_vertex + s.time_setup + s.time_binning + s.time_raster_shade;
                     stages[0].push(s.time_vertex);
                     stages[1].push(s.time_setup);
                     stages[2].push(s.time_binning);
                     stages[3].push(s.time_raster_shade);
-                    stages[4].push(f.resolve);
+                    stages[4].push(total.saturating_sub(drawn));
                     stats = s;
                 }
-                1 => raster_only.push(constant_frame(&scene, &mut target)?.stats.time_raster_shade),
-                _ => lavapipe.push(
-                    gpu.time_frame(&gframe, MODE_SHADED, 1)
-                        .map_err(|e| e.to_string())?,
+                1 => {
+                    let t = Instant::now();
+                    renderer.render_into(&o, &mut image).map_err(e)?;
+                    qf.push(t.elapsed());
+                }
+                2 => raster_only.push(
+                    constant_frame(&ctx, &mut const_target, &mut const_buffers)?.time_raster_shade,
                 ),
+                p => {
+                    let t = Instant::now();
+                    gpu.draw_peer(&peers[p - 3], &mut peer_out).map_err(g)?;
+                    peer_times[p - 3].push(t.elapsed());
+                }
             }
         }
     }
-    let (_, name) = view_of(path);
-    Ok(Outcome::Row(Box::new(Row {
+    let (view, name) = view_of(path);
+    Ok(Row {
         path: path.to_path_buf(),
         name,
-        view: view_of(path).0,
+        view,
         triangles: triangle_count(&scene),
         width: opts.width,
         height: opts.height,
         rounds: n,
-        quadraster_ms: median_ms(&total),
-        lavapipe_ms: median_ms(&lavapipe),
+        q8_ms: median_ms(&q8),
+        qf_ms: median_ms(&qf),
+        peer8_ms: median_ms(&peer_times[0]),
+        peerf_ms: median_ms(&peer_times[1]),
+        minimal_ms: fullscreen.then(|| (median_ms(&peer_times[2]), median_ms(&peer_times[3]))),
         not_same,
         vertex_ms: median_ms(&stages[0]),
         setup_ms: median_ms(&stages[1]),
         binning_ms: median_ms(&stages[2]),
         raster_shade_ms: median_ms(&stages[3]),
         raster_only_ms: median_ms(&raster_only),
-        resolve_ms: median_ms(&stages[4]),
-        tonemap_ms: median_ms(&stages[5]),
+        clear_resolve_ms: median_ms(&stages[4]),
+        minor_faults: faults,
         mesh_bytes: mesh_bytes(&scene),
-        target_bytes,
+        kept_bytes,
         frame_heap: heap,
         stats,
-    })))
+    })
 }
 
-/// CSV of the rows (skipped scenes are absent), one header line.
+/// CSV of the rows, one header line.
 pub fn csv(rows: &[Row]) -> String {
     let mut out = String::from(
-        "scene,view,file,triangles,width,height,rounds,quadraster_ms,lavapipe_ms,ratio,\
-         same_work,vertex_ms,setup_ms,binning_ms,raster_shade_ms,raster_only_ms,shading_ms,\
-         resolve_ms,tonemap_ms,mesh_mb,frame_peak_mb,peak_mb,frame_allocations,\
-         triangles_setup,bin_entries,quads_shaded,live_lanes,helper_lanes,quads_depth_culled\n",
+        "scene,view,file,triangles,width,height,rounds,quadraster_8bit_ms,peer_rgba8_ms,\
+         ratio_8bit,quadraster_float_ms,peer_rgba32f_ms,ratio_float,minimal_rgba8_ms,\
+         minimal_rgba32f_ms,peer_over_minimal,same_work,vertex_ms,setup_ms,binning_ms,\
+         raster_shade_ms,raster_only_ms,shading_ms,clear_resolve_ms,minor_faults,mesh_mb,\
+         kept_mb,frame_peak_mb,peak_mb,frame_allocations,triangles_setup,bin_entries,\
+         quads_shaded,live_lanes,helper_lanes,quads_depth_culled\n",
     );
     for r in rows {
         let q = r.stats.quads;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},\
-             {:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.3},{:.3},{:.4},{},{},{},{},{:.3},{:.3},\
+             {:.3},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{},{}",
             r.name,
             r.view,
             r.path.display(),
@@ -500,9 +519,15 @@ pub fn csv(rows: &[Row]) -> String {
             r.width,
             r.height,
             r.rounds,
-            r.quadraster_ms,
-            r.lavapipe_ms,
-            r.ratio(),
+            r.q8_ms,
+            r.peer8_ms,
+            r.ratio8(),
+            r.qf_ms,
+            r.peerf_ms,
+            r.ratio_float(),
+            opt(r.minimal_ms.map(|m| m.0)),
+            opt(r.minimal_ms.map(|m| m.1)),
+            opt(r.leanness()),
             match &r.not_same {
                 None => "yes".to_string(),
                 Some(why) => format!("\"no: {}\"", why.replace('"', "'")),
@@ -513,9 +538,10 @@ pub fn csv(rows: &[Row]) -> String {
             r.raster_shade_ms,
             r.raster_only_ms,
             r.shading_ms(),
-            r.resolve_ms,
-            r.tonemap_ms,
+            r.clear_resolve_ms,
+            r.minor_faults,
             r.mesh_bytes as f64 / 1e6,
+            r.kept_bytes as f64 / 1e6,
             r.frame_heap.peak_above as f64 / 1e6,
             r.peak_mb(),
             r.frame_heap.allocations,
@@ -530,77 +556,71 @@ pub fn csv(rows: &[Row]) -> String {
     out
 }
 
-/// The markdown tables: the talk's (one line per scene, both views) and the stage
-/// breakdown (one line per scene view).
-pub fn markdown(outcomes: &[Outcome], header: &str) -> String {
-    let rows: Vec<&Row> = outcomes
-        .iter()
-        .filter_map(|o| match o {
-            Outcome::Row(r) => Some(&**r),
-            _ => None,
-        })
-        .collect();
+/// The markdown tables: one line per scene view with both ratios, the leanness check,
+/// and the stage breakdown.
+pub fn markdown(rows: &[Row], header: &str) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{header}\n");
     out.push_str(
-        "| scene | polygons | isotropic ms | grazing ms | lavapipe ms (iso / grazing) | \
-         ratio (iso / grazing) | peak MB (iso / grazing) | same work |\n\
-         |---|---:|---:|---:|---:|---:|---:|---|\n",
+        "| scene | view | triangles | quadraster 8-bit ms | peer rgba8 ms | ratio 8-bit | \
+         quadraster float ms | peer rgba32f ms | ratio float | faults / frame | peak MB | same work |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
-    let mut names: Vec<&str> = Vec::new();
-    for r in &rows {
-        if !names.contains(&r.name.as_str()) {
-            names.push(&r.name);
-        }
-    }
-    for name in names {
-        let iso = rows
-            .iter()
-            .find(|r| r.name == name && r.view == "isotropic");
-        let gr = rows.iter().find(|r| r.name == name && r.view == "grazing");
-        let tris = iso.or(gr).map_or(0, |r| r.triangles);
-        let cell = |f: &dyn Fn(&Row) -> String| {
-            [iso, gr]
-                .map(|r| r.map_or("-".to_string(), |r| f(r)))
-                .join(" / ")
-        };
-        let one =
-            |r: Option<&&Row>| r.map_or("-".to_string(), |r| format!("{:.1}", r.quadraster_ms));
-        let same = [iso, gr]
-            .iter()
-            .flatten()
-            .filter_map(|r| r.not_same.clone())
-            .next()
-            .map_or("yes".to_string(), |w| format!("no: {w}"));
+    for r in rows {
         let _ = writeln!(
             out,
-            "| {name} | {tris} | {} | {} | {} | {} | {} | {same} |",
-            one(iso),
-            one(gr),
-            cell(&|r| format!("{:.1}", r.lavapipe_ms)),
-            cell(&|r| format!("{:.2}", r.ratio())),
-            cell(&|r| format!("{:.0}", r.peak_mb())),
+            "| {} | {} | {} | {:.1} | {:.1} | {:.2} | {:.1} | {:.1} | {:.2} | {} | {:.0} | {} |",
+            r.name,
+            r.view,
+            r.triangles,
+            r.q8_ms,
+            r.peer8_ms,
+            r.ratio8(),
+            r.qf_ms,
+            r.peerf_ms,
+            r.ratio_float(),
+            r.minor_faults,
+            r.peak_mb(),
+            r.not_same
+                .as_ref()
+                .map_or("yes".to_string(), |w| format!("no: {w}")),
         );
     }
-    for o in outcomes {
-        if let Outcome::Skipped { path, reason } = o {
-            let _ = writeln!(out, "\nskipped {}: {reason}", path.display());
+    for r in rows {
+        if let (Some((m8, mf)), Some(l)) = (r.minimal_ms, r.leanness()) {
+            let _ = writeln!(
+                out,
+                "\nLeanness check on {} ({}): the specialised peer {:.1} ms (rgba8) / {:.1} ms \
+                 (rgba32f), the minimal hand-written shader {m8:.1} / {mf:.1} ms: {l:.2}x and \
+                 {:.2}x, {} (at most 1.2x).",
+                r.name,
+                r.view,
+                r.peer8_ms,
+                r.peerf_ms,
+                r.peerf_ms / mf,
+                if l <= 1.2 && r.peerf_ms / mf <= 1.2 {
+                    "lean"
+                } else {
+                    "NOT lean"
+                },
+            );
         }
     }
     out.push_str(
-        "\nStage breakdown of quadraster's frame (ms, medians; shading = raster+shade less \
-         the same draws with a constant shader):\n\n\
-         | scene | view | vertex | setup | binning | raster only | shading | resolve | frame | \
-         tone map | setup tris | bin entries | quads | helper lanes | frame heap MB | allocations |\n\
-         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "\nStage breakdown of quadraster's 8-bit frame (ms, medians; shading = raster+shade \
+         less the same draws with a constant shader; clear + tone map = the frame less its \
+         draw stages):\n\n\
+         | scene | view | vertex | setup | binning | raster only | shading | clear + tone map | \
+         frame | setup tris | bin entries | quads | helper lanes | frame heap MB | allocations |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
-    for r in &rows {
+    for r in rows {
         let q = r.stats.quads;
         let lanes = q.live_lanes + q.helper_lanes;
         let _ = writeln!(
             out,
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | \
-             {} | {:.0}% | {:.0} | {} |",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} | \
+             {:.0}% | {:.2} | {} |",
             r.name,
             r.view,
             r.vertex_ms,
@@ -608,9 +628,8 @@ pub fn markdown(outcomes: &[Outcome], header: &str) -> String {
             r.binning_ms,
             r.raster_only_ms,
             r.shading_ms(),
-            r.resolve_ms,
-            r.quadraster_ms,
-            r.tonemap_ms,
+            r.clear_resolve_ms,
+            r.q8_ms,
             r.stats.triangles_setup,
             r.stats.bin_entries,
             q.quads_shaded,
@@ -637,11 +656,11 @@ mod tests {
         let p = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../scenes")
             .join(name);
-        load(&p, 96, 64).unwrap().unwrap()
+        load(&p, 96, 64).unwrap()
     }
 
     #[test]
-    fn replica_frame_is_render_bit_for_bit() {
+    fn constant_frame_covers_the_quads_of_the_shaded_frame() {
         for name in [
             "perf/fullscreen_grazing.toml",
             "perf/snow.toml",
@@ -649,30 +668,24 @@ mod tests {
         ] {
             let s = scene(name);
             let r = render::render(&s, &RenderOptions::default()).unwrap();
-            let mut target = None;
-            let f = standard_frame(&s, &mut target).unwrap();
-            assert!(f.image.pixels == r.data.pixels, "{name}");
-            assert_eq!(f.stats.quads, r.stats.quads, "{name}");
-            // The constant shader covers the same quads.
-            let c = constant_frame(&s, &mut target).unwrap();
-            assert_eq!(c.stats.quads.quads_shaded, f.stats.quads.quads_shaded);
-            // A reused target gives the same frame.
-            let again = standard_frame(&s, &mut target).unwrap();
-            assert!(again.image.pixels == r.data.pixels, "{name}: reused target");
+            let ctx = PreparedScene::new(&s).unwrap();
+            let (mut t, mut b) = (None, DrawBuffers::default());
+            let c = constant_frame(&ctx, &mut t, &mut b).unwrap();
+            assert_eq!(c.quads.quads_shaded, r.stats.quads.quads_shaded, "{name}");
+            // Again with the kept target and buffers.
+            let again = constant_frame(&ctx, &mut t, &mut b).unwrap();
+            assert_eq!(again.quads, c.quads, "{name}");
         }
     }
 
     #[test]
-    fn missing_mesh_is_skipped_with_the_reason() {
+    fn a_missing_mesh_is_an_error_naming_it() {
         let dir = std::env::temp_dir().join(format!("perf-missing-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("s.toml");
         std::fs::write(&p, "[[objects]]\nmesh = \"nowhere/x.obj\"\n").unwrap();
-        let why = load(&p, 8, 8).unwrap().unwrap_err();
-        assert!(why.contains("x.obj") && why.contains("../shared"), "{why}");
-        // Other errors stay errors.
-        std::fs::write(&p, "widht = 3\n").unwrap();
-        assert!(load(&p, 8, 8).is_err());
+        let why = load(&p, 8, 8).unwrap_err();
+        assert!(why.contains("x.obj"), "{why}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -702,9 +715,25 @@ mod tests {
     }
 
     #[test]
+    fn minor_faults_count_fresh_pages() {
+        // Touching 64 MB of fresh pages faults at least once per 2 MB (huge pages) and
+        // typically once per 4 KB; the counter must move.
+        let before = minor_faults();
+        let mut v = vec![0u8; 64 << 20];
+        for i in (0..v.len()).step_by(4096) {
+            v[i] = 1;
+        }
+        std::hint::black_box(&v);
+        assert!(
+            minor_faults() >= before + 32,
+            "{} -> {}",
+            before,
+            minor_faults()
+        );
+    }
+
+    #[test]
     fn perf_scene_headers_state_their_triangle_counts() {
-        // The scenes that need ../shared are checked where it is present; the others
-        // always.
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/perf");
         let mut checked = 0;
         for e in std::fs::read_dir(&dir).unwrap() {
@@ -720,15 +749,11 @@ mod tests {
                 .and_then(|r| r.split(" triangles").next())
                 .and_then(|n| n.parse().ok())
                 .unwrap_or_else(|| panic!("{}: no '(N triangles)' in {first:?}", p.display()));
-            match load(&p, 64, 36).unwrap() {
-                Ok(s) => {
-                    assert_eq!(triangle_count(&s), stated, "{}", p.display());
-                    checked += 1;
-                }
-                Err(why) => assert!(why.contains("../shared"), "{why}"),
-            }
+            let s = load(&p, 64, 36).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(triangle_count(&s), stated, "{}", p.display());
+            checked += 1;
         }
-        assert!(checked >= 6, "{checked}");
+        assert!(checked >= 10, "{checked}");
     }
 
     #[test]
@@ -741,55 +766,5 @@ mod tests {
             view_of(Path::new("a/sponza.toml")),
             ("isotropic", "sponza".into())
         );
-    }
-
-    #[test]
-    fn csv_has_one_line_per_row_and_fixed_columns() {
-        let s = scene("perf/fullscreen.toml");
-        let f = standard_frame(&s, &mut None).unwrap();
-        let row = Row {
-            path: "x.toml".into(),
-            name: "x".into(),
-            view: "isotropic",
-            triangles: 2,
-            width: 96,
-            height: 64,
-            rounds: 1,
-            quadraster_ms: 2.0,
-            lavapipe_ms: 4.0,
-            not_same: Some("a, b".into()),
-            vertex_ms: 0.0,
-            setup_ms: 0.0,
-            binning_ms: 0.0,
-            raster_shade_ms: 1.5,
-            raster_only_ms: 0.5,
-            resolve_ms: 0.0,
-            tonemap_ms: 0.0,
-            mesh_bytes: mesh_bytes(&s),
-            target_bytes: 0,
-            frame_heap: HeapUse::default(),
-            stats: f.stats,
-        };
-        assert_eq!(row.ratio(), 0.5);
-        assert_eq!(row.shading_ms(), 1.0);
-        let text = csv(&[row.clone(), row]);
-        let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 3);
-        let cols = |l: &str| {
-            // Quoted fields hold commas.
-            let mut n = 1;
-            let mut quoted = false;
-            for c in l.chars() {
-                match c {
-                    '"' => quoted = !quoted,
-                    ',' if !quoted => n += 1,
-                    _ => {}
-                }
-            }
-            n
-        };
-        assert_eq!(cols(lines[0]), cols(lines[1]));
-        // A plane of 4 vertices: 4 * (12 + 12 + 8) + 6 * 4 bytes.
-        assert_eq!(mesh_bytes(&s), 4 * 32 + 24);
     }
 }

@@ -62,6 +62,60 @@ struct Draw {
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> draw: Draw;
 
+// The speed peer (crosscheck/src/peer.rs): every per-draw choice a constant of the
+// pipeline, so lavapipe compiles each material's shader with its path, NDF, filter,
+// glint method and light count folded in and the rest dead, as a renderer's own
+// specialised shaders would be. With PEER false (the default, the cross-check's
+// pipelines) every choice is read from the uniforms as before.
+override PEER: bool = false;
+override PEER_GENERAL: bool = false;
+override PEER_NDF: u32 = 0u;
+override PEER_METHOD: u32 = 0u;
+override PEER_GLINT: u32 = 0u;
+override PEER_LIGHTS: u32 = 0u;
+override PEER_HAS_TANGENT: bool = false;
+// An 8-bit sRGB target: the tone map's exposure and clamp in the shader, the sRGB
+// encode in the target's store.
+override PEER_TONEMAP: bool = false;
+override PEER_EXPOSURE: f32 = 1.0;
+
+fn is_general() -> bool {
+    if PEER {
+        return PEER_GENERAL;
+    }
+    return draw.general == 1u;
+}
+fn ndf_id() -> u32 {
+    if PEER {
+        return PEER_NDF;
+    }
+    return draw.ndf;
+}
+fn method_id() -> u32 {
+    if PEER {
+        return PEER_METHOD;
+    }
+    return draw.method;
+}
+fn glint_method() -> u32 {
+    if PEER {
+        return PEER_GLINT;
+    }
+    return draw.g_method;
+}
+fn light_count() -> u32 {
+    if PEER {
+        return PEER_LIGHTS;
+    }
+    return frame.light_count;
+}
+fn has_tangent() -> bool {
+    if PEER {
+        return PEER_HAS_TANGENT;
+    }
+    return draw.has_tangent == 1u;
+}
+
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) world_pos: vec3<f32>,
@@ -125,7 +179,7 @@ fn shade(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>) -> vec3<f32> {
     let alpha = draw.roughness;
     let a2 = alpha * alpha;
     var c = frame.ambient * base;
-    for (var i = 0u; i < frame.light_count; i = i + 1u) {
+    for (var i = 0u; i < light_count(); i = i + 1u) {
         let light = frame.lights[i];
         var l: vec3<f32>;
         var e: vec3<f32>;
@@ -363,7 +417,7 @@ fn specular_aa_filter(
 ) -> AlphaMatrix {
     let hx = dot(h, t);
     let hy = dot(h, b);
-    switch draw.method {
+    switch method_id() {
         case 1u: {
             let hpp = slope_space_half_vector(h, n, t, b);
             let dx = dpdxFine(hpp);
@@ -373,7 +427,7 @@ fn specular_aa_filter(
             return diag(alpha2_t + rect_x * rect_x * 2.0, alpha2_b + rect_y * rect_y * 2.0);
         }
         case 2u, 4u: {
-            let sigma2 = select(TOKUYOSHI19_SIGMA2, TOKUYOSHI21_SIGMA2, draw.method == 4u);
+            let sigma2 = select(TOKUYOSHI19_SIGMA2, TOKUYOSHI21_SIGMA2, method_id() == 4u);
             let kx = axis_kernel(fwidthFine(hx), sigma2);
             let ky = axis_kernel(fwidthFine(hy), sigma2);
             return diag(clamp(alpha2_t + kx, 0.0, 1.0), clamp(alpha2_b + ky, 0.0, 1.0));
@@ -835,7 +889,7 @@ fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>,
     let ndv = max(dot(n, v), 1e-4f);
     let v_local = vec3<f32>(dot(v, t), dot(v, b), ndv);
     var c = base * frame.ambient;
-    for (var i = 0u; i < frame.light_count; i = i + 1u) {
+    for (var i = 0u; i < light_count(); i = i + 1u) {
         let inc = incident(frame.lights[i], world_pos);
         let l = inc.l;
         let h = normalize_or(l + v, n);
@@ -846,16 +900,16 @@ fn shade_general(world_pos: vec3<f32>, n: vec3<f32>, t: vec3<f32>, b: vec3<f32>,
         let h_local = vec3<f32>(dot(h, t), dot(h, b), ndh);
         let l_local = vec3<f32>(dot(l, t), dot(l, b), ndl);
         var d: f32;
-        if GLINTS && draw.g_method == 1u {
+        if GLINTS && glint_method() == 1u {
             // GlintInput.h: (h.t, h.b, h.n), n.h not clamped.
             d = zk16(g.uv, g.dx, g.dy, vec3<f32>(h_local.x, h_local.y, dot(h, n))).d;
-        } else if draw.ndf == 1u {
+        } else if ndf_id() == 1u {
             d = d_beckmann_matrix(h_local, a);
         } else {
             d = d_ggx_matrix(h_local, a);
         }
         var spec: f32;
-        if draw.ndf == 1u {
+        if ndf_id() == 1u {
             spec = d * v_smith_beckmann_matrix(l_local, v_local, a);
         } else {
             spec = d * v_smith_ggx_matrix(l_local, v_local, a);
@@ -892,7 +946,7 @@ fn frame_from_tangent(n: vec3<f32>, tangent: vec3<f32>, sign: f32, fb: array<vec
 // quad_tangent_frame of the normal (the branch from the quad's sum of n.z).
 fn tangent_frame(n: vec3<f32>, quad_nz: f32, tangent: vec4<f32>) -> array<vec3<f32>, 2> {
     let fb = quad_tangent_frame(n, quad_nz);
-    if draw.has_tangent == 1u {
+    if has_tangent() {
         return frame_from_tangent(n, tangent.xyz, tangent.w, fb);
     }
     return fb;
@@ -901,7 +955,7 @@ fn tangent_frame(n: vec3<f32>, quad_nz: f32, tangent: vec4<f32>) -> array<vec3<f
 // The shaded colour: the original path or the general one, and the quad's sum of
 // n.z that chose the general path's tangent-frame branch.
 fn radiance(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>, quad_nz: f32, tangent: vec4<f32>, g: GlintUv) -> vec3<f32> {
-    if draw.general == 0u {
+    if !is_general() {
         return shade(world_pos, n, v);
     }
     let tb = tangent_frame(n, quad_nz, tangent);
@@ -910,13 +964,13 @@ fn radiance(world_pos: vec3<f32>, n: vec3<f32>, v: vec3<f32>, quad_nz: f32, tang
 
 // StandardShader::glint_probe: the glint method at the first light (its l, else v).
 fn glint_probe(world_pos: vec3<f32>, n: vec3<f32>, quad_nz: f32, tangent: vec4<f32>, g: GlintUv) -> vec4<f32> {
-    if draw.g_method == 0u {
+    if glint_method() == 0u {
         return vec4<f32>(0.0);
     }
     let tb = tangent_frame(n, quad_nz, tangent);
     let v = normalize_or(frame.eye - world_pos, n);
     var l = v;
-    if frame.light_count > 0u {
+    if light_count() > 0u {
         l = incident(frame.lights[0], world_pos).l;
     }
     let h = normalize_or(l + v, n);
@@ -940,9 +994,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     let nz_dy = dpdyFine(ng.z);
     let nz_dxy = dpdxFine(nz_dy);
     let quad_nz = quad_sum(ng.z, nz_dx, nz_dy, nz_dxy, in.clip);
-    let n_shade = select(n, ng, draw.general == 1u);
+    let n_shade = select(n, ng, is_general());
     var l = n;
-    if frame.light_count > 0u {
+    if light_count() > 0u {
         l = light_dir(frame.lights[0], in.world_pos);
     }
     let hpp = slope_half(half_vector(l, v, n), n);
@@ -970,7 +1024,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     // derivatives are dead code, so lavapipe compiles only what mode 8 runs, as a
     // renderer's own shader would be.
     if SHADED_ONLY {
-        let branch = select(1.0, quad_nz, draw.general == 1u);
+        let branch = select(1.0, quad_nz, is_general());
         return vec4<f32>(radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g), branch);
     }
 
@@ -1010,7 +1064,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
         case 8u: {
             // Alpha: 1 on the original path; on the general path the quad's sum of
             // n.z (the tangent frame's branch), compared for sign only.
-            let branch = select(1.0, quad_nz, draw.general == 1u);
+            let branch = select(1.0, quad_nz, is_general());
             return vec4<f32>(radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g), branch);
         }
         case 10u: {
@@ -1020,4 +1074,25 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
             return vec4<f32>(0.0);
         }
     }
+}
+
+// The speed peer's fragment shader: fs_main's shaded mode, every choice a pipeline
+// constant (see PEER above); tone-mapped for an 8-bit sRGB target.
+@fragment
+fn fs_peer(in: VsOut) -> @location(0) vec4<f32> {
+    let n = safe_normalize_n(in.normal);
+    let v = normalize(frame.eye - in.world_pos);
+    let ng = normalize_or(in.normal, vec3<f32>(0.0, 0.0, 1.0));
+    let nz_dx = dpdxFine(ng.z);
+    let nz_dy = dpdyFine(ng.z);
+    let nz_dxy = dpdxFine(nz_dy);
+    let quad_nz = quad_sum(ng.z, nz_dx, nz_dy, nz_dxy, in.clip);
+    let n_shade = select(n, ng, is_general());
+    let guv = in.uv * draw.uv_scale;
+    let g = GlintUv(guv, dpdxFine(guv), dpdyFine(guv));
+    let c = radiance(in.world_pos, n_shade, v, quad_nz, in.tangent, g);
+    if PEER_TONEMAP {
+        return vec4<f32>(clamp(c * PEER_EXPOSURE, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
+    }
+    return vec4<f32>(c, select(1.0, quad_nz, is_general()));
 }

@@ -48,7 +48,7 @@ fn port_matches_on_quadraster_inputs() {
     eprintln!("|---|---|---|---|---|");
     for &(name, w, h) in SCENES {
         let scene = crosscheck::load_scene(&scene_path(name), Some(w), Some(h)).unwrap();
-        let ctx = quadraster::render::frame_context(&scene).unwrap();
+        let ctx = quadraster::render::PreparedScene::new(&scene).unwrap();
         let frame = crosscheck::frame::gpu_frame(&ctx);
         let inputs = crosscheck::cpu::render_glint_inputs(&ctx).unwrap();
         let (mut n, mut flips, mut cells, mut max_rel) = (0usize, 0usize, 0usize, 0f32);

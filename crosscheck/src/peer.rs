@@ -1,0 +1,378 @@
+//! The speed peer: the leanest wgpu frame of a scene that does quadraster's work.
+//!
+//! The cross-check's pipelines ([`crate::gpu`]) read every per-draw choice (original
+//! or general path, NDF, filter, glint method, light count) from uniforms and render
+//! to `rgba32float`, because they must draw every material and debug mode with one
+//! shader. A renderer's own shaders are specialised instead, and draw to the format
+//! that is displayed. The peer does that:
+//! - each draw gets a pipeline of `fs_peer` (shader.wgsl) with those choices as
+//!   pipeline-overridable constants (`PEER_*`), so lavapipe compiles each material's
+//!   shader with its path, NDF, filter and light count folded in and the rest dead;
+//!   the arithmetic is the cross-check port's, operation for operation (the images
+//!   equal the port's shaded mode: `tests/peer.rs`);
+//! - two targets: [`PeerTarget::Rgba8Srgb`] (exposure and clamp in the shader, the
+//!   sRGB encode in the store, as a PNG frame of quadraster's tone map) and
+//!   [`PeerTarget::Rgba32Float`] (linear radiance), each read back in full into a
+//!   buffer the caller keeps, row by row with `copy_from_slice`.
+//!
+//! **How we know it is lean**: [`PeerShader::Minimal`] is a hand-written WGSL of the
+//! full-screen scene's model alone (`peer_minimal.wgsl`: no branches, no guards, two
+//! lights unrolled). `crosscheck bench` times both on `scenes/perf/fullscreen.toml`
+//! and reports `specialised / minimal`; the peer counts as lean within 1.2x.
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use crate::gpu::{
+    specular_aa_uniform, wait_idle, GpuContext, GpuError, GpuFrame, GpuNdf, Prepared, DEPTH_FORMAT,
+    SHADER,
+};
+
+const MINIMAL: &str = include_str!("peer_minimal.wgsl");
+
+/// The colour target of a peer frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeerTarget {
+    /// `rgba8unorm-srgb`: the tone map in the shader, sRGB on store; 4 bytes a pixel.
+    Rgba8Srgb,
+    /// `rgba32float`: linear radiance; 16 bytes a pixel.
+    Rgba32Float,
+}
+
+impl PeerTarget {
+    fn format(self) -> wgpu::TextureFormat {
+        match self {
+            PeerTarget::Rgba8Srgb => wgpu::TextureFormat::Rgba8UnormSrgb,
+            PeerTarget::Rgba32Float => wgpu::TextureFormat::Rgba32Float,
+        }
+    }
+    /// Bytes a pixel.
+    pub fn texel_bytes(self) -> u32 {
+        match self {
+            PeerTarget::Rgba8Srgb => 4,
+            PeerTarget::Rgba32Float => 16,
+        }
+    }
+}
+
+/// Which fragment shader the peer draws with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeerShader {
+    /// `fs_peer`, specialised per draw (every scene).
+    Specialised,
+    /// `peer_minimal.wgsl`: the full-screen scene's model by hand (that scene only).
+    Minimal,
+}
+
+/// A frame uploaded once, with its pipelines and target, drawn again and again.
+pub struct PeerFrame {
+    prep: Prepared,
+    /// One pipeline per mesh of `prep.meshes`.
+    pipelines: Vec<wgpu::RenderPipeline>,
+    target: PeerTarget,
+    color: wgpu::Texture,
+    color_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+impl GpuContext {
+    /// Uploads `frame` and compiles its peer pipelines (outside any timing).
+    pub fn peer_frame(
+        &self,
+        frame: &GpuFrame,
+        shader: PeerShader,
+        target: PeerTarget,
+        exposure: f32,
+    ) -> Result<PeerFrame, GpuError> {
+        self.validated(|| {
+            let prep = self.prepare(frame)?;
+            let module = self
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("peer shader"),
+                    source: wgpu::ShaderSource::Wgsl(
+                        match shader {
+                            PeerShader::Specialised => SHADER,
+                            PeerShader::Minimal => MINIMAL,
+                        }
+                        .into(),
+                    ),
+                });
+            let layout = self
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("peer layout"),
+                    bind_group_layouts: &[Some(&self.bind_group_layout)],
+                    immediate_size: 0,
+                });
+            let tonemap = (target == PeerTarget::Rgba8Srgb) as u8 as f64;
+            let mut pipelines = Vec::with_capacity(prep.meshes.len());
+            for mesh in &prep.meshes {
+                let m = &frame.draws[mesh.draw].material;
+                let (method, _, _) = specular_aa_uniform(m.specular_aa);
+                let glint = m.glints.map_or(0.0, |g| match g.method {
+                    quadraster::shading::glints::GlintMethod::ZirrKaplanyan16 => 1.0,
+                    quadraster::shading::glints::GlintMethod::DeliotBelcour23 => 2.0,
+                });
+                let flag = |b: bool| b as u8 as f64;
+                let specialised = [
+                    ("PEER", 1.0),
+                    ("PEER_GENERAL", flag(m.general)),
+                    ("PEER_NDF", flag(m.ndf == GpuNdf::Beckmann)),
+                    ("PEER_METHOD", method as f64),
+                    ("PEER_GLINT", glint),
+                    ("PEER_LIGHTS", frame.lights.len() as f64),
+                    (
+                        "PEER_HAS_TANGENT",
+                        flag(!frame.draws[mesh.draw].tangents.is_empty()),
+                    ),
+                    ("PEER_TONEMAP", tonemap),
+                    ("PEER_EXPOSURE", exposure as f64),
+                    ("SHADED_ONLY", 1.0),
+                    ("GLINTS", flag(glint != 0.0)),
+                ];
+                let minimal = [("TONEMAP", tonemap), ("EXPOSURE", exposure as f64)];
+                let (constants, entry): (&[(&str, f64)], _) = match shader {
+                    PeerShader::Specialised => (&specialised, "fs_peer"),
+                    PeerShader::Minimal => (&minimal, "fs_main"),
+                };
+                pipelines.push(self.peer_pipeline(
+                    &module,
+                    &layout,
+                    constants,
+                    entry,
+                    frame.cull_back_faces,
+                    target,
+                    shader,
+                ));
+            }
+            let (w, h) = (prep.width, prep.height);
+            let color = self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("peer color"),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: target.format(),
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let padded_row =
+                (w * target.texel_bytes()).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+            let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("peer readback"),
+                size: padded_row as u64 * h as u64,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            Ok(PeerFrame {
+                pipelines,
+                target,
+                color_view: color.create_view(&Default::default()),
+                color,
+                readback,
+                padded_row,
+                prep,
+            })
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn peer_pipeline(
+        &self,
+        module: &wgpu::ShaderModule,
+        layout: &wgpu::PipelineLayout,
+        constants: &[(&str, f64)],
+        entry: &str,
+        cull: bool,
+        target: PeerTarget,
+        shader: PeerShader,
+    ) -> wgpu::RenderPipeline {
+        const POSITION: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![0 => Float32x3];
+        const NORMAL: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![1 => Float32x3];
+        const UV: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![2 => Float32x2];
+        const TANGENT: [wgpu::VertexAttribute; 1] = wgpu::vertex_attr_array![3 => Float32x4];
+        let layout_of = |stride, attributes: &'static [wgpu::VertexAttribute]| {
+            Some(wgpu::VertexBufferLayout {
+                array_stride: stride,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes,
+            })
+        };
+        let all = [
+            layout_of(12, &POSITION),
+            layout_of(12, &NORMAL),
+            layout_of(8, &UV),
+            layout_of(16, &TANGENT),
+        ];
+        // The minimal shader reads positions and normals only.
+        let buffers = match shader {
+            PeerShader::Specialised => &all[..],
+            PeerShader::Minimal => &all[..2],
+        };
+        self.device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("peer pipeline"),
+                layout: Some(layout),
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    strip_index_format: None,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: cull.then_some(wgpu::Face::Back),
+                    unclipped_depth: false,
+                    polygon_mode: wgpu::PolygonMode::Fill,
+                    conservative: false,
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        ..Default::default()
+                    },
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: target.format(),
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+    }
+
+    /// Draws `frame` and reads the whole target back into `out` (row-major,
+    /// `texel_bytes` a pixel, resized to fit): one frame as a host would run it.
+    pub fn draw_peer(&self, frame: &PeerFrame, out: &mut Vec<u8>) -> Result<(), GpuError> {
+        let prep = &frame.prep;
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("peer frame"),
+            });
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("peer pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &frame.color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        // Cleared once a frame, as quadraster clears its target.
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &prep.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            for (mesh, pipeline) in prep.meshes.iter().zip(&frame.pipelines) {
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &prep.bind_group, &[mesh.uniform_offset]);
+                pass.set_vertex_buffer(0, mesh.positions.slice(..));
+                pass.set_vertex_buffer(1, mesh.normals.slice(..));
+                pass.set_vertex_buffer(2, mesh.uvs.slice(..));
+                pass.set_vertex_buffer(3, mesh.tangents.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &frame.color,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &frame.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(frame.padded_row),
+                    rows_per_image: Some(prep.height),
+                },
+            },
+            wgpu::Extent3d {
+                width: prep.width,
+                height: prep.height,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = frame.readback.slice(..);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        wait_idle(&self.device)?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let row = (prep.width * frame.target.texel_bytes()) as usize;
+        out.resize(row * prep.height as usize, 0);
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
+            for (dst, src) in out
+                .chunks_exact_mut(row)
+                .zip(data.chunks_exact(frame.padded_row as usize))
+            {
+                dst.copy_from_slice(&src[..row]);
+            }
+        }
+        frame.readback.unmap();
+        Ok(())
+    }
+
+    /// The median time of `iterations` peer frames (after three untimed ones), with
+    /// the last frame's bytes left in `out`.
+    pub fn time_peer(
+        &self,
+        frame: &PeerFrame,
+        iterations: usize,
+        out: &mut Vec<u8>,
+    ) -> Result<Duration, GpuError> {
+        self.validated(|| {
+            for _ in 0..3 {
+                self.draw_peer(frame, out)?;
+            }
+            let mut times = Vec::with_capacity(iterations.max(1));
+            for _ in 0..iterations.max(1) {
+                let start = Instant::now();
+                self.draw_peer(frame, out)?;
+                times.push(start.elapsed());
+            }
+            times.sort();
+            Ok(times[times.len() / 2])
+        })
+    }
+}
