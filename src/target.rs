@@ -93,6 +93,9 @@ pub struct Target {
     pub(crate) color: Vec<[f32; 4]>,
     pub(crate) depth: Vec<f32>,
     pub(crate) invocations: Option<Vec<Invocations>>,
+    /// A clear not yet written: the next draw's tile workers write it, each into its
+    /// own tile just before rasterizing it ([`Target::clear_in_next_draw`]).
+    pending_clear: Option<[f32; 4]>,
 }
 
 impl Target {
@@ -117,6 +120,7 @@ impl Target {
             color: vec![clear_color; n],
             depth: vec![1.0; n],
             invocations: None,
+            pending_clear: None,
         }
     }
 
@@ -124,10 +128,26 @@ impl Target {
     /// afterwards the target is what `Target::new` of its size would give, without
     /// allocating (and page-faulting) its buffers again.
     pub fn clear(&mut self, clear_color: [f32; 4]) {
-        use rayon::prelude::*;
-        self.color.par_iter_mut().for_each(|c| *c = clear_color);
-        self.depth.par_iter_mut().for_each(|d| *d = 1.0);
+        self.clear_in_next_draw(clear_color);
+        self.flush_clear();
+    }
+
+    /// [`Target::clear`], written by the next draw: each tile worker clears its tile
+    /// just before rasterizing into it, while the tile is in its cache, instead of a
+    /// pass over the whole target before the draw (41 MB at 1080p). The target must be
+    /// drawn, or [`Target::flush_clear`]ed, before it is read.
+    pub(crate) fn clear_in_next_draw(&mut self, clear_color: [f32; 4]) {
+        self.pending_clear = Some(clear_color);
         self.invocations = None;
+    }
+
+    /// Writes a clear that no draw has written yet (a frame with no objects).
+    pub(crate) fn flush_clear(&mut self) {
+        use rayon::prelude::*;
+        if let Some(c) = self.pending_clear.take() {
+            self.color.par_iter_mut().for_each(|p| *p = c);
+            self.depth.par_iter_mut().for_each(|d| *d = 1.0);
+        }
     }
 
     /// Also count colour writes and helper invocations per pixel.
@@ -169,10 +189,18 @@ impl Target {
 
     /// The colour at pixel `(x, y)`.
     pub fn color_at(&self, x: u32, y: u32) -> [f32; 4] {
+        debug_assert!(
+            self.pending_clear.is_none(),
+            "read before the clear was drawn"
+        );
         self.color[self.index(x, y)]
     }
     /// The depth at pixel `(x, y)`.
     pub fn depth_at(&self, x: u32, y: u32) -> f32 {
+        debug_assert!(
+            self.pending_clear.is_none(),
+            "read before the clear was drawn"
+        );
         self.depth[self.index(x, y)]
     }
     /// The invocation counts at `(x, y)`, if they are being counted.
@@ -180,9 +208,11 @@ impl Target {
         self.invocations.as_ref().map(|v| v[self.index(x, y)])
     }
 
-    /// Mutable views of every tile, in tile order, for the workers.
+    /// Mutable views of every tile, in tile order, for the workers; a pending clear
+    /// goes with them ([`TileTarget::clear_if_pending`]).
     pub(crate) fn tiles_mut(&mut self) -> Vec<TileTarget<'_>> {
         let (tx, w, h) = (self.tiles_x, self.width, self.height);
+        let pending_clear = self.pending_clear.take();
         let mut inv: Box<dyn Iterator<Item = Option<&mut [Invocations]>>> =
             match self.invocations.as_mut() {
                 Some(v) => Box::new(v.chunks_mut(TILE_PIXELS).map(Some)),
@@ -203,6 +233,7 @@ impl Target {
                     color,
                     depth,
                     invocations: inv.next().flatten(),
+                    pending_clear,
                 }
             })
             .collect()
@@ -222,6 +253,10 @@ impl Target {
     /// [`Target::resolve_color`] into `out`, resized to the target (no allocation
     /// when it already has this size).
     pub fn resolve_color_into(&self, out: &mut Image) {
+        debug_assert!(
+            self.pending_clear.is_none(),
+            "read before the clear was drawn"
+        );
         use rayon::prelude::*;
         let w = self.width as usize;
         let n = w * self.height as usize;
@@ -249,6 +284,10 @@ impl Target {
         })
     }
     fn resolve(&self, f: impl Fn(usize) -> [f32; 4] + Sync) -> Image {
+        debug_assert!(
+            self.pending_clear.is_none(),
+            "read before the clear was drawn"
+        );
         use rayon::prelude::*;
         let w = self.width as usize;
         let mut pixels = vec![[0f32; 4]; w * self.height as usize];
@@ -281,9 +320,19 @@ pub(crate) struct TileTarget<'a> {
     pub color: &'a mut [[f32; 4]],
     pub depth: &'a mut [f32],
     pub invocations: Option<&'a mut [Invocations]>,
+    /// The target's clear, to write before anything else touches the tile.
+    pub pending_clear: Option<[f32; 4]>,
 }
 
 impl TileTarget<'_> {
+    /// Writes the pending clear, if any (once).
+    #[inline]
+    pub fn clear_if_pending(&mut self) {
+        if let Some(c) = self.pending_clear.take() {
+            self.color.fill(c);
+            self.depth.fill(1.0);
+        }
+    }
     /// Index of the tile-local pixel `(x, y)`.
     #[inline]
     pub fn index(x: u32, y: u32) -> usize {

@@ -204,3 +204,20 @@ fn the_prepared_scene_lists_every_file_it_read() {
     assert!(files.iter().all(|f| f.is_file()), "{files:?}");
     assert_eq!(quadraster::render::scene_files(&scene), files);
 }
+
+#[test]
+fn a_frame_with_nothing_to_draw_is_the_background() {
+    let (_, mut scene) = scenes().remove(0);
+    let mut r0 = Renderer::new(&scene).unwrap();
+    let mut img = Image::new(1, 1, [0.0; 4]);
+    // A drawn frame first, so the kept target holds something other than the clear.
+    r0.render_into(&RenderOptions::default(), &mut img).unwrap();
+    drop(r0);
+    scene.objects.clear();
+    let mut r = Renderer::new(&scene).unwrap();
+    for _ in 0..2 {
+        r.render_into(&RenderOptions::default(), &mut img).unwrap();
+        let bg = scene.background;
+        assert!(img.pixels.iter().all(|p| *p == [bg.x, bg.y, bg.z, 1.0]));
+    }
+}

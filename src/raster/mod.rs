@@ -208,6 +208,7 @@ pub fn draw_into<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
         .zip(bins.bins.par_iter())
         .map(|(tile, bin)| {
             let mut s = QuadStats::default();
+            tile.clear_if_pending();
             if !bin.is_empty() {
                 let job = tile::TileJob {
                     draw: &draw,

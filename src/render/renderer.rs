@@ -108,9 +108,11 @@ impl<'s> Renderer<'s> {
             ..PipelineState::default()
         };
         let ctx = &self.prepared;
-        draw_scene_into(&mut self.buffers, ctx, target, &state, opts.progress, |i| {
+        let stats = draw_scene_into(&mut self.buffers, ctx, target, &state, opts.progress, |i| {
             ctx.standard_shader(ctx.scene.objects[i].material)
-        })
+        });
+        target.flush_clear();
+        stats
     }
 
     /// The colour view's linear radiance into `out` (resized to the scene, without
@@ -176,9 +178,11 @@ impl<'s> Renderer<'s> {
 }
 
 /// `kept`'s target cleared, or a new one where it has another size.
+/// The clear is written by the draws' tile workers ([`Target::clear_in_next_draw`]);
+/// callers flush it after drawing, for a frame with no draws.
 fn clear_kept(kept: &mut Option<Target>, w: u32, h: u32, clear: [f32; 4]) -> &mut Target {
     match kept {
-        Some(t) if t.width() == w && t.height() == h => t.clear(clear),
+        Some(t) if t.width() == w && t.height() == h => t.clear_in_next_draw(clear),
         _ => *kept = Some(Target::new(w, h, clear)),
     }
     kept.as_mut().expect("set above")
@@ -219,7 +223,9 @@ fn render_view(
             }
             let stats = draw_scene_into(buffers, ctx, target, &state, opts.progress, |i| {
                 ctx.standard_shader(ctx.scene.objects[i].material)
-            })?;
+            });
+            target.flush_clear();
+            let stats = stats?;
             let data = target.resolve_color();
             match opts.view {
                 View::Color => Rendered {
