@@ -15,9 +15,9 @@
 //! Timing: each of the three variants of a scene view is rendered once untimed
 //! (warm-up), then K (default 5) interleaved rounds time each variant once, each round
 //! starting one variant later; the median is reported. All three variants of a view
-//! are timed in the same run, so their ratios are comparable. `dress` needs
-//! `../shared` and `python3 scenes/glints/gen_glint_meshes.py`; it is skipped
-//! (with a line saying so) when its mesh is missing.
+//! are timed in the same run, so their ratios are comparable. Every scene's meshes are
+//! in the repository (`scenes/meshes/README.md`); a scene that does not load stops the
+//! run with the file's name.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -167,13 +167,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         let path = dir.join(format!("{stem}.toml"));
-        let mut scene = match quadraster::scene::load(&path) {
-            Ok(s) => s,
-            Err(e) => {
-                println!("| {name} | {view} | skipped: {e} |");
-                continue;
-            }
-        };
+        let mut scene = quadraster::scene::load(&path)?;
         scene.width = w;
         scene.height = h;
         let scenes: Vec<Scene> = VARIANTS.iter().map(|&v| variant(&scene, v)).collect();

@@ -307,6 +307,7 @@ pub fn referenced_files(scene: &Scene) -> Vec<PathBuf> {
             .map(str::to_ascii_lowercase);
         match ext.as_deref() {
             Some("obj") => objs.push(source.clone()),
+            Some("gz") if crate::scene::gzip::is_obj_gz(source) => objs.push(source.clone()),
             Some("toml") => {
                 let dir = source.parent().map(Path::to_path_buf).unwrap_or_default();
                 let parsed = std::fs::read_to_string(source)
@@ -326,7 +327,8 @@ pub fn referenced_files(scene: &Scene) -> Vec<PathBuf> {
     for obj in &objs {
         files.push(obj.clone());
         let dir = obj.parent().map(Path::to_path_buf).unwrap_or_default();
-        if let Ok(text) = std::fs::read_to_string(obj) {
+        let text = crate::scene::gzip::read_mesh_file(obj).map(String::from_utf8);
+        if let Ok(Ok(text)) = text {
             for line in text.lines() {
                 let line = line.trim();
                 if let Some(("mtllib", name)) = line.split_once(char::is_whitespace) {

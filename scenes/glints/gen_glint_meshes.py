@@ -11,16 +11,21 @@ writes, next to this script:
                            along the circumference at r = 0.2 m), so the mesh tangent
                            (d position / du) is circumferential: brushed-metal grooves
                            go round the wheel; v is metres along the profile; committed.
-  generated/snowden_planar_uv.obj
-                           ../shared/meshes/snowden.obj (109k triangles, no uvs) with
-                           a planar uv (u = x, v = -y, model units) added. The scene
-                           loader cannot make uvs and glints read the uv footprint
-                           (a mesh without uvs gets uv (0, 0) everywhere: a zero
-                           footprint), so the dress scene uses this copy. Needs
-                           ../shared; not committed (generated/ is ignored). Skipped
-                           with a message when ../shared is missing.
-Every OBJ has no normals: the loader computes smooth ones.
+  ../meshes/snowden_planar_uv.obj.gz
+                           the scan snowden.obj (npm snowden 1.0.1, MIT; 109k
+                           triangles, no uvs) with a planar uv (u = x, v = -y, model
+                           units) added. The scene loader cannot make uvs and glints
+                           read the uv footprint (a mesh without uvs gets uv (0, 0)
+                           everywhere: a zero footprint), so the dress scenes use this
+                           copy. Committed (gzip -9, attribution in
+                           ../meshes/README.md); the original scan is not in the
+                           repository, so this step runs only when given it:
+                               python3 scenes/glints/gen_glint_meshes.py --snowden PATH
+                           (PATH: snowden.obj as converted from the npm package).
+Every OBJ has no normals: the loader computes smooth ones. Without --snowden the
+committed dress mesh is left as it is.
 """
+import gzip
 import math
 import os
 import sys
@@ -57,14 +62,25 @@ def terrain_height(x, z):
 
 
 def write_obj(path, header, verts, uvs, faces):
-    with open(path, "w") as f:
-        f.write(header)
+    # A .gz path is written gzip -9 with no name or time in the header, so the same
+    # mesh always gives the same bytes.
+    raw = open(path, "wb")
+    if path.endswith(".gz"):
+        f = gzip.GzipFile(filename="", mode="wb", compresslevel=9, fileobj=raw, mtime=0)
+    else:
+        f = raw
+
+    def out(text):
+        f.write(text.encode("ascii"))
+
+    with raw, f:
+        out(header)
         for v in verts:
-            f.write("v %.5f %.5f %.5f\n" % v)
+            out("v %.5f %.5f %.5f\n" % v)
         for t in uvs:
-            f.write("vt %.5f %.5f\n" % t)
+            out("vt %.5f %.5f\n" % t)
         for a, b, c in faces:
-            f.write("f %d/%d %d/%d %d/%d\n" % (a, a, b, b, c, c))
+            out("f %d/%d %d/%d %d/%d\n" % (a, a, b, b, c, c))
     print("wrote %s: %d vertices, %d triangles" % (path, len(verts), len(faces)))
 
 
@@ -137,13 +153,8 @@ def wheel():
     write_obj(os.path.join(HERE, "meshes", "wheel.obj"), header, verts, uvs, faces)
 
 
-def snowden_uv():
-    src = os.path.join(HERE, "..", "..", "..", "shared", "meshes", "snowden.obj")
-    if not os.path.isfile(src):
-        print("skipped the dress mesh: %s is missing (needs ../shared)" % src)
-        return
-    out_dir = os.path.join(HERE, "generated")
-    os.makedirs(out_dir, exist_ok=True)
+def snowden_uv(src):
+    out_dir = os.path.normpath(os.path.join(HERE, "..", "meshes"))
     verts, faces = [], []
     with open(src) as f:
         for line in f:
@@ -164,11 +175,21 @@ def snowden_uv():
     header = ("# snowden.obj (3D-scanned bust, npm snowden 1.0.1, MIT, stackgl "
               "contributors) with a planar uv u = x, v = -y added by "
               "gen_glint_meshes.py\n")
-    write_obj(os.path.join(out_dir, "snowden_planar_uv.obj"), header, verts, uvs, faces)
+    write_obj(os.path.join(out_dir, "snowden_planar_uv.obj.gz"), header, verts, uvs, faces)
 
 
 if __name__ == "__main__":
+    args = sys.argv[1:]
+    snowden = None
+    if args[:1] == ["--snowden"] and len(args) == 2:
+        snowden = args[1]
+    elif args:
+        sys.exit("usage: gen_glint_meshes.py [--snowden PATH/snowden.obj]")
     snow_terrain()
     wheel()
-    snowden_uv()
+    if snowden:
+        snowden_uv(snowden)
+    else:
+        print("kept the committed scenes/meshes/snowden_planar_uv.obj.gz "
+              "(--snowden PATH regenerates it)")
     sys.exit(0)

@@ -9,8 +9,9 @@
 #   bash scenes/perf/compare_binaries.sh /tmp/quadraster-old /tmp/quadraster-new
 #   QUADRASTER_SIMD=portable bash scenes/perf/compare_binaries.sh ...   # per SIMD level
 #
-# Scenes a binary cannot render (a mesh from ../shared missing) are reported and
-# skipped. Exits 1 if any pair differs.
+# Scenes the old binary cannot render (one older than a scene's features, e.g. the
+# compressed .obj.gz meshes) are reported as skipped; one the new binary cannot render
+# counts as a difference. Exits 1 if any pair differs.
 set -uo pipefail
 if [ $# -ne 2 ]; then
     echo "usage: $0 OLD_BINARY NEW_BINARY" >&2

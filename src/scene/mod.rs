@@ -1,15 +1,16 @@
 //! Scenes: files in, plain data out.
 //!
-//! `load` reads a `.toml` scene (format in `file.rs`) or a bare `.obj` mesh and
-//! returns a [`Scene`]: image size, camera, lights, materials and objects with
-//! shared meshes, all validated, so the renderer never parses or checks
-//! anything. Parsing (serde, tobj) and checking are separate steps so that a
-//! bad value is reported with the parameter's name, and a bad token with its
-//! line and column. Nothing here panics on bad input or prints.
+//! `load` reads a `.toml` scene (format in `file.rs`) or a bare `.obj` mesh (plain
+//! or gzip-compressed, `gzip.rs`) and returns a [`Scene`]: image size, camera,
+//! lights, materials and objects with shared meshes, all validated, so the renderer
+//! never parses or checks anything. Parsing (serde, tobj) and checking are
+//! separate steps so that a bad value is reported with the parameter's name, and a
+//! bad token with its line and column. Nothing here panics on bad input or prints.
 
 pub mod camera;
 pub mod error;
 pub mod file;
+pub mod gzip;
 pub mod light;
 pub mod material;
 pub mod mesh;
@@ -78,8 +79,12 @@ pub struct Object {
     pub material: usize,
 }
 
-/// Load a scene: `.toml` as a scene file, `.obj` as a bare mesh ([`Scene::from_obj`]).
+/// Load a scene: `.toml` as a scene file, `.obj` (or gzip-compressed `.obj.gz`,
+/// [`gzip`]) as a bare mesh ([`Scene::from_obj`]).
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    if gzip::is_obj_gz(path) {
+        return Scene::from_obj(path);
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

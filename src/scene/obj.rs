@@ -38,7 +38,7 @@ pub struct ObjPart {
 /// form one part). Polygons are ear-clipped; uvs are flipped to a top-left
 /// origin (`v' = 1 - v`); meshes without normals get smooth normals.
 pub fn load_obj(path: &Path) -> Result<Vec<ObjPart>, SceneError> {
-    let bytes = std::fs::read(path)
+    let bytes = super::gzip::read_mesh_file(path)
         .map_err(|e| SceneError::new(path, format!("cannot read OBJ file: {e}")))?;
     let text = match std::str::from_utf8(&bytes) {
         Ok(t) => t,
