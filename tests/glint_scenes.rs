@@ -1,6 +1,5 @@
-//! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each that
-//! does not need `../shared` loads and renders at 64x36 with both glint methods and no
-//! NaN or infinite value, a glint scene renders bit-identically on 1, 2 and 16 threads
+//! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each
+//! loads and renders at 64x36 with both glint methods and no NaN or infinite value, a glint scene renders bit-identically on 1, 2 and 16 threads
 //! (with and without NDF filtering), and the talk's scenes at 192x108 match their
 //! goldens (`golden/glints-*.png`, compared exactly; `QUADRASTER_UPDATE_GOLDEN=1`
 //! writes them).
@@ -13,15 +12,16 @@ use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
 
-/// The table's scenes that need only this repository (`dress` and `dress_grazing`
-/// need `../shared/meshes/snowden.obj`).
-const SCENES: [&str; 6] = [
+/// The table's scenes, all eight (the dress is `scenes/meshes/snowden_planar_uv.obj.gz`).
+const SCENES: [&str; 8] = [
     "snow_terrain",
     "snow_terrain_grazing",
     "car_grooves",
     "car_grooves_grazing",
     "fullscreen",
     "fullscreen_grazing",
+    "dress",
+    "dress_grazing",
 ];
 
 const METHODS: [GlintMethod; 2] = [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
@@ -77,6 +77,7 @@ fn mesh_scenes_have_their_triangle_counts() {
         ("snow_terrain", 32768),
         ("car_grooves", 32768),
         ("fullscreen", 2),
+        ("dress", 109_259),
     ] {
         let scene = small(stem, GlintMethod::ZirrKaplanyan16);
         let n: usize = scene.objects.iter().map(|o| o.mesh.indices.len() / 3).sum();
@@ -126,10 +127,10 @@ fn glint_scene_is_deterministic_across_thread_counts() {
 
 /// The talk's glint scenes at 192x108, each golden named `glints-SCENE-METHOD[-FILTER]`
 /// (keep in step with the orphan list of `tests/golden_scenes.rs`): the snow terrain,
-/// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids) and the
-/// full-screen pass with both methods, and the wheel with NDF filtering (the
-/// filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
-const GOLDENS: [(&str, GlintMethod, SpecularAa); 7] = [
+/// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids), the
+/// full-screen pass and the dress with both methods, and the wheel with NDF filtering
+/// (the filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
+const GOLDENS: [(&str, GlintMethod, SpecularAa); 9] = [
     (
         "snow_terrain",
         GlintMethod::ZirrKaplanyan16,
@@ -152,6 +153,8 @@ const GOLDENS: [(&str, GlintMethod, SpecularAa); 7] = [
     ),
     ("fullscreen", GlintMethod::ZirrKaplanyan16, SpecularAa::None),
     ("fullscreen", GlintMethod::DeliotBelcour23, SpecularAa::None),
+    ("dress", GlintMethod::ZirrKaplanyan16, SpecularAa::None),
+    ("dress", GlintMethod::DeliotBelcour23, SpecularAa::None),
     (
         "car_grooves",
         GlintMethod::ZirrKaplanyan16,

@@ -136,7 +136,7 @@ fn debug_views_match_their_goldens() {
 /// The study scenes that illustrate README's glint and specular sections, each a
 /// golden so the pictures there are what the code renders: glint scenes as they are;
 /// the specular failure cases unfiltered and with Tokuyoshi & Kaplanyan 2021.
-/// (sponza_glossy needs ../shared and is not among them.)
+/// (sponza_glossy, 76k triangles for the charts, is covered by `tests/specular_study.rs`.)
 fn study_goldens() -> Vec<(String, PathBuf, Option<SpecularAa>)> {
     let root = common::root();
     let mut out = Vec::new();
@@ -230,6 +230,8 @@ fn no_orphan_goldens() {
             "glints-car_grooves-db23",
             "glints-fullscreen-zk16",
             "glints-fullscreen-db23",
+            "glints-dress-zk16",
+            "glints-dress-db23",
             "glints-car_grooves-zk16-tokuyoshi21",
             "glints-brushed_sphere-zk16-square",
             "glints-brushed_sphere-zk16-elongated",
@@ -237,10 +239,8 @@ fn no_orphan_goldens() {
         .map(String::from),
     );
     let dir = golden_dir();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        // No golden/ at all: the comparisons above fail with "no golden image".
-        return;
-    };
+    let entries = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: the golden images are missing: {e}", dir.display()));
     let mut orphans = Vec::new();
     for entry in entries {
         let name = entry

@@ -15,9 +15,15 @@
 //!    written before the next quad there is depth-tested), with `Replace` and depth,
 //!    `Add` without depth, and `Add` with depth, computed from each triangle's own
 //!    coverage;
-//! 3. the draw's [`QuadStats`] against a shader that counts every quad it sees.
+//! 3. the draw's [`QuadStats`] against a shader that counts every quad it sees;
+//! 4. an independent reference: on the portable level `shade_pair` *is* two `shade`
+//!    calls, so tests 1 and 2 compare it with itself there; test 4 checks what both
+//!    paths return, on every level, against the original GGX shading written out here
+//!    in scalar f64 from the papers' equations (no code of the shader is called).
 //!
-//! The SIMD level is process-wide: every test holds [`LEVEL_LOCK`].
+//! Tests 1, 2 and 4 run every SIMD level the CPU has, at least two wherever it has
+//! AVX2 (`common::simd_levels`, which prints them). The SIMD level is process-wide:
+//! every test holds [`LEVEL_LOCK`].
 
 mod common;
 
@@ -552,7 +558,7 @@ fn shade_pair_is_two_shades_bit_for_bit() {
     );
 
     let variants = variants(&ctx, &lights, &point, &directional);
-    let levels = SimdLevel::supported();
+    let levels = common::simd_levels("shade_pair_is_two_shades_bit_for_bit");
     let mut failures = Vec::new();
     let mut checked = 0usize;
     for &level in &levels {
@@ -686,7 +692,7 @@ fn pairing_does_not_change_images() {
             scene.set_specular_aa(aa);
         }
         let ctx = frame_context(&scene).unwrap();
-        for &level in &SimdLevel::supported() {
+        for &level in &common::simd_levels("pairing_does_not_change_images") {
             simd::set_level(level).unwrap();
             for state in &states {
                 let paired = draw_mix(&ctx, state, |m| ctx.standard_shader(m));
@@ -922,7 +928,7 @@ fn pairing_keeps_submission_order_at_every_pixel() {
         c
     };
     let mut failures = Vec::new();
-    for &level in &SimdLevel::supported() {
+    for &level in &common::simd_levels("pairing_keeps_submission_order_at_every_pixel") {
         simd::set_level(level).unwrap();
         for (name, state) in [("replace", replace), ("add", add), ("add+depth", add_depth)] {
             for threads in [1, 3] {
@@ -1061,4 +1067,210 @@ fn stats_match_the_quads_the_shader_sees() {
     // culled quad: the covered lanes under Always bound the live lanes under Less.
     let cov_lanes: u64 = all.iter().map(|q| q.coverage.count() as u64).sum();
     assert!(s.quads.live_lanes < cov_lanes);
+}
+
+/// The original GGX shading (`StandardMaterial::is_original`, no texture) of lane
+/// `lane` of `q`, in f64, written from the equations rather than the shader's code:
+/// attributes `a0 + b1 (a1 - a0) + b2 (a2 - a0)` with the quad's perspective-correct
+/// barycentrics; n the normalized raw normal (+z where it is zero), v towards the eye;
+/// per light l, irradiance E (point: intensity / d^2), h = normalize(l + v), and
+/// `(base (1 - metallic) / pi + F D V) E max(n.l, 0)` with GGX `D = a^2 / (pi
+/// ((n.h)^2 (a^2 - 1) + 1)^2)` (Walter et al. 2007), the height-correlated Smith
+/// `V = 0.5 / (n.l sqrt((n.v)^2 (1 - a^2) + a^2) + n.v sqrt((n.l)^2 (1 - a^2) + a^2))`
+/// (Heitz 2014), Schlick's `F = F0 + (1 - F0) (1 - v.h)^5`, `F0 = mix(specular,
+/// base, metallic)`; plus `base * ambient`. n.v is clamped at 1e-4, as the shader's
+/// convention for back-facing views.
+fn reference_original(sh: &StandardShader, q: &OwnedQuad, lane: usize) -> [f64; 3] {
+    use glam::DVec3;
+    let (b1, b2) = (q.bary[1].0[lane] as f64, q.bary[2].0[lane] as f64);
+    let at = |i: usize| {
+        let a0 = q.varyings[0][i] as f64;
+        a0 + b1 * (q.varyings[1][i] as f64 - a0) + b2 * (q.varyings[2][i] as f64 - a0)
+    };
+    let v3 = |i: usize| DVec3::new(at(i), at(i + 1), at(i + 2));
+    let p = v3(varyings::POSITION);
+    let raw = v3(varyings::NORMAL);
+    let n = raw.try_normalize().unwrap_or(DVec3::Z);
+    let v = (sh.eye.as_dvec3() - p).try_normalize().unwrap_or(n);
+    let m = &sh.material;
+    let base = m.base_color.as_dvec3();
+    let metallic = m.metallic as f64;
+    let f0 = DVec3::splat(m.specular as f64) * (1.0 - metallic) + base * metallic;
+    let a = m.roughness as f64;
+    let a2 = a * a;
+    let pi = std::f64::consts::PI;
+    let mut c = base * sh.ambient.as_dvec3();
+    for light in sh.lights {
+        let (l, e) = match *light {
+            ShaderLight::Point {
+                position,
+                intensity,
+            } => {
+                let d = position.as_dvec3() - p;
+                let d2 = d.length_squared();
+                let inv = if d2 > 0.0 { 1.0 / d2 } else { 0.0 };
+                (
+                    d.try_normalize().unwrap_or(DVec3::Z),
+                    intensity.as_dvec3() * inv,
+                )
+            }
+            ShaderLight::Directional {
+                direction,
+                irradiance,
+            } => (
+                -direction.as_dvec3().normalize_or_zero(),
+                irradiance.as_dvec3(),
+            ),
+        };
+        let h = (l + v).try_normalize().unwrap_or(n);
+        let ndl = n.dot(l).max(0.0);
+        let ndv = n.dot(v).max(1e-4);
+        let ndh = n.dot(h).max(0.0);
+        let vdh = v.dot(h).max(0.0);
+        let t = ndh * ndh * (a2 - 1.0) + 1.0;
+        let d = a2 / (pi * t * t);
+        let den =
+            ndl * (ndv * ndv * (1.0 - a2) + a2).sqrt() + ndv * (ndl * ndl * (1.0 - a2) + a2).sqrt();
+        let vis = if den > 0.0 { 0.5 / den } else { 0.0 };
+        let f = f0 + (DVec3::ONE - f0) * (1.0 - vdh).clamp(0.0, 1.0).powi(5);
+        c += (base * ((1.0 - metallic) / pi) + f * (d * vis)) * e * ndl;
+    }
+    c.to_array()
+}
+
+/// The tolerance of an f32 shading against [`reference_original`]: every input is the
+/// same f32 value on both sides, so the difference is the shader's own rounding. The
+/// chain from the varyings to n.h and v.h is about a dozen roundings (interpolation,
+/// three normalizations, dot products): at most 16 ulp of 1. GGX D has `|d ln D /
+/// d(n.h)| <= 4 / a^2` (t >= a^2 in its denominator) and the other factors' log
+/// derivatives are O(1), so the relative error is at most `16 EPS (4 / a^2 + 4)`; twice
+/// that for the sum over lights and channels, and 1e-7 absolute near black.
+fn reference_tolerance(alpha: f32, value: f64) -> f64 {
+    let rel = 2.0 * 16.0 * f32::EPSILON as f64 * (4.0 / (alpha as f64).powi(2) + 4.0);
+    rel * value.abs() + 1e-7
+}
+
+/// Test 4: what `shade_pair` returns, on every SIMD level (on the portable level it is
+/// the default, two `shade` calls), against [`reference_original`] on every live lane
+/// of the pairs [`pairs_to_check`] picks from MIX's recorded quads (with zero-normal
+/// copies), for a rough dielectric and a smooth metal under each light set. The same
+/// comparison with the two quads' references swapped must fail on the dielectric (alpha
+/// 0.3): its tolerance is tight enough to tell quads apart. (The metal's, alpha 0.02,
+/// is 4 / a^2 = 1e4 times looser and catches only some swaps.)
+#[test]
+fn shade_pair_matches_an_independent_reference() {
+    let _lock = lock();
+    let scene = mix_scene();
+    let ctx = frame_context(&scene).unwrap();
+    let lights = quadraster::render::shader_lights(&scene);
+    let (point, directional): (Vec<ShaderLight>, Vec<ShaderLight>) = lights
+        .iter()
+        .copied()
+        .partition(|l| matches!(l, ShaderLight::Point { .. }));
+    let mut draws = Vec::new();
+    for (mut quads, calls) in record_mix(&scene) {
+        quads.extend(zero_normal_quads(&quads));
+        let pairs = pairs_to_check(quads.len(), &calls, &[]);
+        draws.push((quads, pairs));
+    }
+    let light_sets: [&[ShaderLight]; 4] = [&lights, &point, &directional, &[]];
+    let levels = common::simd_levels("shade_pair_matches_an_independent_reference");
+    let (mut lanes, mut skipped) = (0u64, 0u64);
+    // Per material: (pairs, pairs whose swapped comparison failed).
+    let mut swapped = [(0usize, 0usize); 2];
+    let mut worst = 0f64;
+    let mut failures = Vec::new();
+    for &level in &levels {
+        simd::set_level(level).unwrap();
+        for (which, name) in ["plain", "metal"].into_iter().enumerate() {
+            for set in light_sets {
+                let mut sh = ctx.standard_shader(material_index(&scene, name));
+                sh.material.specular_aa = SpecularAa::None;
+                sh.lights = set;
+                assert!(sh.material.is_original() && sh.base_color_texture.is_none());
+                let alpha = sh.material.roughness;
+                // Worst |got - want| / tolerance over the live, well-conditioned lanes
+                // of a quad (lanes whose raw normal is near zero are left out: its
+                // normalization amplifies rounding without bound).
+                let ratio = |got: &V4, q: &OwnedQuad, want_of: &OwnedQuad, n: &mut u64| {
+                    let mut r = 0f64;
+                    for lane in 0..4 {
+                        if q.live.0 & (1 << lane) == 0 {
+                            continue;
+                        }
+                        let raw = [0, 1, 2].map(|k| {
+                            let i = varyings::NORMAL + k;
+                            let (b1, b2) = (q.bary[1].0[lane], q.bary[2].0[lane]);
+                            let a0 = q.varyings[0][i];
+                            a0 + b1 * (q.varyings[1][i] - a0) + b2 * (q.varyings[2][i] - a0)
+                        });
+                        let len = raw.iter().map(|x| x * x).sum::<f32>().sqrt();
+                        if len != 0.0 && len < 0.1 {
+                            continue;
+                        }
+                        *n += 1;
+                        let want = reference_original(&sh, want_of, lane);
+                        for (k, g) in [got.x.0[lane], got.y.0[lane], got.z.0[lane]]
+                            .into_iter()
+                            .enumerate()
+                        {
+                            let d = (g as f64 - want[k]).abs();
+                            r = r.max(if d.is_nan() {
+                                f64::INFINITY
+                            } else {
+                                d / reference_tolerance(alpha, want[k])
+                            });
+                        }
+                    }
+                    r
+                };
+                for (object, (quads, pairs)) in draws.iter().enumerate() {
+                    for &(i, j) in pairs {
+                        let (qa, qb) = (&quads[i], &quads[j]);
+                        let [a, b] = sh.shade_pair(&qa.quad(), &qb.quad());
+                        let mut n = 0;
+                        let r = ratio(&a, qa, qa, &mut n).max(ratio(&b, qb, qb, &mut n));
+                        let live = (qa.live.count() + qb.live.count()) as u64;
+                        lanes += n;
+                        skipped += live - n;
+                        worst = worst.max(r);
+                        if r > 1.0 && failures.len() < 20 {
+                            failures.push(format!(
+                                "{} {name} {} lights: object {object} pair ({i}, {j}): \
+                                 {r:.2}x the tolerance",
+                                level.name(),
+                                set.len()
+                            ));
+                        }
+                        // Swapped: quad a's colours against b's reference, where the two
+                        // are at different positions and both fully live.
+                        if set.len() == lights.len()
+                            && (qa.x, qa.y) != (qb.x, qb.y)
+                            && qa.live == LaneMask::ALL
+                            && qb.live == LaneMask::ALL
+                        {
+                            let mut m = 0;
+                            swapped[which].0 += 1;
+                            swapped[which].1 += (ratio(&a, qa, qb, &mut m) > 1.0) as usize;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    simd::set_level(SimdLevel::preferred()).unwrap();
+    eprintln!(
+        "{lanes} live lanes against the f64 reference, worst {worst:.3}x the tolerance \
+         ({skipped} left out for a near-zero raw normal); swapped references caught in \
+         (pairs, caught) {swapped:?} (plain, metal)"
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(lanes > 10_000, "only {lanes} lanes compared");
+    assert!(skipped * 20 < lanes, "{skipped} of {lanes} lanes left out");
+    let (pairs, caught) = swapped[0];
+    assert!(
+        pairs > 100 && caught * 10 >= pairs * 9,
+        "plain: swapped references caught in only {caught} of {pairs} pairs: the \
+         tolerance cannot tell quads apart"
+    );
 }

@@ -137,11 +137,10 @@ fn bare_obj_is_framed_inside_the_viewport() {
 
 #[test]
 fn sponza_loads_with_the_documented_triangle_count() {
-    let parts = scene::load_obj(Path::new("/work/shared/meshes/sponza.obj"));
-    let Ok(parts) = parts else {
-        eprintln!("sponza.obj not available, skipped");
-        return;
-    };
+    // The committed, gzip-compressed copy (scenes/meshes/README.md): a missing or
+    // unreadable file fails here with its name.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/meshes/sponza.obj.gz");
+    let parts = scene::load_obj(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let tris: usize = parts.iter().map(|p| p.mesh.triangle_count()).sum();
     assert_eq!(tris, 76_154);
     // Sponza mixes faces with and without uvs; the textured ones keep theirs.
@@ -166,4 +165,41 @@ fn meshes_stay_shared_when_tangents_are_attached() {
     let m = &s.objects[0].mesh;
     assert_eq!(m.tangents.len(), m.positions.len());
     assert!(std::sync::Arc::ptr_eq(m, &s.objects[1].mesh));
+}
+
+#[test]
+fn gzipped_obj_loads_as_the_plain_file() {
+    // bunny.obj compressed into a temp dir: the same meshes through load_obj, and the
+    // same scene through scene::load of the bare `.obj.gz` (as `.obj` is loaded).
+    use std::io::Write;
+    let plain = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/meshes/bunny.obj");
+    let text = std::fs::read(&plain).unwrap();
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    gz.write_all(&text).unwrap();
+    let dir = std::env::temp_dir().join(format!("scene-load-gz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let packed = dir.join("bunny.obj.gz");
+    std::fs::write(&packed, gz.finish().unwrap()).unwrap();
+
+    let a = scene::load_obj(&plain).unwrap();
+    let b = scene::load_obj(&packed).unwrap();
+    assert_eq!(a.len(), b.len());
+    for (a, b) in a.iter().zip(&b) {
+        assert!(a.mesh == b.mesh, "the compressed copy loads another mesh");
+    }
+    let sa = scene::load(&plain).unwrap();
+    let sb = scene::load(&packed).unwrap();
+    assert_eq!(sa.camera, sb.camera);
+    assert_eq!(sa.objects.len(), sb.objects.len());
+    // A file named .obj.gz that is not gzip data is read as plain text (it is one).
+    std::fs::write(&packed, &text).unwrap();
+    assert!(scene::load(&packed).is_ok());
+    // Truncated gzip data is an error naming the file.
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    gz.write_all(&text).unwrap();
+    let data = gz.finish().unwrap();
+    std::fs::write(&packed, &data[..data.len() / 2]).unwrap();
+    let e = scene::load(&packed).unwrap_err().to_string();
+    assert!(e.contains("bunny.obj.gz") && e.contains("gzip"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,7 +3,9 @@
 //! debug view, compared bit for bit (linear float data) with the portable level and
 //! (8-bit PNG pixels) with `golden/`.
 //!
-//! The level is process-wide state: the tests hold [`LEVEL_LOCK`] while they set it.
+//! At least two levels run wherever the CPU has AVX2 (`common::simd_levels` checks the
+//! CPU's flags itself and prints the levels). The level is process-wide state: the
+//! tests hold [`LEVEL_LOCK`] while they set it.
 
 mod common;
 
@@ -73,15 +75,13 @@ fn load(path: &std::path::Path, aa: Option<SpecularAa>, view: View) -> Scene {
 #[test]
 fn every_level_renders_identical_bytes() {
     let _lock = LEVEL_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let levels = SimdLevel::supported();
-    assert_eq!(levels[0], SimdLevel::Portable);
-    eprintln!(
-        "levels on this machine: {:?}",
-        levels.iter().map(|l| l.name()).collect::<Vec<_>>()
-    );
+    let levels = common::simd_levels("every_level_renders_identical_bytes");
     let mut failures = Vec::new();
-    for (name, path, aa, view) in cases() {
-        let scene = load(&path, aa, view);
+    let mut rendered = 0;
+    let cases = cases();
+    for (name, path, aa, view) in &cases {
+        let (name, aa, view) = (name.as_str(), *aa, *view);
+        let scene = load(path, aa, view);
         let opts = RenderOptions {
             view,
             ..RenderOptions::default()
@@ -99,13 +99,17 @@ fn every_level_renders_identical_bytes() {
                 }
                 Some(_) => {}
             }
+            rendered += 1;
             let png = to_rgb8(&r.display, r.encoding);
-            if let Err(e) = golden::check(&golden_dir(), &name, &png) {
+            if let Err(e) = golden::check(&golden_dir(), name, &png) {
                 failures.push(format!("{name} on {}: {e}", level.name()));
             }
         }
     }
     simd::set_level(SimdLevel::preferred()).unwrap();
+    // Every case on every level, each compared with its golden and (past the first
+    // level) with the portable bytes.
+    assert_eq!(rendered, cases.len() * levels.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 

@@ -23,9 +23,10 @@ fn specular_dir() -> PathBuf {
     root().join("scenes").join("specular")
 }
 
-/// The study scenes; `sponza_glossy` only when the shared mesh set is there.
+/// The study scenes, every one: a scene whose file or mesh is missing fails
+/// [`load_small`] with the file's name.
 fn study_scenes() -> Vec<(String, PathBuf)> {
-    let mut names = vec![
+    [
         "glossy_teapot",
         "far_spheres",
         "bumpy",
@@ -33,21 +34,15 @@ fn study_scenes() -> Vec<(String, PathBuf)> {
         "grazing",
         "tiny_triangles",
         "silhouettes",
-    ];
-    let sponza = specular_dir().join("../../../shared/meshes/sponza.obj");
-    if sponza.is_file() {
-        names.push("sponza_glossy");
-    } else {
-        eprintln!("skipping sponza_glossy: {} is absent", sponza.display());
-    }
-    names
-        .into_iter()
-        .map(|n| (n.to_string(), specular_dir().join(format!("{n}.toml"))))
-        .collect()
+        "sponza_glossy",
+    ]
+    .into_iter()
+    .map(|n| (n.to_string(), specular_dir().join(format!("{n}.toml"))))
+    .collect()
 }
 
 fn load_small(path: &Path, w: u32, h: u32) -> Scene {
-    let mut s = scene::load(path).unwrap_or_else(|e| panic!("{e}"));
+    let mut s = scene::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     s.width = w;
     s.height = h;
     s

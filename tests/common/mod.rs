@@ -129,3 +129,39 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.path);
     }
 }
+
+/// The SIMD levels a test that compares them runs: every level this CPU supports,
+/// portable first, printed with the test's name. Checked against the CPU's own feature
+/// flags (read here with `is_x86_feature_detected!`, not through `quadraster::simd`),
+/// so that a CPU with AVX2 or AVX-512 always compares at least two levels: a comparison
+/// can never quietly become one of the portable level with itself.
+pub fn simd_levels(test: &str) -> Vec<quadraster::simd::SimdLevel> {
+    use quadraster::simd::SimdLevel;
+    let levels = SimdLevel::supported();
+    let names: Vec<&str> = levels.iter().map(|l| l.name()).collect();
+    eprintln!("{test}: comparing SIMD levels {names:?}");
+    assert_eq!(levels.first(), Some(&SimdLevel::Portable), "{names:?}");
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        let avx512 = avx2
+            && is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512bw")
+            && is_x86_feature_detected!("avx512cd")
+            && is_x86_feature_detected!("avx512dq")
+            && is_x86_feature_detected!("avx512vl");
+        if avx2 {
+            assert!(
+                levels.len() >= 2 && levels.contains(&SimdLevel::Avx2),
+                "{test}: the CPU has AVX2 but only {names:?} would run"
+            );
+        }
+        if avx512 {
+            assert!(
+                levels.contains(&SimdLevel::Avx512),
+                "{test}: the CPU has AVX-512 but only {names:?} would run"
+            );
+        }
+    }
+    levels
+}
