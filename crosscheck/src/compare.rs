@@ -3,7 +3,11 @@
 //! helper lanes fed the derivative) and shaded colour, in float and in 8-bit.
 //!
 //! Tolerances are in units of `f32::EPSILON * scale`, where `scale` is the magnitude
-//! the compared number's rounding error is proportional to (see each [`Check`]).
+//! the compared number's rounding error is proportional to (see each [`Check`]). Every
+//! constant below says the model it comes from: a count of roundings, a geometric
+//! shift, or a rate of events; measured values are quoted only as checks of the model.
+//! The unit tests at the end plant the faults the comparison exists to catch in
+//! synthetic image pairs (no GPU) and check that each fails and clean pairs pass.
 
 use std::fmt;
 
@@ -13,13 +17,17 @@ use crate::gpu::{GpuFrame, MODE_COUNT};
 
 const EPS: f32 = f32::EPSILON;
 
-/// Coverage may differ only where `256 * x` of a vertex lands within float error of a
-/// rounding boundary of the 8-bit snap, so that the two sides snap it one step apart
-/// (the clip-space products round differently, e.g. fused on the GPU). A vertex sits
-/// within a few ulp of a boundary about once in 1e5 draws of its coordinate, and each
-/// such vertex moves an edge by 1/256 pixel, which flips a pixel only if a centre lies
-/// within that distance: expected well below 1e-4 of edge pixels. The budget is that
-/// rate over all covered pixels, with a floor of 4 pixels for small images.
+/// Coverage may differ only where a vertex's window coordinate X lands within float
+/// error of a rounding boundary of the 8-bit snap, so that the two sides snap it one
+/// 1/256-pixel step apart (the clip-space products round differently, e.g. fused on
+/// the GPU). Model: the sides differ by about one ulp of X, so a coordinate snaps
+/// differently with probability `p = ulp(X) * 256` (X = 320 px: 3.1e-5 px, p = 0.008).
+/// A moved vertex shifts each of its ~6 edges (length L px) by up to 1/256 px at that
+/// end, sweeping `L / 512` pixel centres on average. A mesh has ~2 triangles, i.e.
+/// `0.87 L^2` covered pixels, per vertex, so the rate is
+/// `2 p * 6 L / 512 / (0.87 L^2) = 0.027 p / L`: 2.1e-4 / L at the tests' 320x240,
+/// below 1e-4 for edges over 2 px. The floor: at an expected count of 1, more than
+/// 4 pixels occur with Poisson probability 0.4%.
 pub const COVERAGE_RATE: f64 = 1e-4;
 pub const COVERAGE_FLOOR: usize = 4;
 
@@ -34,9 +42,10 @@ pub fn hpp_max() -> f32 {
 }
 
 /// 8-bit colour may be off by more than 1 LSB only where the float colour is within
-/// float error of a rounding boundary twice over, i.e. never from rounding alone; what
-/// is left are pixels where a depth tie between two surfaces went the other way (a
-/// different surface is shown). Allowed at the coverage rate, with the same floor.
+/// float error of a rounding boundary twice over, i.e. never from rounding alone
+/// (the colour tolerance is far below one 8-bit step, 1/255 of sRGB); what is left are
+/// pixels where a depth tie or a snap difference shows another surface: the events of
+/// [`COVERAGE_RATE`], at its rate and floor.
 pub const LSB_RATE: f64 = COVERAGE_RATE;
 
 /// Largest distance a snapped vertex coordinate moves: half a 1/256 step. quadraster
@@ -123,16 +132,24 @@ pub struct Check {
     pub asserted: bool,
 }
 
-/// The interpolated values differ by a few ulp (the GPU evaluates the attribute plane
-/// in another order, maybe fused); 16 ulp of the magnitude is the colleague's smoke-test
-/// bound for llvmpipe's fine derivatives, and it holds for the values too.
+/// An interpolated value `a0 + b1 (a1 - a0) + b2 (a2 - a0)`, counted in roundings of
+/// half an ulp of the attribute magnitude: each barycentric comes from two edge
+/// functions (two products and a difference each), a division by the area and the
+/// perspective correction (a product by 1/w and the division by their sum), about 8
+/// roundings, under 4 ulp; the combination adds two differences, two products and
+/// two sums, 3 ulp. So under 8 ulp a side, 16 for the two sides' independent errors
+/// (the GPU may evaluate the plane in another order or fused, which stays within the
+/// same count).
 pub const VALUE_ULPS: f32 = 16.0;
-/// Derivatives: two values' errors add up, and the derivative LLVM computes need not
-/// be the difference of the rounded outputs; twice the value bound.
+/// A fine derivative is the difference of two lanes' values, each within
+/// [`VALUE_ULPS`] of the magnitude it is scaled by ([`Scale::Derivative`]): twice.
 pub const DERIV_ULPS: f32 = 32.0;
-/// hpp goes through two normalizations, a basis and a division per lane, each a few
-/// ulp (lavapipe's normalize and sqrt are not correctly rounded); scaled as [`Scale::Hpp`].
+/// hpp = (h.t, h.b) / h.n: four normalizations (n, v, h and the tangent t, each a sum of
+/// squares, a square root and three divisions: about 4 ulp, 8 where lavapipe's sqrt
+/// and division are not correctly rounded), two dot products and the division, under
+/// 32 ulp of 1 a side, 64 for two; [`Scale::Hpp`] adds the division's conditioning.
 pub const HPP_ULPS: f32 = 64.0;
+/// A fine derivative of hpp: two lanes of [`HPP_ULPS`] each.
 pub const HPP_DERIV_ULPS: f32 = 128.0;
 
 const UV: [usize; 3] = [0, 1, 0];
@@ -429,18 +446,33 @@ pub struct Glint {
     pub cells_differ: usize,
 }
 
-/// Glint pixels over the smooth-colour tolerance allowed, as a fraction. Measured
-/// (`cargo test -p crosscheck --release --test glints -- --nocapture`, lavapipe, the
-/// scenes of `tests/glints.rs`): at most 2.1% (snow_plane, whose near-clipped
-/// triangles make the snapped and float uv derivatives, hence the footprints, differ
-/// most); on quadraster's own inputs the port flips a draw at under 0.04% of
-/// samples, so the rest is the rasterisers' footprints. Budget: 2.4x the worst.
+/// Glint pixels over the smooth-colour tolerance allowed, as a fraction. Model: with
+/// the same inputs the port's draws agree (a flip is then a float tie, far rarer), so
+/// a pixel differs where the two sides' uv footprints fall on different sides of a
+/// cell boundary or a binomial step. The uv differ by the snap shift, [`SNAP`] times a
+/// reach of at most 2 (px) times the uv gradient; ZK16 visits 4 to 7 cells a pixel on
+/// average (`examples/glint_table.rs` reports it), i.e. about 3 cell boundaries per
+/// axis, each crossed with probability shift / spacing, at most `2 SNAP = 1/256` for
+/// cells at least a pixel wide (an assumption: finer cells are averaged away by the
+/// LOD). So `2 axes * 3 * 1/256 = 2.3%`; the budget is twice that, for the binomial
+/// steps and the near-clipped triangles whose [`ANCHOR_ULPS`] shift is larger.
+/// (Checks: lavapipe measured 0.035% to 2.1%, `cargo test -p crosscheck --release
+/// --test glints -- --nocapture`; a dropped `sqrt(2)` in the normal quantile puts
+/// most glint pixels over, see the unit tests.)
 pub const GLINT_OVER_TOL_RATE: f64 = 0.05;
-/// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction: measured at
-/// most 0.16% (car_grooves); 3x.
+/// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction. Model: a
+/// differing pixel ([`GLINT_OVER_TOL_RATE`]) moves by about one flake of the N its
+/// footprint reflects, `1/N` of its glint; that exceeds 2 LSB (about 2% of an sRGB
+/// mid-grey) only where N < 50. The budget assumes at most one differing pixel in ten
+/// is that sparse, `0.1 * 5%`; the fraction of sparse pixels is an assumption of the
+/// model, not derived from the presets. (Check: measured at most 0.16%.)
 pub const GLINT_LSB_RATE: f64 = 0.005;
 /// Mean absolute colour difference over glint pixels allowed, relative to their mean
-/// colour: measured at most 5.3e-4 (car_grooves); 2.8x.
+/// colour. Model: a flip is a redraw from the same distribution and moves a pixel by
+/// about one flake, `1/N` of its glint; over all glint pixels the mean is at most the
+/// differing fraction times `1/N`, `5% / 33 = 1.5e-3` for N >= 33 flakes a pixel (an
+/// assumption of the model, as in [`GLINT_LSB_RATE`]). (Check: measured at most
+/// 5.3e-4.)
 pub const GLINT_MEAN_REL: f64 = 1.5e-3;
 
 /// Relative sensitivity of the shaded colour to n.h for GGX alpha `alpha`: D = a2 /
@@ -1069,5 +1101,549 @@ impl fmt::Display for Report {
             }
             Ok(())
         }
+    }
+}
+
+/// The comparator on synthetic image pairs, no GPU: both sides' modes are written here
+/// from analytic fields over a rectangle of two triangles, the "wgpu" side in f64
+/// rounded once to f32, the "quadraster" side in f32 with a few ulp of rounding noise
+/// on every value (derivatives then taken as f32 lane differences, as both renderers
+/// take them). A clean pair must agree; each planted fault (the mistakes the
+/// cross-check exists to catch) must make [`Report::failures`] name its check.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::{GpuDraw, GpuGlints, GpuLight, GpuMaterial, GpuNdf, GpuSpecularAa};
+    use quadraster::shading::glints::{zirr_kaplanyan16, GlintMethod};
+
+    const W: u32 = 64;
+    const H: u32 = 48;
+    /// The covered rectangle's corners lie on pixel centres, so its four edges run
+    /// exactly through a row or column of centres: the fill rule alone decides them.
+    const X0: f64 = 8.5;
+    const X1: f64 = 55.5;
+    const Y0: f64 = 6.5;
+    const Y1: f64 = 41.5;
+    /// Triangle 0 (draw 0, smooth) below the diagonal, triangle 1 (draw 1) above it.
+    const TRIS: [[(f64, f64); 3]; 2] = [
+        [(X0, Y0), (X0, Y1), (X1, Y1)],
+        [(X0, Y0), (X1, Y1), (X1, Y0)],
+    ];
+
+    #[derive(Clone, Copy, PartialEq)]
+    enum Fill {
+        /// D3D/Vulkan: a centre on an edge belongs to the triangle if the edge is a top
+        /// edge (horizontal, triangle below) or a left edge (triangle to its right).
+        TopLeft,
+        /// The mistake: bottom and right edges instead.
+        BottomRight,
+    }
+
+    /// Which triangle covers pixel (x, y)'s centre, by edge functions in f64 (exact on
+    /// the half-pixel grid).
+    fn owner(fill: Fill, x: u32, y: u32) -> Option<usize> {
+        let p = (x as f64 + 0.5, y as f64 + 0.5);
+        TRIS.iter().position(|t| {
+            let area =
+                (t[1].0 - t[0].0) * (t[2].1 - t[0].1) - (t[1].1 - t[0].1) * (t[2].0 - t[0].0);
+            (0..3).all(|k| {
+                let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                let e = |q: (f64, f64)| {
+                    ((b.0 - a.0) * (q.1 - a.1) - (b.1 - a.1) * (q.0 - a.0)) * area.signum()
+                };
+                let v = e(p);
+                if v != 0.0 {
+                    return v > 0.0;
+                }
+                // On the edge: top/left (or bottom/right) by where the triangle lies.
+                let (top, left) = if a.1 == b.1 {
+                    (c.1 > a.1, false)
+                } else {
+                    (false, e(((a.0 + b.0) * 0.5 + 1.0, (a.1 + b.1) * 0.5)) > 0.0)
+                };
+                let horizontal = a.1 == b.1;
+                match fill {
+                    Fill::TopLeft => top || left,
+                    Fill::BottomRight => {
+                        if horizontal {
+                            !top
+                        } else {
+                            !left
+                        }
+                    }
+                }
+            })
+        })
+    }
+
+    /// The analytic fields at a window position: uv of a plane in perspective (so its
+    /// fine derivatives change from row to row of a quad), a linear raw normal, a
+    /// curved hpp, a depth ramp and a smooth colour; f64.
+    struct Fields;
+    impl Fields {
+        fn uv(x: f64, y: f64) -> [f64; 2] {
+            // A receding plane: 1 / w grows along y, so d(uv)/dx changes from row to
+            // row of a quad by 2 to 10 times the tolerance of a fine derivative.
+            let w = 1.0 + 0.1 * y;
+            [0.05 * x / w, (0.01 * x + 0.04 * y) / w]
+        }
+        fn normal(x: f64, y: f64) -> [f64; 3] {
+            [0.2 + 0.005 * x, -0.1 + 0.004 * y, 0.95]
+        }
+        fn hpp(x: f64, y: f64) -> [f64; 2] {
+            [
+                0.3 + 0.4 * (0.11 * x + 0.05 * y).sin(),
+                0.2 * (0.09 * y).cos(),
+            ]
+        }
+        fn depth(x: f64, y: f64) -> f64 {
+            0.4 + 0.002 * x + 0.003 * y
+        }
+        fn colour(x: f64, y: f64) -> [f64; 3] {
+            [
+                0.45 + 0.3 * (0.07 * x).sin(),
+                0.3 + 0.2 * (0.05 * y).cos(),
+                0.2 + 0.1 * (0.03 * (x + y)).sin(),
+            ]
+        }
+    }
+
+    /// Deterministic hash to [0, 1).
+    fn hash(a: u64, b: u64) -> f64 {
+        let mut h = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        h ^= h >> 31;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 29;
+        (h >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The standard normal quantile (Acklam's rational approximation, relative error
+    /// 1.2e-9), i.e. `sqrt(2) erfinv(2u - 1)`.
+    #[allow(clippy::excessive_precision)]
+    fn normal_quantile(u: f64) -> f64 {
+        const A: [f64; 6] = [
+            -3.969683028665376e1,
+            2.209460984245205e2,
+            -2.759285104469687e2,
+            1.383577518672690e2,
+            -3.066479806614716e1,
+            2.506628277459239,
+        ];
+        const B: [f64; 5] = [
+            -5.447609879822406e1,
+            1.615858368580409e2,
+            -1.556989798598866e2,
+            6.680131188771972e1,
+            -1.328068155288572e1,
+        ];
+        const C: [f64; 6] = [
+            -7.784894002430293e-3,
+            -3.223964580411365e-1,
+            -2.400758277161838,
+            -2.549732539343734,
+            4.374664141464968,
+            2.938163982698783,
+        ];
+        const D: [f64; 4] = [
+            7.784695709041462e-3,
+            3.224671290700398e-1,
+            2.445134137142996,
+            3.754408661907416,
+        ];
+        let tail = |q: f64| {
+            (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+                / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+        };
+        if u < 0.02425 {
+            tail((-2.0 * u.ln()).sqrt())
+        } else if u > 1.0 - 0.02425 {
+            -tail((-2.0 * (1.0 - u).ln()).sqrt())
+        } else {
+            let q = u - 0.5;
+            let r = q * q;
+            (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+                / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+        }
+    }
+
+    /// Cells a glint pixel draws, flakes expected in a cell, and its binomial spread.
+    const CELLS: u64 = 4;
+    const FLAKES: f64 = 50.0;
+
+    /// The glint model of draw 1: each of [`CELLS`] cells of a pixel reflects
+    /// `max(0, round(mu + sigma z))` flakes, z the normal quantile of the cell's hash
+    /// (as the binomial draws of Zirr & Kaplanyan 2016); `D` is the count over its
+    /// expectation. `sqrt2 = false` is the mistake: `erfinv(2u - 1)` without the
+    /// `sqrt(2)`, a spread 0.71 times too narrow. `flip` adds one flake to cell 0.
+    fn glint(x: u32, y: u32, sqrt2: bool, flip: bool) -> (f64, f64) {
+        let sigma = (FLAKES * 0.9).sqrt();
+        let mut sum = 0.0;
+        for k in 0..CELLS {
+            let u = hash((y * W + x) as u64, k + 1).clamp(1e-12, 1.0 - 1e-12);
+            let z = normal_quantile(u) / if sqrt2 { 1.0 } else { std::f64::consts::SQRT_2 };
+            sum += (FLAKES + sigma * z).round().max(0.0) + (flip && k == 0) as u32 as f64;
+        }
+        (sum / (CELLS as f64 * FLAKES), sum)
+    }
+
+    /// What one side does differently from the reference.
+    #[derive(Clone, Copy)]
+    struct Side {
+        fill: Fill,
+        /// Rounding noise: every value times `1 + k EPS`, k in -2..=2 from a hash.
+        noise: bool,
+        /// Pixels left uncovered: `(x0, y0, size)` of a square hole.
+        hole: Option<(u32, u32, u32)>,
+        /// `dpdxCoarse`/`dpdyCoarse` returned for the fine derivatives.
+        coarse_for_fine: bool,
+        /// One 8-bit step added to the colour of a 16x16 block.
+        lsb_block: bool,
+        /// Draw 1 has glints.
+        glints: bool,
+        glint_sqrt2: bool,
+        /// Fraction of glint pixels with one flipped draw.
+        glint_flips: f64,
+    }
+
+    const REFERENCE: Side = Side {
+        fill: Fill::TopLeft,
+        noise: false,
+        hole: None,
+        coarse_for_fine: false,
+        lsb_block: false,
+        glints: false,
+        glint_sqrt2: true,
+        glint_flips: 0.0,
+    };
+    /// A correct quadraster: the reference up to rounding.
+    const CLEAN: Side = Side {
+        noise: true,
+        ..REFERENCE
+    };
+
+    /// The smallest colour above `c` whose 8-bit value is one more.
+    fn one_lsb_up(c: f32) -> f32 {
+        let want = tone_map_8bit(c, 1.0) + 1;
+        let mut v = c;
+        while tone_map_8bit(v, 1.0) < want {
+            v = f32::from_bits(v.to_bits() + 64);
+        }
+        v
+    }
+
+    /// Every mode of one side, and (for the quadraster side) the geometry image.
+    fn render(side: Side) -> (Vec<Vec<[f32; 4]>>, Vec<[f32; 4]>) {
+        let n = (W * H) as usize;
+        let mut modes = vec![vec![[0f32; 4]; n]; MODE_COUNT as usize];
+        let mut geometry = vec![[-1f32, -1.0, 0.0, 0.0]; n];
+        // A value at a lane: rounded to f32 once, then the side's noise.
+        let val = |v: f64, x: u32, y: u32, salt: u64| -> f32 {
+            let f = v as f32;
+            if side.noise {
+                let k = (hash((((y * W + x) as u64) << 8) | salt, 7) * 5.0).floor() - 2.0;
+                f * (1.0 + k as f32 * EPS)
+            } else {
+                f
+            }
+        };
+        let at = |x: u32, y: u32| (x as f64 + 0.5, y as f64 + 0.5);
+        for y in 0..H {
+            for x in 0..W {
+                let i = (y * W + x) as usize;
+                let Some(tri) = owner(side.fill, x, y) else {
+                    continue;
+                };
+                if side.hole.is_some_and(|(hx, hy, s)| {
+                    (hx..hx + s).contains(&x) && (hy..hy + s).contains(&y)
+                }) {
+                    continue;
+                }
+                let (qx, qy) = (x & !1, y & !1);
+                // Fine: the other lane of this row (x) or column (y) of the quad;
+                // coarse: the quad's top-left lane and its neighbours, for every lane.
+                let fine = |f: &dyn Fn(f64, f64) -> f64, salt: u64| -> (f32, f32, f32, f32) {
+                    let v = |px: u32, py: u32| {
+                        let (fx, fy) = at(px, py);
+                        val(f(fx, fy), px, py, salt)
+                    };
+                    let dx = v(qx + 1, y) - v(qx, y);
+                    let dy = v(x, qy + 1) - v(x, qy);
+                    let cdx = v(qx + 1, qy) - v(qx, qy);
+                    let cdy = v(qx, qy + 1) - v(qx, qy);
+                    if side.coarse_for_fine {
+                        (cdx, cdy, cdx, cdy)
+                    } else {
+                        (dx, dy, cdx, cdy)
+                    }
+                };
+                let (fx, fy) = at(x, y);
+                modes[0][i] = [1.0, val(Fields::depth(fx, fy), x, y, 0), 1.0, 0.0];
+                let u = fine(&|a, b| Fields::uv(a, b)[0], 1);
+                let v = fine(&|a, b| Fields::uv(a, b)[1], 2);
+                let uv = Fields::uv(fx, fy);
+                modes[1][i] = [val(uv[0], x, y, 1), val(uv[1], x, y, 2), u.0, v.0];
+                modes[2][i] = [u.1, v.1, u.2, v.3];
+                let nrm = Fields::normal(fx, fy);
+                let nd: Vec<_> = (0..3)
+                    .map(|k| fine(&move |a, b| Fields::normal(a, b)[k], 3 + k as u64))
+                    .collect();
+                modes[3][i] = [
+                    val(nrm[0], x, y, 3),
+                    val(nrm[1], x, y, 4),
+                    val(nrm[2], x, y, 5),
+                    0.0,
+                ];
+                modes[4][i] = [nd[0].0, nd[1].0, nd[2].0, 0.0];
+                modes[5][i] = [nd[0].1, nd[1].1, nd[2].1, 0.0];
+                let hx = fine(&|a, b| Fields::hpp(a, b)[0], 6);
+                let hy = fine(&|a, b| Fields::hpp(a, b)[1], 7);
+                let hpp = Fields::hpp(fx, fy);
+                modes[6][i] = [val(hpp[0], x, y, 6), val(hpp[1], x, y, 7), hx.0, hy.0];
+                modes[7][i] = [hx.1, hy.1, hx.2, hy.3];
+                // Colour: smooth, or on draw 1 with glints the glint model's D.
+                let glints = side.glints && tri == 1;
+                let colour_at = |px: u32, py: u32| -> [f64; 3] {
+                    let (a, b) = at(px, py);
+                    let c = Fields::colour(a, b);
+                    if !glints {
+                        return c;
+                    }
+                    let flip = hash((py * W + px) as u64, 99) < side.glint_flips;
+                    let (d, _) = glint(px, py, side.glint_sqrt2, flip);
+                    c.map(|c| 0.05 + 0.5 * c * d)
+                };
+                let c = colour_at(x, y);
+                let lsb =
+                    side.lsb_block && tri == 0 && (12..28).contains(&x) && (24..40).contains(&y);
+                let rgb: [f32; 3] = std::array::from_fn(|k| {
+                    let v = val(c[k], x, y, 8 + k as u64);
+                    if lsb {
+                        one_lsb_up(v)
+                    } else {
+                        v
+                    }
+                });
+                modes[8][i] = [rgb[0], rgb[1], rgb[2], 1.0];
+                let fw = |k: usize| {
+                    let v = |px: u32, py: u32| colour_at(px, py)[k] as f32;
+                    (v(qx + 1, y) - v(qx, y)).abs() + (v(x, qy + 1) - v(x, qy)).abs()
+                };
+                let z = |px: u32, py: u32| {
+                    let (a, b) = at(px, py);
+                    Fields::depth(a, b) as f32
+                };
+                let fz = (z(qx + 1, y) - z(qx, y)).abs() + (z(x, qy + 1) - z(x, qy)).abs();
+                modes[9][i] = [fw(0), fw(1), fw(2), fz];
+                if glints {
+                    let flip = hash((y * W + x) as u64, 99) < side.glint_flips;
+                    let (d, sum) = glint(x, y, side.glint_sqrt2, flip);
+                    modes[10][i] = [d as f32, sum as f32, CELLS as f32, 0.0];
+                }
+                geometry[i] = [tri as f32, 0.0, 2.0, 2.0];
+            }
+        }
+        (modes, geometry)
+    }
+
+    fn draw(tri: usize, glints: bool) -> GpuDraw {
+        let ident = glam::Mat4::IDENTITY.to_cols_array_2d();
+        let ndc = |(x, y): (f64, f64)| {
+            [
+                (2.0 * x / W as f64 - 1.0) as f32,
+                (1.0 - 2.0 * y / H as f64) as f32,
+                0.5,
+            ]
+        };
+        GpuDraw {
+            positions: TRIS[tri].iter().map(|&p| ndc(p)).collect(),
+            normals: Vec::new(),
+            uvs: Vec::new(),
+            tangents: Vec::new(),
+            indices: vec![0, 1, 2],
+            mvp: ident,
+            model: ident,
+            normal_matrix: ident,
+            material: GpuMaterial {
+                base_color: [0.6, 0.5, 0.4],
+                roughness: 0.5,
+                metallic: 0.0,
+                specular: 0.04,
+                general: glints,
+                ndf: GpuNdf::Ggx,
+                alpha2: [0.25, 0.25],
+                specular_aa: GpuSpecularAa::None,
+                uv_scale: [1.0, 1.0],
+                glints: glints.then(|| {
+                    GpuGlints::new(GlintMethod::ZirrKaplanyan16, zirr_kaplanyan16::GLITTER)
+                }),
+            },
+        }
+    }
+
+    /// The report of `cpu` against the reference, draw 1 with glints when `glints`.
+    fn report(cpu: Side, glints: bool) -> Report {
+        let frame = GpuFrame {
+            width: W,
+            height: H,
+            eye: [0.0, 0.0, 1.0],
+            background: [0.0; 3],
+            ambient: [0.0; 3],
+            lights: vec![GpuLight::Directional {
+                direction: [0.0, 0.0, -1.0],
+                color: [1.0; 3],
+                intensity: 1.0,
+            }],
+            draws: vec![draw(0, false), draw(1, glints)],
+            cull_back_faces: false,
+        };
+        let (gpu, _) = render(Side {
+            glints,
+            ..REFERENCE
+        });
+        let (cpu, geometry) = render(Side { glints, ..cpu });
+        let filter = vec![[0f32; 4]; (W * H) as usize];
+        compare("synthetic", "none", &frame, &cpu, &gpu, &geometry, &filter)
+    }
+
+    /// `report`'s failures, which must be non-empty and each name one of `expect`.
+    fn fails(r: &Report, expect: &[&str]) -> Vec<String> {
+        let f = r.failures();
+        assert!(!f.is_empty(), "the planted fault passed:\n{r}");
+        for line in &f {
+            assert!(
+                expect.iter().any(|e| line.starts_with(e)),
+                "unexpected failure {line:?}; expected one of {expect:?}\n{r}"
+            );
+        }
+        f
+    }
+
+    #[test]
+    fn clean_pairs_agree() {
+        for glints in [false, true] {
+            let r = report(CLEAN, glints);
+            assert!(r.failures().is_empty(), "a clean pair disagrees:\n{r}");
+            assert_eq!(r.coverage.only_quadraster + r.coverage.only_wgpu, 0);
+            // Every asserted row saw pixels and stayed well inside its tolerance.
+            for row in r.rows.iter().filter(|r| r.check.asserted) {
+                assert!(row.interior.pixels > 1000, "{}", row.check.name);
+                assert!(
+                    row.interior.max_ratio < 0.5,
+                    "{}: {}",
+                    row.check.name,
+                    row.interior.max_ratio
+                );
+            }
+            assert!(r.colour.pixels > 500 && r.colour.max_ratio < 0.5, "{r}");
+        }
+        // Glints with flipped draws at 2% of their pixels (an unbiased redraw, as
+        // rounding causes) agree too; the flips show in the count sum (mode 10).
+        let r = report(
+            Side {
+                glint_flips: 0.02,
+                ..CLEAN
+            },
+            true,
+        );
+        assert!(r.failures().is_empty(), "{r}");
+        assert!(r.colour.glint.count_differs > 0, "{r}");
+    }
+
+    #[test]
+    fn a_coverage_hole_fails() {
+        let r = report(
+            Side {
+                hole: Some((30, 30, 3)),
+                ..CLEAN
+            },
+            false,
+        );
+        let f = fails(&r, &["coverage"]);
+        assert!(f[0].contains("quadraster only 0, wgpu only 9"), "{}", f[0]);
+        // The budget is COVERAGE_FLOOR pixels at this size: a hole that small passes.
+        assert_eq!(budget(COVERAGE_RATE, r.covered()), COVERAGE_FLOOR);
+        let r = report(
+            Side {
+                hole: Some((30, 30, 2)),
+                ..CLEAN
+            },
+            false,
+        );
+        assert!(r.failures().is_empty(), "{r}");
+    }
+
+    #[test]
+    fn a_bottom_right_fill_rule_fails() {
+        // Left and top edges lost, right and bottom gained: a row and a column each.
+        let r = report(
+            Side {
+                fill: Fill::BottomRight,
+                ..CLEAN
+            },
+            false,
+        );
+        fails(&r, &["coverage"]);
+        let c = &r.coverage;
+        assert!(c.only_quadraster >= 40 && c.only_wgpu >= 40, "{c:?}");
+    }
+
+    #[test]
+    fn coarse_derivatives_for_fine_fail() {
+        let r = report(
+            Side {
+                coarse_for_fine: true,
+                ..CLEAN
+            },
+            false,
+        );
+        let f = fails(&r, &["ddx_fine", "ddy_fine"]);
+        // uv and hpp curve across a quad, so both of their fine derivatives fail; the
+        // normal is linear (coarse equals fine) and passes.
+        for name in [
+            "ddx_fine(uv)",
+            "ddy_fine(uv)",
+            "ddx_fine(hpp)",
+            "ddy_fine(hpp)",
+        ] {
+            assert!(
+                f.iter().any(|l| l.starts_with(name)),
+                "{name} not caught: {f:?}"
+            );
+        }
+        assert!(!f.iter().any(|l| l.contains("normal")), "{f:?}");
+    }
+
+    #[test]
+    fn a_one_lsb_colour_change_fails() {
+        let r = report(
+            Side {
+                lsb_block: true,
+                ..CLEAN
+            },
+            false,
+        );
+        fails(&r, &["colour:"]);
+        // The 8-bit check allows one LSB anywhere: the float colour check catches it.
+        assert_eq!(r.colour.off_by_more, 0);
+        assert!(
+            r.colour.off_by_one >= 256 && r.colour.over_tol >= 256,
+            "{r}"
+        );
+    }
+
+    #[test]
+    fn a_missing_sqrt2_in_the_glint_draw_fails() {
+        let r = report(
+            Side {
+                glint_sqrt2: false,
+                ..CLEAN
+            },
+            true,
+        );
+        fails(&r, &["glint"]);
+        let g = &r.colour.glint;
+        assert!(g.count_differs * 2 > g.pixels, "{g:?}");
+        // The smooth pixels of draw 0 still agree.
+        assert_eq!(r.colour.over_tol, 0);
     }
 }
