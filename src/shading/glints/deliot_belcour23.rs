@@ -7,7 +7,7 @@
 //! The paper's text was not available while this was written: the abstract (counting
 //! flakes per texel under an arbitrary footprint "with the correct statistics", an
 //! anisotropic parameterisation of texture space, 1.5x to 5x faster), the project notes
-//! (`shared/notes/glints.md`) and the structure of the authors' public HLSL
+//! on glints (not part of this repository) and the structure of the authors' public HLSL
 //! (`Glints2023.hlsl`, read for the algorithm only; no code is taken from it) are what
 //! this follows. **No equation or section number below could be checked against the
 //! paper**; each step says whether it is the paper's idea as the notes state it

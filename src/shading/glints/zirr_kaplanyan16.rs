@@ -1,7 +1,7 @@
 //! Zirr & Kaplanyan 2016, "Real-time Rendering of Procedural Multiscale Materials"
 //! (I3D): a stochastic, footprint-aware replacement for the smooth NDF, written from
-//! the paper and the notes in `shared/notes/glints.md` (not from the Shadertoy, whose
-//! licence forbids copying).
+//! the paper and the project's notes on glints, which are not part of this repository
+//! (not from the Shadertoy, whose licence forbids copying).
 //!
 //! # The biscale NDF (paper, sec. 3)
 //!
