@@ -203,3 +203,44 @@ fn gzipped_obj_loads_as_the_plain_file() {
     assert!(e.contains("bunny.obj.gz") && e.contains("gzip"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn every_scene_file_loads_from_inside_the_repository() {
+    // Every scene under scenes/ (any depth) loads, so no scene, test or bench can meet
+    // a missing mesh or texture; and every file a scene reads lies inside this
+    // checkout (no sibling folder, no absolute path of one machine).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .canonicalize()
+        .unwrap();
+    let mut dirs = vec![root.join("scenes")];
+    let mut scenes = Vec::new();
+    while let Some(dir) = dirs.pop() {
+        for e in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                scenes.push(p);
+            }
+        }
+    }
+    scenes.sort();
+    assert!(scenes.len() >= 30, "only {} scene files", scenes.len());
+    let mut meshes = 0;
+    for path in &scenes {
+        let s = scene::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        for f in quadraster::reference::referenced_files(&s) {
+            let full = f
+                .canonicalize()
+                .unwrap_or_else(|e| panic!("{}: {}: {e}", path.display(), f.display()));
+            assert!(
+                full.starts_with(&root),
+                "{} reads {}, outside the repository",
+                path.display(),
+                full.display()
+            );
+            meshes += f.to_string_lossy().contains(".obj") as usize;
+        }
+    }
+    assert!(meshes >= 10, "{meshes} mesh references");
+}
