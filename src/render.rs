@@ -194,18 +194,9 @@ pub fn load_textures(scene: &Scene) -> Result<HashMap<PathBuf, Texture>, Error> 
     Ok(map)
 }
 
-/// Validates a target size.
+/// Validates a target size: [`Target::check_size`] (sides and memory budget).
 pub fn check_size(width: u32, height: u32) -> Result<(), Error> {
-    let max = raster::clip::MAX_TARGET_SIZE;
-    for (name, v) in [("width", width), ("height", height)] {
-        if v == 0 || v > max {
-            return Err(parameter(
-                name,
-                format!("must be between 1 and {max}, got {v}"),
-            ));
-        }
-    }
-    Ok(())
+    Target::check_size(width, height)
 }
 
 /// A shader that runs once per object draw: the view's fragment shader.

@@ -16,6 +16,71 @@ pub const TILE_SIZE: u32 = 64;
 /// Pixels in a tile.
 pub const TILE_PIXELS: usize = (TILE_SIZE * TILE_SIZE) as usize;
 
+/// Memory a frame or an input may ask for unless [`MEMORY_BUDGET_VAR`] says otherwise:
+/// 4 GiB. Sizes and counts that come from files or options (the target, a zoomed
+/// output, a texture, a mesh) are checked against it *before* anything is allocated,
+/// so an over-large request is an error naming what was asked and what is allowed,
+/// never an abort for want of memory halfway through.
+pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
+
+/// The environment variable that sets the memory budget, in GiB (e.g. `16`, `0.5`).
+pub const MEMORY_BUDGET_VAR: &str = "QUADRASTER_MEMORY_BUDGET_GIB";
+
+/// Bytes a frame allocates per target pixel, counted generously over every path that
+/// makes one: the tiled colour and depth (20, padded to whole tiles), invocation counts
+/// of the debug views (8), the resolved raw image and the display image (16 each), the
+/// 8-bit output (3) and a reference's f64 sum (32).
+pub const FRAME_BYTES_PER_PIXEL: u64 = 96;
+
+/// The memory budget in bytes: [`MEMORY_BUDGET_VAR`] if set, else
+/// [`DEFAULT_MEMORY_BUDGET`]. A value that is not a positive number of GiB is an error
+/// naming the variable.
+pub fn memory_budget() -> Result<u64, String> {
+    match std::env::var(MEMORY_BUDGET_VAR) {
+        Err(std::env::VarError::NotPresent) => Ok(DEFAULT_MEMORY_BUDGET),
+        Err(std::env::VarError::NotUnicode(v)) => Err(format!(
+            "{MEMORY_BUDGET_VAR}: expected a positive number of GiB, got {v:?}"
+        )),
+        Ok(v) => match v.trim().parse::<f64>() {
+            Ok(g) if g.is_finite() && g > 0.0 && g <= 1e9 => Ok((g * (1u64 << 30) as f64) as u64),
+            _ => Err(format!(
+                "{MEMORY_BUDGET_VAR}: expected a positive number of GiB, got \"{v}\""
+            )),
+        },
+    }
+}
+
+/// `bytes` as a short human figure: `512 MiB`, `9.7 GiB`.
+pub fn format_bytes(bytes: u64) -> String {
+    const MIB: f64 = (1u64 << 20) as f64;
+    const GIB: f64 = (1u64 << 30) as f64;
+    let b = bytes as f64;
+    if b >= GIB {
+        format!("{:.1} GiB", b / GIB)
+    } else if b >= MIB {
+        format!("{:.0} MiB", b / MIB)
+    } else {
+        format!("{bytes} bytes")
+    }
+}
+
+/// Checks that `bytes` (an estimate of what is about to be allocated) fits the memory
+/// budget; the error says how much was asked for and how much is allowed, for the
+/// caller to prefix with what asked.
+pub fn check_memory(bytes: u64) -> Result<(), String> {
+    let budget = memory_budget()?;
+    if bytes <= budget {
+        Ok(())
+    } else {
+        Err(format!(
+            "needs about {} of memory, more than the {} allowed (set {MEMORY_BUDGET_VAR} to \
+             allow more)",
+            format_bytes(bytes),
+            format_bytes(budget)
+        ))
+    }
+}
+
 /// A depth comparison, as in WebGPU's `CompareFunction`: a fragment passes when
 /// `fragment_depth OP stored_depth`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -96,6 +161,26 @@ pub struct Target {
 }
 
 impl Target {
+    /// Checks a frame size before anything of that size is allocated: each side
+    /// between 1 and [`crate::raster::clip::MAX_TARGET_SIZE`], and the frame's memory
+    /// ([`FRAME_BYTES_PER_PIXEL`] per pixel of whole tiles) within the memory budget.
+    /// The one home of the size limit; the renderer and the CLI call it.
+    pub fn check_size(width: u32, height: u32) -> Result<(), crate::Error> {
+        let max = crate::raster::clip::MAX_TARGET_SIZE;
+        for (name, v) in [("width", width), ("height", height)] {
+            if v == 0 || v > max {
+                return Err(crate::error::parameter(
+                    name,
+                    format!("must be between 1 and {max}, got {v}"),
+                ));
+            }
+        }
+        let pixels = (width.div_ceil(TILE_SIZE) * TILE_SIZE) as u64
+            * (height.div_ceil(TILE_SIZE) * TILE_SIZE) as u64;
+        check_memory(pixels * FRAME_BYTES_PER_PIXEL)
+            .map_err(|m| crate::error::parameter("width x height", format!("{width}x{height} {m}")))
+    }
+
     /// A target cleared to `clear_color` and depth 1.0.
     ///
     /// The size must be between 1 and [`crate::raster::clip::MAX_TARGET_SIZE`] on each
