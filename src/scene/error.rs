@@ -68,13 +68,39 @@ impl SceneError {
     }
 
     /// Convert a TOML parse or schema error, turning its byte span into line:column.
+    /// Where the span is a value (`key = <value>`), the key becomes the parameter, as
+    /// serde's messages (`invalid length 4, expected an array of 3 numbers`) do not
+    /// name it.
     pub fn from_toml(file: impl AsRef<Path>, text: &str, err: &toml::de::Error) -> Self {
-        let e = SceneError::new(file, err.message().trim_end().to_string());
-        match err.span() {
-            Some(span) => e.with_offset(text, span.start),
-            None => e,
+        let mut e = SceneError::new(file, err.message().trim_end().to_string());
+        if let Some(span) = err.span() {
+            // Not where the message already starts with it ("scale must be ...").
+            e.parameter =
+                key_before(text, span.start).filter(|k| !e.message.starts_with(k.as_str()));
+            e = e.with_offset(text, span.start);
         }
+        e
     }
+}
+
+/// The key of a `key = value` whose value starts at byte `offset` of `text`, or whose
+/// array value holds it (`key = [0, 1, "x"]`), if that is on one line.
+fn key_before(text: &str, offset: usize) -> Option<String> {
+    let before = text.get(..offset)?;
+    let line = &before[before.rfind('\n').map_or(0, |i| i + 1)..];
+    let eq = line.rfind('=')?;
+    let value = line[eq + 1..].trim_start();
+    if !(value.is_empty() || value.starts_with('[')) {
+        return None;
+    }
+    let rest = line[..eq].trim_end();
+    let start = rest
+        .char_indices()
+        .rev()
+        .find(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |(i, c)| i + c.len_utf8());
+    let key = &rest[start..];
+    (!key.is_empty()).then(|| key.to_string())
 }
 
 /// 1-based (line, column) of byte `offset` in `text`; column counts characters.

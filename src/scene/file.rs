@@ -25,11 +25,11 @@ pub struct SceneFile {
     #[serde(default = "default_height")]
     pub height: u32,
     /// Colour where nothing is drawn. Default `[0.02, 0.02, 0.03]`.
-    #[serde(default = "default_background")]
+    #[serde(default = "default_background", deserialize_with = "exact")]
     pub background: [f32; 3],
     /// Ambient light added to every surface (times its base colour).
     /// Default `[0.03, 0.03, 0.03]`.
-    #[serde(default = "default_ambient")]
+    #[serde(default = "default_ambient", deserialize_with = "exact")]
     pub ambient: [f32; 3],
     /// The camera. Omitted: framed to the bounds of all objects (see
     /// `Camera::frame_bounds`: fov 45, from the +z+y diagonal, the bounding
@@ -53,11 +53,13 @@ pub struct SceneFile {
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
     /// Eye position. Default: the framing rule's eye.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub eye: Option<[f32; 3]>,
     /// Point looked at. Default: the framing rule's target (centre of the bounds).
+    #[serde(default, deserialize_with = "exact_opt")]
     pub target: Option<[f32; 3]>,
     /// Up direction. Default `[0, 1, 0]`.
-    #[serde(default = "default_up")]
+    #[serde(default = "default_up", deserialize_with = "exact")]
     pub up: [f32; 3],
     /// Vertical field of view in degrees, 0 < fov < 180. Default 45.
     #[serde(default = "default_fov")]
@@ -87,12 +89,14 @@ pub struct LightFile {
     /// *Required*: `"point"` or `"directional"`.
     pub kind: LightKind,
     /// Point lights only. Default `[0, 5, 0]`.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub position: Option<[f32; 3]>,
     /// Directional lights only: the direction the light travels (need not be
     /// unit length). Default `[0.4, -1, -0.5]`.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub direction: Option<[f32; 3]>,
     /// Colour. Default `[1, 1, 1]`.
-    #[serde(default = "default_one3")]
+    #[serde(default = "default_one3", deserialize_with = "exact")]
     pub color: [f32; 3],
     /// Point: radiant intensity, default 10. Directional: irradiance, default 3.
     pub intensity: Option<f32>,
@@ -105,7 +109,7 @@ pub struct MaterialFile {
     /// *Required*, unique: the name objects use.
     pub name: String,
     /// Base colour, each 0..=1. Default `[0.8, 0.8, 0.8]`.
-    #[serde(default = "default_base_color")]
+    #[serde(default = "default_base_color", deserialize_with = "exact")]
     pub base_color: [f32; 3],
     /// sRGB base colour texture (multiplied by `base_color`). Default none.
     pub base_color_texture: Option<String>,
@@ -116,7 +120,7 @@ pub struct MaterialFile {
     #[serde(default = "default_anisotropy")]
     pub max_anisotropy: u32,
     /// Scale applied to uvs. Default `[1, 1]`.
-    #[serde(default = "default_one2")]
+    #[serde(default = "default_one2", deserialize_with = "exact")]
     pub uv_scale: [f32; 2],
     /// Microfacet alpha (GGX width), 0..=1. Default 0.5. Not with
     /// `perceptual_roughness`.
@@ -128,6 +132,7 @@ pub struct MaterialFile {
     /// none (isotropic). The tangent frame is the mesh's tangents where the draw
     /// carries them, else one built from the normal (Duff et al. 2017), whose
     /// orientation about the normal is arbitrary but continuous.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub anisotropic_roughness: Option<[f32; 2]>,
     /// The microfacet distribution, `"ggx"` or `"beckmann"`, each with its
     /// height-correlated Smith masking-shadowing. Default `"ggx"`.
@@ -326,10 +331,10 @@ pub struct ObjectFile {
     /// (base colour 0.8, alpha 0.5, dielectric, F0 0.04).
     pub material: Option<String>,
     /// Translation. Default `[0, 0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub translate: [f32; 3],
     /// XYZ Euler angles in degrees, applied as Rz * Ry * Rx. Default `[0, 0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub rotate_degrees: [f32; 3],
     /// Scale, a number or `[x, y, z]`, no component zero. Default 1.
     /// The transform is translate * rotate * scale.
@@ -372,4 +377,51 @@ fn default_anisotropy() -> u32 {
 }
 fn default_specular() -> f32 {
     0.04
+}
+
+/// Deserializes `[f32; N]` from an array of exactly `N` numbers. serde's own array
+/// impl stops reading after `N` elements, and the TOML deserializer does not complain
+/// about the rest, so `eye = [0, 1.5, 4, 99]` would lose its 99 without a word: every
+/// fixed-size vector of the format goes through here instead. The extra elements are
+/// counted, not kept, so an over-long array costs no memory.
+fn exact<'de, D, const N: usize>(d: D) -> Result<[f32; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    d.deserialize_seq(ExactVisitor::<N>)
+}
+
+/// [`exact`] for an optional field (used with `#[serde(default)]`).
+fn exact_opt<'de, D, const N: usize>(d: D) -> Result<Option<[f32; N]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    exact(d).map(Some)
+}
+
+struct ExactVisitor<const N: usize>;
+
+impl<'de, const N: usize> serde::de::Visitor<'de> for ExactVisitor<N> {
+    type Value = [f32; N];
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "an array of {N} numbers")
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<[f32; N], A::Error> {
+        let mut out = [0.0f32; N];
+        for (i, slot) in out.iter_mut().enumerate() {
+            *slot = seq
+                .next_element()?
+                .ok_or_else(|| serde::de::Error::invalid_length(i, &self))?;
+        }
+        let mut len = N;
+        while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+            len += 1;
+        }
+        if len != N {
+            return Err(serde::de::Error::invalid_length(len, &self));
+        }
+        Ok(out)
+    }
 }
