@@ -176,6 +176,11 @@ pub fn lean_sigma(moments: V4, cross: F4) -> AlphaMatrix {
     AlphaMatrix { xx, xy, yy }
 }
 
+/// Bytes a normal-map texel costs while it is loaded, counted generously: the colour
+/// texture's ([`crate::texture::TEXTURE_BYTES_PER_TEXEL`]), the decoded normals (12) and
+/// the LEAN moments with their mips (22).
+pub const NORMAL_MAP_BYTES_PER_TEXEL: u64 = crate::texture::TEXTURE_BYTES_PER_TEXEL + 34;
+
 impl NormalMap {
     /// A normal map from row-major tangent-space normals (not necessarily unit; each is
     /// [`sanitize_normal`]d), with its mip chains; the LEAN moments only if `lean`.
@@ -209,7 +214,8 @@ impl NormalMap {
     /// Loads a tangent-space normal map (`RGB = n * 0.5 + 0.5`, linear); decodes it to
     /// `[-1, 1]` before building the mips. Errors name the file.
     pub fn load(path: impl AsRef<Path>, lean: bool) -> Result<NormalMap, TextureError> {
-        let (w, h, texels) = Texture::decode_file(path, ColorSpace::Linear)?;
+        let (w, h, texels) =
+            Texture::decode_file_within(path, ColorSpace::Linear, NORMAL_MAP_BYTES_PER_TEXEL)?;
         let normals: Vec<Vec3> = texels.into_iter().map(decode_normal).collect();
         Ok(NormalMap::from_normals(w, h, &normals, lean))
     }

@@ -81,7 +81,23 @@ pub enum TextureError {
     },
     /// The image decoded to zero texels.
     Empty { path: PathBuf },
+    /// The image is larger than a texture may be (checked from its header, before
+    /// decoding): `limit` says what is allowed.
+    TooLarge {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+        limit: String,
+    },
 }
+
+/// Largest texture side accepted, in texels (the usual GPU `maxImageDimension2D`).
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
+
+/// Bytes a texel of a colour texture costs while it is loaded, counted generously: the
+/// decoded file (up to 16 for 32-bit float RGBA), its 8-bit RGBA copy (4), the linear
+/// f32 texels (16) and their mip chain (a third more).
+pub const TEXTURE_BYTES_PER_TEXEL: u64 = 48;
 
 impl TextureError {
     /// The file the error is about.
@@ -90,7 +106,8 @@ impl TextureError {
             TextureError::NotFound { path }
             | TextureError::Io { path, .. }
             | TextureError::Decode { path, .. }
-            | TextureError::Empty { path } => path,
+            | TextureError::Empty { path }
+            | TextureError::TooLarge { path, .. } => path,
         }
     }
 }
@@ -103,6 +120,12 @@ impl fmt::Display for TextureError {
             TextureError::Io { source, .. } => write!(f, "{p}: cannot read: {source}"),
             TextureError::Decode { source, .. } => write!(f, "{p}: cannot decode: {source}"),
             TextureError::Empty { .. } => write!(f, "{p}: cannot decode: image has no texels"),
+            TextureError::TooLarge {
+                width,
+                height,
+                limit,
+                ..
+            } => write!(f, "{p}: the texture is {width}x{height} texels: {limit}"),
         }
     }
 }
@@ -249,27 +272,75 @@ impl Texture {
         path: impl AsRef<Path>,
         color_space: ColorSpace,
     ) -> Result<(u32, u32, Vec<[f32; 4]>), TextureError> {
+        Texture::decode_file_within(path, color_space, TEXTURE_BYTES_PER_TEXEL)
+    }
+
+    /// [`Texture::decode_file`] for a caller whose texels cost `bytes_per_texel` once
+    /// loaded: the file's size, and the image's size from its header, are checked
+    /// against [`MAX_TEXTURE_SIDE`] and the memory budget
+    /// ([`crate::target::check_memory`]) before the file is read or decoded.
+    pub fn decode_file_within(
+        path: impl AsRef<Path>,
+        color_space: ColorSpace,
+        bytes_per_texel: u64,
+    ) -> Result<(u32, u32, Vec<[f32; 4]>), TextureError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| match e.kind() {
+        let io = |e: std::io::Error| match e.kind() {
             std::io::ErrorKind::NotFound => TextureError::NotFound { path: path.into() },
             _ => TextureError::Io {
                 path: path.into(),
                 source: e,
             },
-        })?;
+        };
+        let len = std::fs::metadata(path).map_err(io)?.len();
+        if let Err(m) = crate::target::check_memory(len) {
+            return Err(TextureError::Io {
+                path: path.into(),
+                source: std::io::Error::other(format!("a file of {len} bytes {m}")),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(io)?;
         let decode = |source| TextureError::Decode {
             path: path.into(),
             source,
         };
-        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| decode(image::ImageError::IoError(e)))?;
-        // Content sniffing first; the extension only where the magic bytes say nothing.
-        if reader.format().is_none() {
-            if let Ok(format) = image::ImageFormat::from_path(path) {
-                reader.set_format(format);
+        fn reader<'b>(
+            bytes: &'b [u8],
+            path: &Path,
+        ) -> Result<image::ImageReader<std::io::Cursor<&'b [u8]>>, TextureError> {
+            let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+                .with_guessed_format()
+                .map_err(|e| TextureError::Decode {
+                    path: path.into(),
+                    source: image::ImageError::IoError(e),
+                })?;
+            // Content sniffing first; the extension only where the magic bytes say nothing.
+            if reader.format().is_none() {
+                if let Ok(format) = image::ImageFormat::from_path(path) {
+                    reader.set_format(format);
+                }
             }
+            Ok(reader)
         }
+        // The header only: nothing of the image's size is allocated yet.
+        let (width, height) = reader(&bytes, path)?.into_dimensions().map_err(decode)?;
+        let too_large = |limit: String| TextureError::TooLarge {
+            path: path.into(),
+            width,
+            height,
+            limit,
+        };
+        if width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
+            return Err(too_large(format!(
+                "more than the {MAX_TEXTURE_SIDE} texels a side allowed"
+            )));
+        }
+        crate::target::check_memory(width as u64 * height as u64 * bytes_per_texel)
+            .map_err(|m| too_large(format!("loading it {m}")))?;
+        let mut reader = reader(&bytes, path)?;
+        // The header was checked: lift the decoder's own 512 MiB default, which the budget
+        // above replaces.
+        reader.no_limits();
         let img = reader.decode().map_err(decode)?;
         let (width, height) = (img.width(), img.height());
         if width == 0 || height == 0 {
