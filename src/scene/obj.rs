@@ -38,20 +38,41 @@ pub struct ObjPart {
 /// form one part). Polygons are ear-clipped; uvs are flipped to a top-left
 /// origin (`v' = 1 - v`); meshes without normals get smooth normals.
 pub fn load_obj(path: &Path) -> Result<Vec<ObjPart>, SceneError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| SceneError::new(path, format!("cannot read OBJ file: {e}")))?;
+    let bytes = read_within_budget(path, "OBJ")?;
     let text = match std::str::from_utf8(&bytes) {
         Ok(t) => t,
         Err(e) => {
-            let line = bytes[..e.valid_up_to()]
-                .iter()
-                .filter(|&&b| b == b'\n')
-                .count()
-                + 1;
+            let line = line_of(&bytes, e.valid_up_to());
             return Err(SceneError::at_line(path, line, "not valid UTF-8"));
         }
     };
     load_obj_from_str(text, path)
+}
+
+/// Most corners one face may have: 10,000. Ear clipping is quadratic in a face's
+/// corners (and worse for some concave ones), so a single face of 200,000 corners would
+/// take minutes; no real mesh comes near the limit (Sponza's largest face has 78), and a
+/// face over it is an error naming its line.
+pub const MAX_FACE_CORNERS: usize = 10_000;
+
+/// Bytes a face corner may cost once loaded, counted generously: tobj's single-index
+/// vertex (position, uv, normal: 32) and index, the mesh's own vertex with a tangent
+/// (48) and its share of the triangle indices (12), and the copies made on the way.
+const BYTES_PER_CORNER: u64 = 160;
+
+/// Reads a file the scene refers to, refusing one larger than the memory budget before
+/// reading it. `what` names the kind of file in the messages.
+pub(crate) fn read_within_budget(path: &Path, what: &str) -> Result<Vec<u8>, SceneError> {
+    let cannot = |e: std::io::Error| SceneError::new(path, format!("cannot read {what} file: {e}"));
+    let len = std::fs::metadata(path).map_err(cannot)?.len();
+    crate::target::check_memory(len)
+        .map_err(|m| SceneError::new(path, format!("{what} file of {len} bytes {m}")))?;
+    std::fs::read(path).map_err(cannot)
+}
+
+/// The 1-based line of byte `offset` of `bytes`.
+fn line_of(bytes: &[u8], offset: usize) -> usize {
+    bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
 /// [`load_obj`] on text already in memory; `path` names it in errors and
@@ -59,6 +80,13 @@ pub fn load_obj(path: &Path) -> Result<Vec<ObjPart>, SceneError> {
 pub fn load_obj_from_str(text: &str, path: &Path) -> Result<Vec<ObjPart>, SceneError> {
     let dir = path.parent().unwrap_or(Path::new(""));
     let counts = prevalidate(path, dir, text)?;
+    let without_lines;
+    let text = if counts.lines {
+        without_lines = drop_polylines(text);
+        &without_lines
+    } else {
+        text
+    };
     let patched;
     let text = if counts.texcoords > 0 && counts.corner_without_texcoord {
         patched = fill_missing_texcoords(text);
@@ -77,13 +105,14 @@ pub fn load_obj_from_str(text: &str, path: &Path) -> Result<Vec<ObjPart>, SceneE
     let mut reader = std::io::BufReader::new(text.as_bytes());
     let (models, materials) = tobj::load_obj_buf(&mut reader, &options, |mtl_path| {
         let full = dir.join(mtl_path);
-        let result = tobj::load_mtl(&full);
-        if let Err(e) = &result {
-            mtl_error
-                .borrow_mut()
-                .get_or_insert_with(|| SceneError::new(&full, format!("material library: {e}")));
-        }
-        result
+        let result = checked_mtl(&full).and_then(|text| {
+            tobj::load_mtl_buf(&mut std::io::BufReader::new(text.as_bytes()))
+                .map_err(|e| SceneError::new(&full, format!("material library: {e}")))
+        });
+        result.map_err(|e| {
+            mtl_error.borrow_mut().get_or_insert(e);
+            tobj::LoadError::MaterialParseError
+        })
     })
     .map_err(|e| SceneError::new(path, format!("OBJ parse error: {e}")))?;
     if let Some(e) = mtl_error.into_inner() {
@@ -141,7 +170,77 @@ pub fn load_obj_from_str(text: &str, path: &Path) -> Result<Vec<ObjPart>, SceneE
         }
         parts.push(ObjPart { mesh, material });
     }
+    if parts.is_empty() {
+        return Err(SceneError::new(
+            path,
+            "has no faces (no \"f\" line with 3 or more corners): not an OBJ mesh, or one of \
+             only points and lines",
+        ));
+    }
     Ok(parts)
+}
+
+/// The text of an MTL file, checked line by line so tobj never sees a line it would
+/// panic on (`Kd 1` made it index past the end of its numbers) or reject without a
+/// line number. A colour of one number is grey (`Kd r` means `Kd r r r`, as the MTL
+/// specification says) and is written out in full for tobj.
+fn checked_mtl(path: &Path) -> Result<String, SceneError> {
+    let bytes = read_within_budget(path, "material library")?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        SceneError::at_line(path, line_of(&bytes, e.valid_up_to()), "not valid UTF-8")
+    })?;
+    let mut out = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let err = |msg: String| SceneError::at_line(path, i + 1, msg);
+        let mut words = line.split_whitespace();
+        let keyword = words.next().unwrap_or("");
+        let args: Vec<&str> = words.collect();
+        let numbers = || -> Result<Vec<f32>, SceneError> {
+            args.iter()
+                .map(|s| match s.parse::<f32>() {
+                    Ok(x) if x.is_finite() => Ok(x),
+                    Ok(_) => Err(err(format!("{keyword} value \"{s}\" is not finite"))),
+                    Err(_) => Err(err(format!("{keyword} value \"{s}\" is not a number"))),
+                })
+                .collect()
+        };
+        match keyword {
+            "Ka" | "Kd" | "Ks" | "Ke" => {
+                let v = numbers()?;
+                match v.len() {
+                    3 => {}
+                    1 => {
+                        out.push_str(&format!("{keyword} {0} {0} {0}\n", v[0]));
+                        continue;
+                    }
+                    n => {
+                        return Err(err(format!(
+                            "{keyword} needs 3 numbers (r g b) or 1 (grey), got {n}"
+                        )))
+                    }
+                }
+            }
+            "Ns" | "Ni" | "d" if numbers()?.len() != 1 => {
+                return Err(err(format!("{keyword} needs 1 number, got {}", args.len())));
+            }
+            "illum" if args.len() != 1 || args[0].parse::<u8>().is_err() => {
+                return Err(err(format!(
+                    "illum needs one illumination model number (0 to 10), got \"{}\"",
+                    args.join(" ")
+                )));
+            }
+            "newmtl" if args.is_empty() => {
+                return Err(err("newmtl without a material name".into()));
+            }
+            k if (k.starts_with("map_") || k == "bump") && args.is_empty() => {
+                return Err(err(format!("{k} without a file name")));
+            }
+            _ => {}
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    Ok(out)
 }
 
 /// Append one tobj mesh, triangulating its polygons.
@@ -263,27 +362,49 @@ fn ear_clip(points: &[Vec3]) -> Option<Vec<[u32; 3]>> {
 
     let mut ring: Vec<usize> = (0..p.len()).collect();
     let mut tris = Vec::with_capacity(p.len() - 2);
+    // Why each corner was last found not to be an ear, by corner vertex: its
+    // neighbours then, and the remaining corner inside it (None: not convex). Removing
+    // corners never turns an ear into a non-ear, so while the neighbours are the same
+    // and the blocking corner remains, the answer stands and is not recomputed. The
+    // search is the same first-ear-in-ring-order search as without the memo (the
+    // triangles are identical); the memo turns its quadratic cost per clipped ear
+    // into a near-constant one for the corners it has seen.
+    let mut alive = vec![true; p.len()];
+    let mut not_ear: Vec<Option<(usize, usize, Option<usize>)>> = vec![None; p.len()];
     while ring.len() > 3 {
         let m = ring.len();
         let corner = |i: usize| (ring[(i + m - 1) % m], ring[i], ring[(i + 1) % m]);
-        let is_ear = |i: usize| {
+        let mut is_ear = |i: usize| {
             let (a, b, c) = corner(i);
+            if let Some((na, nc, blocker)) = not_ear[b] {
+                if na == a && nc == c && blocker.is_none_or(|k| alive[k]) {
+                    return false;
+                }
+            }
             if cross2(p[a], p[b], p[c]) <= eps {
+                not_ear[b] = Some((a, c, None));
                 return false;
             }
             // No other remaining corner may lie inside or on the candidate.
-            ring.iter().all(|&k| {
+            let blocker = ring.iter().copied().find(|&k| {
                 if k == a || k == b || k == c {
-                    return true;
+                    return false;
                 }
                 let q = p[k];
                 if q == p[a] || q == p[b] || q == p[c] {
-                    return true;
+                    return false;
                 }
-                !(cross2(p[a], p[b], q) >= -eps
+                cross2(p[a], p[b], q) >= -eps
                     && cross2(p[b], p[c], q) >= -eps
-                    && cross2(p[c], p[a], q) >= -eps)
-            })
+                    && cross2(p[c], p[a], q) >= -eps
+            });
+            match blocker {
+                Some(k) => {
+                    not_ear[b] = Some((a, c, Some(k)));
+                    false
+                }
+                None => true,
+            }
         };
         // Prefer a real ear; else drop a collinear corner (a zero-area triangle).
         let pick = (0..m).find(|&i| is_ear(i)).or_else(|| {
@@ -295,6 +416,7 @@ fn ear_clip(points: &[Vec3]) -> Option<Vec<[u32; 3]>> {
         let (a, b, c) = corner(pick);
         tris.push([a as u32, b as u32, c as u32]);
         ring.remove(pick);
+        alive[b] = false;
     }
     tris.push([ring[0] as u32, ring[1] as u32, ring[2] as u32]);
     Some(tris)
@@ -308,6 +430,22 @@ struct ObjCounts {
     texcoords: usize,
     /// Some face corner has no vt index.
     corner_without_texcoord: bool,
+    /// The file has `l` (polyline) lines.
+    lines: bool,
+}
+
+/// The text with every `l` (polyline) line made a comment: tobj reads an `l` of three
+/// points as a triangle, but a polyline has no area and is never drawn.
+fn drop_polylines(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        if line.split_whitespace().next() == Some("l") {
+            out.push('#');
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
 }
 
 /// Give every face corner without a vt index a sentinel `vt NaN NaN`,
@@ -364,6 +502,8 @@ fn prevalidate(path: &Path, dir: &Path, text: &str) -> Result<ObjCounts, SceneEr
     }
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     let mut corner_without_texcoord = false;
+    let mut corners = 0u64;
+    let mut lines = false;
     for (i, line) in text.lines().enumerate() {
         let lineno = i + 1;
         let err = |msg: String| SceneError::at_line(path, lineno, msg);
@@ -416,9 +556,16 @@ fn prevalidate(path: &Path, dir: &Path, text: &str) -> Result<ObjCounts, SceneEr
                 nvn += 1;
             }
             "f" | "l" => {
+                lines |= keyword == "l";
                 let mut count = 0;
                 for vertex in words {
                     count += 1;
+                    if count > MAX_FACE_CORNERS {
+                        return Err(err(format!(
+                            "{} has more than {MAX_FACE_CORNERS} corners (the limit of one face)",
+                            if keyword == "f" { "face" } else { "line" }
+                        )));
+                    }
                     let parts: Vec<&str> = vertex.split('/').collect();
                     if parts.len() > 3 {
                         return Err(err(format!(
@@ -467,6 +614,7 @@ fn prevalidate(path: &Path, dir: &Path, text: &str) -> Result<ObjCounts, SceneEr
                 if keyword == "f" && count < 3 {
                     return Err(err(format!("face has {count} vertices, needs at least 3")));
                 }
+                corners += count as u64;
             }
             "usemtl" if words.next().is_none() => {
                 return Err(err("usemtl without a material name".into()));
@@ -487,8 +635,17 @@ fn prevalidate(path: &Path, dir: &Path, text: &str) -> Result<ObjCounts, SceneEr
             _ => {}
         }
     }
+    let vertices = (total[0] + total[1] + total[2]) as u64;
+    let bytes = text.len() as u64 + vertices * 16 + corners * BYTES_PER_CORNER;
+    crate::target::check_memory(bytes).map_err(|m| {
+        SceneError::new(
+            path,
+            format!("mesh of {vertices} vertices and {corners} face corners {m}"),
+        )
+    })?;
     Ok(ObjCounts {
         texcoords: total[1],
         corner_without_texcoord,
+        lines,
     })
 }
