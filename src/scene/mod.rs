@@ -41,6 +41,64 @@ use file::{
 /// Largest accepted image side.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// Narrowest accepted vertical field of view, in degrees. Below it the projection's
+/// focal length (`1 / tan(fov / 2)`) runs past what f32 clip coordinates can carry.
+pub const MIN_FOV_Y_DEGREES: f32 = 1e-3;
+
+/// Checks a vertical field of view: finite, at least [`MIN_FOV_Y_DEGREES`], below 180.
+pub fn check_fov(fov_y_degrees: f32) -> Result<(), String> {
+    if (MIN_FOV_Y_DEGREES..180.0).contains(&fov_y_degrees) {
+        Ok(())
+    } else {
+        Err(format!(
+            "fov_y_degrees must be between {MIN_FOV_Y_DEGREES} and 180 (exclusive), got \
+             {fov_y_degrees}"
+        ))
+    }
+}
+
+/// [`Camera::validate`] with messages that name the real cause where it does not: a
+/// field of view out of range, an eye so far from its target that f32 arithmetic
+/// overflows, or, for a camera whose eye was `framed` to the scene bounds `(min, max,
+/// aspect)` by [`Camera::frame_bounds_with_fov`], a field of view too wide to frame at
+/// or bounds too large to frame at all.
+pub fn check_camera(camera: &Camera, framed: Option<(Vec3, Vec3, f32)>) -> Result<(), String> {
+    check_fov(camera.fov_y_degrees)?;
+    let v = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
+    let result = camera.validate();
+    if let (Err(_), Some((min, max, aspect))) = (&result, framed) {
+        let at_fov = Camera::frame_bounds_with_fov(min, max, aspect, camera.fov_y_degrees);
+        if at_fov.validate().is_err() {
+            return Err(
+                if Camera::frame_bounds(min, max, aspect).validate().is_ok() {
+                    format!(
+                    "fov_y_degrees {} is too wide to frame the scene (the framed camera's near \
+                     plane would be at {}); give a smaller fov_y_degrees, or eye and target",
+                    camera.fov_y_degrees, at_fov.near
+                )
+                } else {
+                    format!(
+                        "cannot frame the scene: its bounds {} to {} are too large for f32 camera \
+                     arithmetic; give eye and target",
+                        v(min),
+                        v(max)
+                    )
+                },
+            );
+        }
+    }
+    let d = camera.target - camera.eye;
+    if camera.eye.is_finite() && camera.target.is_finite() && !d.length_squared().is_finite() {
+        return Err(format!(
+            "eye {} is too far from target {} for f32 camera arithmetic (the squared distance \
+             overflows); keep them within 1e18 of each other",
+            v(camera.eye),
+            v(camera.target)
+        ));
+    }
+    result
+}
+
 /// Image size used by [`Scene::from_obj`].
 pub const OBJ_DEFAULT_SIZE: (u32, u32) = (800, 600);
 
@@ -97,8 +155,15 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 impl Scene {
     /// Read and build a TOML scene file.
     pub fn from_toml_file(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SceneError::new(path, format!("cannot read scene file: {e}")))?;
+        let bytes = obj::read_within_budget(path, "scene")?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let line = e.as_bytes()[..e.utf8_error().valid_up_to()]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1;
+            SceneError::at_line(path, line, "not valid UTF-8")
+        })?;
         Scene::from_toml_str(&text, path)
     }
 
@@ -160,13 +225,17 @@ impl Scene {
         }
         let (width, height) = OBJ_DEFAULT_SIZE;
         let (min, max) = scene_bounds(&b.objects);
+        let aspect = width as f32 / height as f32;
+        let camera = Camera::frame_bounds(min, max, aspect);
+        check_camera(&camera, Some((min, max, aspect)))
+            .map_err(|m| SceneError::param(path, "camera", m))?;
         Ok(Scene {
             source: path.to_path_buf(),
             width,
             height,
             background: Vec3::from(file::default_background()),
             ambient: Vec3::from(file::default_ambient()),
-            camera: Camera::frame_bounds(min, max, width as f32 / height as f32),
+            camera,
             lights: vec![Light::default_directional()],
             objects: b.objects,
             materials: b.materials,
@@ -184,6 +253,14 @@ impl Scene {
         for m in &mut self.materials {
             m.specular_aa = method;
         }
+    }
+}
+
+/// Whether `a` and `b` name the same existing file (by canonical path).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
     }
 }
 
@@ -348,6 +425,10 @@ impl<'a> Builder<'a> {
 
         let aspect = f.width as f32 / f.height as f32;
         let (min, max) = scene_bounds(&self.objects);
+        if let Some(c) = &f.camera {
+            check_fov(c.get_ref().fov_y_degrees).map_err(|m| self.err("camera", m))?;
+        }
+        let framed_eye = f.camera.as_ref().is_none_or(|c| c.get_ref().eye.is_none());
         let camera = match &f.camera {
             None => Camera::frame_bounds(min, max, aspect),
             Some(c) => {
@@ -364,7 +445,8 @@ impl<'a> Builder<'a> {
                 }
             }
         };
-        camera.validate().map_err(|m| self.err("camera", m))?;
+        check_camera(&camera, framed_eye.then_some((min, max, aspect)))
+            .map_err(|m| self.err("camera", m))?;
         self.at = None;
 
         Ok(Scene {
@@ -859,6 +941,15 @@ impl<'a> Builder<'a> {
                     return Err(
                         self.err(p("mesh"), format!("mesh file {} not found", full.display()))
                     );
+                }
+                if same_file(&full, self.source) {
+                    return Err(self.err(
+                        p("mesh"),
+                        format!(
+                            "{} is this scene file itself; a mesh must be an OBJ file",
+                            full.display()
+                        ),
+                    ));
                 }
                 let key = (full.clone(), o.flat);
                 if !self.meshes.contains_key(&key) {
