@@ -168,6 +168,77 @@ struct SceneArgs {
     quantity: String,
 }
 
+/// Most worker threads `--threads` accepts. Each is an OS thread with its own stack;
+/// ten thousand took 20 s to start, and no machine this runs on has more cores than this.
+const MAX_THREADS: usize = 1024;
+
+/// Refuses an output path that is one of the files the scene was built from (a texture
+/// is a .png like the output), so a render cannot overwrite its own input.
+fn check_output_is_not_an_input(scene: &Scene, output: &Path) -> Result<(), Error> {
+    let Ok(out) = output.canonicalize() else {
+        return Ok(()); // does not exist yet, so it is no input
+    };
+    let mut inputs = quadraster::reference::referenced_files(scene);
+    for m in &scene.materials {
+        inputs.extend(m.base_color_texture.iter().cloned());
+        inputs.extend(m.normal_map.iter().cloned());
+    }
+    match inputs
+        .iter()
+        .find(|p| p.canonicalize().is_ok_and(|p| p == out))
+    {
+        Some(p) => Err(parameter(
+            "--output",
+            format!(
+                "{} is {}, an input of the scene; it would be overwritten",
+                output.display(),
+                p.display()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Checks, before a long render, that a file can be created in the output's directory,
+/// so a read-only or full directory is reported at once, with the system's reason
+/// (the EXR encoder reports a failed write as "Format error decoding OpenExr").
+fn check_output_writable(output: &Path) -> Result<(), Error> {
+    let dir = match output.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let probe = dir.join(format!(".quadraster-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Error::Write {
+            path: output.to_path_buf(),
+            message: format!("cannot create a file in {}: {e}", dir.display()),
+        }),
+    }
+}
+
+/// Saves an image, with a plain message where the EXR encoder's would mislead.
+fn save(
+    img: &quadraster::target::Image,
+    output: &Path,
+    encoding: quadraster::resolve::Encoding,
+) -> Result<(), Error> {
+    quadraster::resolve::save(img, output, encoding).map_err(|e| match e {
+        Error::Write { path, message } if message.contains("OpenExr") => Error::Write {
+            path,
+            message: format!("the EXR file could not be written ({message})"),
+        },
+        e => e,
+    })
+}
+
 /// A specular antialiasing method by name, with its default parameters.
 fn parse_specular_aa(name: &str) -> Result<SpecularAa, Error> {
     const ALL: [SpecularAa; 6] = [
@@ -219,8 +290,18 @@ impl SceneArgs {
                 }
             }
         }
-        if self.threads == Some(0) {
-            return Err(parameter("--threads", "must be at least 1"));
+        if let (Some(w), Some(h)) = (self.width, self.height) {
+            quadraster::target::Target::check_size(w, h)?;
+        }
+        match self.threads {
+            Some(0) => return Err(parameter("--threads", "must be at least 1")),
+            Some(n) if n > MAX_THREADS => {
+                return Err(parameter(
+                    "--threads",
+                    format!("must be at most {MAX_THREADS}, got {n}"),
+                ))
+            }
+            _ => {}
         }
         let aa = self
             .specular_aa
@@ -237,7 +318,7 @@ impl SceneArgs {
         if let Some(h) = self.height {
             scene.height = h;
         }
-        quadraster::render::check_size(scene.width, scene.height)?;
+        quadraster::target::Target::check_size(scene.width, scene.height)?;
         let cam = &mut scene.camera;
         if let Some(s) = &self.eye {
             cam.eye = parse_vec3("--eye", s)?;
@@ -269,7 +350,7 @@ impl SceneArgs {
         .filter(|(_, set)| *set)
         .map(|(n, _)| *n)
         .collect();
-        cam.validate().map_err(|m| {
+        scene::check_camera(cam, None).map_err(|m| {
             let name = if overridden.is_empty() {
                 format!("{}: camera", self.input.display())
             } else {
@@ -340,6 +421,35 @@ fn parse_crop(s: &str) -> Result<[u32; 4], Error> {
     }
 }
 
+/// Checks the size of the cropped and zoomed PNG before it is allocated: its pixel
+/// count must fit the image's u32 indexing and its memory the budget.
+fn check_zoomed_size(
+    crop: Option<[u32; 4]>,
+    zoom: u32,
+    width: u32,
+    height: u32,
+) -> Result<(), Error> {
+    // The crop as `views::magnify` clamps it to the image.
+    let [x, y, w, h] = crop.unwrap_or([0, 0, width, height]);
+    let w = w.min(width.saturating_sub(x)) as u64;
+    let h = h.min(height.saturating_sub(y)) as u64;
+    let (zw, zh) = (w * zoom as u64, h * zoom as u64);
+    let name = if zoom > 1 { "--zoom" } else { "--crop" };
+    if zw * zh > u32::MAX as u64 || zw > u32::MAX as u64 || zh > u32::MAX as u64 {
+        return Err(parameter(
+            name,
+            format!("the {w}x{h} region zoomed {zoom} times is {zw}x{zh} pixels, more than an image can hold (2^32 pixels)"),
+        ));
+    }
+    // The magnified float image (16 bytes a pixel) and its 8-bit copy (3).
+    quadraster::target::check_memory(zw * zh * 19).map_err(|m| {
+        parameter(
+            name,
+            format!("the {w}x{h} region zoomed {zoom} times ({zw}x{zh} pixels) {m}"),
+        )
+    })
+}
+
 fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> Result<(), Error> {
     let (exposure, stats) = (p.exposure, p.stats);
     if !(1..=64).contains(&p.zoom) {
@@ -388,6 +498,14 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
             format!("must be a positive number, got {exposure}"),
         ));
     }
+    let is_exr =
+        quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
+    if is_exr && (crop.is_some() || p.zoom > 1) {
+        return Err(parameter(
+            if crop.is_some() { "--crop" } else { "--zoom" },
+            "only for .png output (an .exr holds the raw data of the whole image)",
+        ));
+    }
     let scene = args.load()?;
     if let Some([x, y, _, _]) = crop {
         if x >= scene.width || y >= scene.height {
@@ -400,6 +518,11 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
             ));
         }
     }
+    if crop.is_some() || p.zoom > 1 {
+        check_zoomed_size(crop, p.zoom, scene.width, scene.height)?;
+    }
+    check_output_is_not_an_input(&scene, output)?;
+    check_output_writable(output)?;
     let bar = progress_bar(&scene);
     let report = |done: usize, total: usize| {
         if let Some(b) = &bar {
@@ -418,10 +541,8 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let is_exr =
-        quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
     if is_exr {
-        quadraster::resolve::save(
+        save(
             &rendered.data,
             output,
             quadraster::resolve::Encoding::Display,
@@ -436,9 +557,9 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
             quadraster::resolve::Encoding::Display => rendered.display.clone(),
         };
         let big = quadraster::views::magnify(&display, x, y, w, h, p.zoom);
-        quadraster::resolve::save(&big, output, quadraster::resolve::Encoding::Display)?;
+        save(&big, output, quadraster::resolve::Encoding::Display)?;
     } else {
-        quadraster::resolve::save(&rendered.display, output, rendered.encoding)?;
+        save(&rendered.display, output, rendered.encoding)?;
     }
     eprintln!(
         "wrote {} ({}x{}, {})",
@@ -473,9 +594,7 @@ fn run_reference(
     spp: i64,
     exposure: f32,
 ) -> Result<(), Error> {
-    use quadraster::reference::{
-        reference, CacheDir, ReferenceOptions, ReferenceProgress, MAX_SPP,
-    };
+    use quadraster::reference::{reference, ReferenceOptions, ReferenceProgress, MAX_SPP};
     if !(1..=MAX_SPP as i64).contains(&spp) {
         return Err(parameter(
             "--spp",
@@ -498,6 +617,9 @@ fn run_reference(
         ));
     }
     let scene = args.load()?;
+    check_output_is_not_an_input(&scene, output)?;
+    check_output_writable(output)?;
+    let cache = reference_cache();
     let bar = progress_bar(&scene).inspect(|b| b.set_length(spp as u64));
     let report = |p: ReferenceProgress| {
         if let Some(b) = &bar {
@@ -512,7 +634,7 @@ fn run_reference(
             cull: args.cull(),
             ..RenderOptions::default()
         },
-        cache: CacheDir::Default,
+        cache,
         progress: Some(&report),
     };
     let r = reference(&scene, &opts)?;
@@ -523,7 +645,7 @@ fn run_reference(
         Some(quadraster::resolve::Format::Exr) => quadraster::resolve::Encoding::Display,
         _ => quadraster::resolve::Encoding::Radiance { exposure },
     };
-    quadraster::resolve::save(&r.image, output, encoding)?;
+    save(&r.image, output, encoding)?;
     eprintln!(
         "wrote {} ({}x{}, reference of {} spp, unfiltered BRDF, box filter{})",
         output.display(),
@@ -533,6 +655,36 @@ fn run_reference(
         if r.from_cache { ", from the cache" } else { "" }
     );
     Ok(())
+}
+
+/// The reference cache, if a file can be written there; else a warning and no cache,
+/// so an unwritable cache costs the reuse, not the render.
+fn reference_cache() -> quadraster::reference::CacheDir {
+    use quadraster::reference::CacheDir;
+    let Some(dir) = CacheDir::Default.path() else {
+        return CacheDir::Off;
+    };
+    let probe = dir.join(format!(".quadraster-probe-{}", std::process::id()));
+    let result = std::fs::create_dir_all(&dir).and_then(|()| {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe)
+            .map(drop)
+    });
+    match result {
+        Ok(()) => {
+            let _ = std::fs::remove_file(&probe);
+            CacheDir::Default
+        }
+        Err(e) => {
+            eprintln!(
+                "warning: cannot write the reference cache in {} ({e}); rendering without it",
+                dir.display()
+            );
+            CacheDir::Off
+        }
+    }
 }
 
 fn run_inspect(args: &SceneArgs, pixel: &str) -> Result<(), Error> {
@@ -775,6 +927,10 @@ fn main() -> ExitCode {
             zoom,
             spp,
         } => match spp {
+            Some(_) if crop.is_some() || *zoom != 1 => Err(parameter(
+                if crop.is_some() { "--crop" } else { "--zoom" },
+                "not available with --spp (a reference is written whole, at its size)",
+            )),
             Some(n) => run_reference(scene, output, view, *n, *exposure),
             None => run_render(
                 scene,
