@@ -583,6 +583,92 @@ fn cli_limits_and_ignored_options() {
         let args = [&["render", scene, "-o", png][..], extra].concat();
         fails(&tmp, &args, expected);
     }
+    // Options the command would ignore.
+    let out_dir = tmp.join("study");
+    let ignored: Vec<(Vec<&str>, &str)> = vec![
+        (
+            [
+                &["render", scene, "-o", png, "--quantity", "depth"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--quantity: has no effect on this view",
+        ),
+        (
+            [
+                &["render", scene, "-o", png, "--spp", "2", "--stats"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--stats: has no effect with --spp",
+        ),
+        (
+            [
+                &["render", scene, "-o", exr, "--exposure", "2"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--exposure: has no effect on an .exr output",
+        ),
+        (
+            [
+                &["render", scene, "-o", exr, "--spp", "2", "--exposure", "2"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--exposure: has no effect on an .exr output",
+        ),
+        (
+            [
+                &["inspect", scene, "--pixel", "1,1", "--threads", "2"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--threads: has no effect on inspect",
+        ),
+        (
+            [
+                &["chart", scene, "--out", s(&out_dir), "--cull-back"][..],
+                &small[..],
+            ]
+            .concat(),
+            "--cull-back: has no effect on chart",
+        ),
+        (
+            [
+                &[
+                    "stability",
+                    scene,
+                    "--out",
+                    s(&out_dir),
+                    "--quantity",
+                    "depth",
+                ][..],
+                &small[..],
+            ]
+            .concat(),
+            "--quantity: has no effect on stability",
+        ),
+        // An unchecked product: frames times frame size.
+        (
+            vec![
+                "stability",
+                scene,
+                "--out",
+                s(&out_dir),
+                "--frames",
+                "10000",
+                "--width",
+                "4096",
+                "--height",
+                "4096",
+            ],
+            "--frames: 10000 frames of 4096x4096 kept for the comparison needs about",
+        ),
+    ];
+    for (args, expected) in &ignored {
+        fails(&tmp, args, &[expected]);
+    }
     for extra in [&["--zoom", "4"][..], &["--crop", "0,0,4,4"][..]] {
         let args = [&["render", scene, "-o", exr][..], &small[..], extra].concat();
         fails(&tmp, &args, &["only for .png output"]);

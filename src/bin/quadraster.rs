@@ -168,6 +168,18 @@ struct SceneArgs {
     quantity: String,
 }
 
+/// The default of `--quantity`, which only the derivative views and `inspect` read.
+const DEFAULT_QUANTITY: &str = "uv.x";
+
+/// An error for the first option of `given` that was given but that this command would
+/// ignore: an option that does nothing must not look as if it had done something.
+fn refuse_ignored(given: &[(&str, bool)], why: &str) -> Result<(), Error> {
+    match given.iter().find(|(_, g)| *g) {
+        Some((name, _)) => Err(parameter(name, format!("has no effect {why}"))),
+        None => Ok(()),
+    }
+}
+
 /// Most worker threads `--threads` accepts. Each is an OS thread with its own stack;
 /// ten thousand took 20 s to start, and no machine this runs on has more cores than this.
 const MAX_THREADS: usize = 1024;
@@ -460,6 +472,7 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
     }
     let crop = p.crop.map(parse_crop).transpose()?;
     let quantity = args.quantity()?;
+    let view_name = view;
     let view = View::parse(view, quantity).ok_or_else(|| {
         parameter(
             "--view",
@@ -500,6 +513,20 @@ fn run_render(args: &SceneArgs, output: &Path, view: &str, p: &Presentation) -> 
     }
     let is_exr =
         quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
+    refuse_ignored(
+        &[(
+            "--quantity",
+            args.quantity != DEFAULT_QUANTITY
+                && !view_name.starts_with("dd")
+                && view_name != "fwidth",
+        )],
+        "on this view (only the derivative views ddx-fine, ddy-fine, ddx-coarse, ddy-coarse and \
+         fwidth read it)",
+    )?;
+    refuse_ignored(
+        &[("--exposure", is_exr && exposure != 1.0)],
+        "on an .exr output (it holds the raw values; exposure is for the PNG tone map)",
+    )?;
     if is_exr && (crop.is_some() || p.zoom > 1) {
         return Err(parameter(
             if crop.is_some() { "--crop" } else { "--zoom" },
@@ -593,6 +620,7 @@ fn run_reference(
     view: &str,
     spp: i64,
     exposure: f32,
+    stats: bool,
 ) -> Result<(), Error> {
     use quadraster::reference::{reference, ReferenceOptions, ReferenceProgress, MAX_SPP};
     if !(1..=MAX_SPP as i64).contains(&spp) {
@@ -616,6 +644,19 @@ fn run_reference(
             ),
         ));
     }
+    let is_exr =
+        quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
+    refuse_ignored(
+        &[
+            ("--stats", stats),
+            ("--quantity", args.quantity != DEFAULT_QUANTITY),
+        ],
+        "with --spp",
+    )?;
+    refuse_ignored(
+        &[("--exposure", is_exr && exposure != 1.0)],
+        "on an .exr output (it holds the raw values; exposure is for the PNG tone map)",
+    )?;
     let scene = args.load()?;
     check_output_is_not_an_input(&scene, output)?;
     check_output_writable(output)?;
@@ -688,6 +729,10 @@ fn reference_cache() -> quadraster::reference::CacheDir {
 }
 
 fn run_inspect(args: &SceneArgs, pixel: &str) -> Result<(), Error> {
+    refuse_ignored(
+        &[("--threads", args.threads.is_some())],
+        "on inspect (it shades one quad)",
+    )?;
     let quantity = args.quantity()?;
     let scene = args.load()?;
     let bad = || {
@@ -762,6 +807,13 @@ fn run_chart(
         quadraster::reference::MAX_SPP as i64,
     )?;
     let frames_timed = count_in("--frames-timed", frames_timed, 1, 1000)?;
+    refuse_ignored(
+        &[
+            ("--cull-back", args.cull_back),
+            ("--quantity", args.quantity != DEFAULT_QUANTITY),
+        ],
+        "on chart",
+    )?;
     if !(exposure.is_finite() && exposure > 0.0) {
         return Err(parameter(
             "--exposure",
@@ -844,6 +896,13 @@ fn run_stability(
     use quadraster::camera_path::CameraPath;
     use quadraster::study::{self, StudyOptions};
     let frames = count_in("--frames", frames, 2, 10_000)?;
+    refuse_ignored(
+        &[
+            ("--cull-back", args.cull_back),
+            ("--quantity", args.quantity != DEFAULT_QUANTITY),
+        ],
+        "on stability",
+    )?;
     let reference_spp = count_in(
         "--reference-spp",
         reference_spp,
@@ -857,6 +916,17 @@ fn run_stability(
         ));
     }
     let scene = args.load()?;
+    // The reference frames and one method's frames are all kept (16 bytes a pixel each).
+    let kept = 2 * frames as u64 * scene.width as u64 * scene.height as u64 * 16;
+    quadraster::target::check_memory(kept).map_err(|m| {
+        parameter(
+            "--frames",
+            format!(
+                "{frames} frames of {}x{} kept for the comparison {m}",
+                scene.width, scene.height
+            ),
+        )
+    })?;
     create_dir(out)?;
     let camera_path = if path == "pan" {
         CameraPath::slow_pan(scene.camera, scene.height)
@@ -931,7 +1001,7 @@ fn main() -> ExitCode {
                 if crop.is_some() { "--crop" } else { "--zoom" },
                 "not available with --spp (a reference is written whole, at its size)",
             )),
-            Some(n) => run_reference(scene, output, view, *n, *exposure),
+            Some(n) => run_reference(scene, output, view, *n, *exposure, *stats),
             None => run_render(
                 scene,
                 output,
