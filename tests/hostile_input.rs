@@ -161,6 +161,22 @@ fn camera_errors_name_the_cause() {
             &text,
         );
     }
+    // Bounds too large to frame: a bare OBJ, and a scene without a camera.
+    let tmp = TempDir::new("hostile-bounds");
+    let obj = tmp.write("far.obj", "v -1e19 0 0\nv 1e19 0 0\nv 0 1e19 0\nf 1 2 3\n");
+    let e = quadraster::scene::load(&obj).unwrap_err().to_string();
+    assert_has(
+        &e,
+        &["far.obj: camera: cannot frame the scene: its bounds"],
+        "1e19 obj",
+    );
+    let scene = tmp.write("far.toml", "[[objects]]\nmesh = \"far.obj\"\n");
+    let e = quadraster::scene::load(&scene).unwrap_err().to_string();
+    assert_has(
+        &e,
+        &["far.toml: camera: cannot frame the scene"],
+        "1e19 scene",
+    );
     // A far but representable distance still loads.
     Scene::from_toml_str(
         "[camera]\neye = [0, 0, 1e17]\ntarget = [0, 0, 0]\nfar = 2e17\nnear = 1e16\n",
@@ -274,6 +290,14 @@ fn malformed_obj_lines_name_file_and_line() {
             &["m.obj:2:", "more than v/vt/vn"],
         ),
         ("usemtl\n", &["m.obj:1: usemtl without a material name"]),
+        (
+            "usemtl\tred\n",
+            &["m.obj:1: separate usemtl from its argument with a space"],
+        ),
+        (
+            "mtllib\tx.mtl\n",
+            &["m.obj:1: separate mtllib from its argument with a space"],
+        ),
         (
             "mtllib nowhere.mtl\n",
             &["m.obj:1: material library \"nowhere.mtl\" not found"],

@@ -619,6 +619,12 @@ fn prevalidate(path: &Path, dir: &Path, text: &str) -> Result<ObjCounts, SceneEr
             "usemtl" if words.next().is_none() => {
                 return Err(err("usemtl without a material name".into()));
             }
+            // tobj splits these at the first space only: a tab would make the name empty.
+            "usemtl" | "mtllib" if !line.trim_start()[keyword.len()..].starts_with(' ') => {
+                return Err(err(format!(
+                    "separate {keyword} from its argument with a space (not a tab)"
+                )));
+            }
             "mtllib" => {
                 let name = line
                     .trim()
