@@ -713,6 +713,22 @@ fn cli_limits_and_ignored_options() {
     );
 }
 
+#[test]
+fn many_large_shapes_are_an_error_not_an_abort() {
+    // Each plane of 1024 segments is about 75 MB; with a budget of 0.1 GiB the second
+    // one is refused (the default budget of 4 GiB refuses the 57th).
+    let tmp = TempDir::new("hostile-shapes");
+    let plane = "[[objects]]\nshape = \"plane\"\nsegments = 1024\n";
+    let scene = tmp.write("planes.toml", &plane.repeat(3));
+    let out = tmp.join("out.png");
+    fails_env(
+        &tmp,
+        &["render", s(&scene), "--width", "16", "--height", "16", "-o", s(&out)],
+        &[(quadraster::target::MEMORY_BUDGET_VAR, Path::new("0.1"))],
+        &["planes.toml:4:1: objects[1]: with this object, the scene's meshes take too much memory: needs about"],
+    );
+}
+
 /// Copies `scenes/checker_plane.toml` and its texture into `tmp`.
 fn textured_scene(tmp: &TempDir) -> (PathBuf, PathBuf) {
     std::fs::create_dir(tmp.join("textures")).unwrap();

@@ -27,6 +27,13 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// Bytes the mesh holds, counting a tangent for every vertex whether it has one yet
+    /// or not (the scene may attach them), for the memory budget.
+    pub fn memory_bytes(&self) -> u64 {
+        let vertices = self.positions.len() as u64;
+        vertices * (12 + 12 + 8 + 16) + self.indices.len() as u64 * 4
+    }
+
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3

@@ -308,6 +308,8 @@ struct Builder<'a> {
     /// Loaded OBJ files by (path, flat).
     meshes: HashMap<(PathBuf, bool), LoadedObj>,
     objects: Vec<Object>,
+    /// Memory of the distinct meshes built so far ([`Mesh::memory_bytes`]).
+    mesh_bytes: u64,
 }
 
 fn vec3_text(v: [f32; 3]) -> String {
@@ -327,7 +329,22 @@ impl<'a> Builder<'a> {
             default_material: None,
             meshes: HashMap::new(),
             objects: Vec::new(),
+            mesh_bytes: 0,
         }
+    }
+
+    /// Adds a new mesh of object `i` to the scene's mesh memory and checks the total
+    /// against the memory budget, so a file of many large shapes is an error, not an
+    /// abort. (Each mesh alone is bounded: shapes by their segment limit, OBJ files by
+    /// the check before they are read.)
+    fn count_mesh(&mut self, i: usize, bytes: u64) -> Result<(), SceneError> {
+        self.mesh_bytes += bytes;
+        crate::target::check_memory(self.mesh_bytes).map_err(|m| {
+            self.err(
+                format!("objects[{i}]"),
+                format!("with this object, the scene's meshes take too much memory: {m}"),
+            )
+        })
     }
 
     /// An error about `param`, at the table being checked if there is one.
@@ -918,6 +935,7 @@ impl<'a> Builder<'a> {
                 if o.flat {
                     mesh.make_flat();
                 }
+                self.count_mesh(i, mesh.memory_bytes())?;
                 let material = match material {
                     Some(m) => m,
                     None => self.default_material(),
@@ -953,7 +971,7 @@ impl<'a> Builder<'a> {
                 }
                 let key = (full.clone(), o.flat);
                 if !self.meshes.contains_key(&key) {
-                    let parts = obj::load_obj(&full)?
+                    let parts: LoadedObj = obj::load_obj(&full)?
                         .into_iter()
                         .map(|mut part| {
                             if o.flat {
@@ -962,6 +980,8 @@ impl<'a> Builder<'a> {
                             (Arc::new(part.mesh), part.material)
                         })
                         .collect();
+                    let bytes = parts.iter().map(|(m, _)| m.memory_bytes()).sum();
+                    self.count_mesh(i, bytes)?;
                     self.meshes.insert(key.clone(), parts);
                 }
                 let parts = self.meshes[&key].clone();
