@@ -821,3 +821,55 @@ fn unwritable_reference_cache_warns_and_still_writes_the_image() {
     let img = image::open(&out).unwrap();
     assert_eq!((img.width(), img.height()), (16, 12));
 }
+
+#[test]
+fn reference_cache_failing_after_the_render_still_writes_the_image() {
+    let tmp = TempDir::new("hostile-cache-late");
+    let cache = tmp.join("cache");
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "render",
+            "scenes/spheres.toml",
+            "--width",
+            "16",
+            "--height",
+            "12",
+            "--spp",
+            "2",
+            "-o",
+            s(out),
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let first = tmp.join("first.png");
+    let a: Vec<String> = args(&first);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let o = run_env(&a, &[("QUADRASTER_CACHE_DIR", &cache)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The cache file it wrote becomes a directory: the probe still passes, the
+    // lookup misses, and storing the new render fails.
+    let names: Vec<_> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+    std::fs::remove_file(&names[0]).unwrap();
+    std::fs::create_dir(&names[0]).unwrap();
+    std::fs::write(names[0].join("keep"), "x").unwrap();
+    let second = tmp.join("second.png");
+    let a: Vec<String> = args(&second);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let o = run_env(&a, &[("QUADRASTER_CACHE_DIR", &cache)]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("rendering again without the cache"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(&first).unwrap(),
+        std::fs::read(&second).unwrap()
+    );
+}

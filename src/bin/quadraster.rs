@@ -678,7 +678,29 @@ fn run_reference(
         cache,
         progress: Some(&report),
     };
-    let r = reference(&scene, &opts)?;
+    let cache_dir = opts.cache.path();
+    let r = match reference(&scene, &opts) {
+        // The cache was writable when probed but the file could not be stored (a full
+        // disk, a race): the image was computed and lost with the error, so it is
+        // computed once more without the cache rather than not written at all.
+        Err(Error::Write { path, message })
+            if cache_dir.as_ref().is_some_and(|d| path.starts_with(d)) =>
+        {
+            eprintln!(
+                "warning: cannot write the reference cache file {} ({message}); rendering \
+                 again without the cache",
+                path.display()
+            );
+            reference(
+                &scene,
+                &ReferenceOptions {
+                    cache: quadraster::reference::CacheDir::Off,
+                    ..opts.clone()
+                },
+            )?
+        }
+        r => r?,
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
