@@ -729,6 +729,40 @@ fn many_large_shapes_are_an_error_not_an_abort() {
     );
 }
 
+#[test]
+fn input_files_larger_than_the_budget_are_not_read() {
+    // A budget of 0.00002 GiB (21 KB): each file below is over it and is refused by
+    // its size, before it is read.
+    let tmp = TempDir::new("hostile-big-files");
+    let padding = "# padding\n".repeat(3000);
+    let big_scene = tmp.write("big.toml", &padding);
+    let big_obj = tmp.write(
+        "big.obj",
+        &format!("{padding}v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+    );
+    let scene_with_obj = tmp.write("uses_obj.toml", "[[objects]]\nmesh = \"big.obj\"\n");
+    let out = tmp.join("out.png");
+    let budget = [(quadraster::target::MEMORY_BUDGET_VAR, Path::new("0.00002"))];
+    for (input, expected) in [
+        (
+            &big_scene,
+            "big.toml: scene file is too large to read: needs about",
+        ),
+        (&big_obj, "big.obj: OBJ file is too large to read: needs about"),
+        (
+            &scene_with_obj,
+            "big.obj: OBJ file is too large to read: needs about",
+        ),
+    ] {
+        fails_env(
+            &tmp,
+            &["render", s(input), "-o", s(&out)],
+            &budget,
+            &[expected],
+        );
+    }
+}
+
 /// Copies `scenes/checker_plane.toml` and its texture into `tmp`.
 fn textured_scene(tmp: &TempDir) -> (PathBuf, PathBuf) {
     std::fs::create_dir(tmp.join("textures")).unwrap();

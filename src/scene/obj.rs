@@ -66,7 +66,7 @@ pub(crate) fn read_within_budget(path: &Path, what: &str) -> Result<Vec<u8>, Sce
     let cannot = |e: std::io::Error| SceneError::new(path, format!("cannot read {what} file: {e}"));
     let len = std::fs::metadata(path).map_err(cannot)?.len();
     crate::target::check_memory(len)
-        .map_err(|m| SceneError::new(path, format!("{what} file of {len} bytes {m}")))?;
+        .map_err(|m| SceneError::new(path, format!("{what} file is too large to read: {m}")))?;
     std::fs::read(path).map_err(cannot)
 }
 

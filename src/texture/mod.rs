@@ -296,7 +296,7 @@ impl Texture {
         if let Err(m) = crate::target::check_memory(len) {
             return Err(TextureError::Io {
                 path: path.into(),
-                source: std::io::Error::other(format!("a file of {len} bytes {m}")),
+                source: std::io::Error::other(format!("the file is too large to read: {m}")),
             });
         }
         let bytes = std::fs::read(path).map_err(io)?;
