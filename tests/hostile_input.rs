@@ -112,6 +112,34 @@ fn over_long_and_malformed_vectors_are_rejected_for_every_field() {
 }
 
 #[test]
+fn unbounded_counts_in_a_scene_have_limits() {
+    let lights = "[[lights]]\nkind = \"directional\"\n".repeat(257);
+    assert_has(
+        &toml_err(&lights),
+        &[
+            "scene.toml:513:1: lights[256]: a scene may have at most 256 lights",
+            "has 257",
+        ],
+        "257 lights",
+    );
+    let lights = "[[lights]]\nkind = \"directional\"\n".repeat(256);
+    Scene::from_toml_str(&lights, Path::new("s.toml")).unwrap();
+    let objects = "[[objects]]\nshape = \"cube\"\n".repeat(65_537);
+    assert_has(
+        &toml_err(&objects),
+        &["objects[65536]: a scene may have at most 65536 objects"],
+        "65537 cubes",
+    );
+    // Nesting deeper than the TOML parser recurses.
+    let deep = format!("x = {}{}\n", "[".repeat(100_000), "]".repeat(100_000));
+    assert_has(
+        &toml_err(&deep),
+        &["scene.toml:1:", "max recursion depth"],
+        "deep arrays",
+    );
+}
+
+#[test]
 fn exact_length_vectors_still_load() {
     let s = Scene::from_toml_str(
         "background = [0.1, 0.2, 0.3]\n[camera]\neye = [0, 1, 4]\ntarget = [0, 0, 0]\n\
@@ -748,7 +776,10 @@ fn input_files_larger_than_the_budget_are_not_read() {
             &big_scene,
             "big.toml: scene file is too large to read: needs about",
         ),
-        (&big_obj, "big.obj: OBJ file is too large to read: needs about"),
+        (
+            &big_obj,
+            "big.obj: OBJ file is too large to read: needs about",
+        ),
         (
             &scene_with_obj,
             "big.obj: OBJ file is too large to read: needs about",

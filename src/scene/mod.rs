@@ -99,6 +99,14 @@ pub fn check_camera(camera: &Camera, framed: Option<(Vec3, Vec3, f32)>) -> Resul
     result
 }
 
+/// Most lights a scene may have: every fragment shades every light, so the render
+/// time grows with their number; the scenes here have at most 3.
+pub const MAX_LIGHTS: usize = 256;
+
+/// Most objects a scene may have, counting each material part of an OBJ as one (every
+/// object is a draw that visits the tiles it covers); Sponza is 25.
+pub const MAX_OBJECTS: usize = 65_536;
+
 /// Image size used by [`Scene::from_obj`].
 pub const OBJ_DEFAULT_SIZE: (u32, u32) = (800, 600);
 
@@ -422,9 +430,30 @@ impl<'a> Builder<'a> {
                 .insert(material.name.clone(), self.materials.len());
             self.materials.push(material);
         }
+        if f.lights.len() > MAX_LIGHTS {
+            self.at = Some(f.lights[MAX_LIGHTS].span().start);
+            return Err(self.err(
+                format!("lights[{MAX_LIGHTS}]"),
+                format!(
+                    "a scene may have at most {MAX_LIGHTS} lights (every fragment shades every \
+                     light), this one has {}",
+                    f.lights.len()
+                ),
+            ));
+        }
         for (i, o) in f.objects.iter().enumerate() {
             self.at = Some(o.span().start);
             self.object(i, o.get_ref())?;
+            if self.objects.len() > MAX_OBJECTS {
+                return Err(self.err(
+                    format!("objects[{i}]"),
+                    format!(
+                        "a scene may have at most {MAX_OBJECTS} objects (each material of an OBJ \
+                         is one), this one reaches {}",
+                        self.objects.len()
+                    ),
+                ));
+            }
         }
         let lights = if f.lights.is_empty() {
             vec![Light::default_directional()]
