@@ -220,6 +220,16 @@ impl Scene {
     pub fn from_obj(path: &Path) -> Result<Scene, SceneError> {
         let mut b = Builder::new(path);
         let parts = obj::load_obj(path)?;
+        if parts.len() > MAX_OBJECTS {
+            return Err(SceneError::new(
+                path,
+                format!(
+                    "a scene may have at most {MAX_OBJECTS} objects (one for each material used), \
+                     this file has {}",
+                    parts.len()
+                ),
+            ));
+        }
         for part in parts {
             let material = match part.material {
                 Some(m) => b.add_obj_material(path, m),
