@@ -130,6 +130,25 @@ fn unbounded_counts_in_a_scene_have_limits() {
         &["objects[65536]: a scene may have at most 65536 objects"],
         "65537 cubes",
     );
+    // A bare OBJ makes one object per material it uses.
+    let tmp = TempDir::new("hostile-many-materials");
+    let n = 65_537;
+    let mtl: String = (0..n).map(|i| format!("newmtl m{i}\n")).collect();
+    tmp.write("many.mtl", &mtl);
+    let mut obj = String::from("mtllib many.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n");
+    for i in 0..n {
+        obj.push_str(&format!("usemtl m{i}\nf 1 2 3\n"));
+    }
+    let obj = tmp.write("many.obj", &obj);
+    let e = quadraster::scene::load(&obj).unwrap_err().to_string();
+    assert_has(
+        &e,
+        &[
+            "many.obj: a scene may have at most 65536 objects",
+            "this file has 65537",
+        ],
+        "65537 materials",
+    );
     // Nesting deeper than the TOML parser recurses.
     let deep = format!("x = {}{}\n", "[".repeat(100_000), "]".repeat(100_000));
     assert_has(
