@@ -23,14 +23,27 @@ pub fn is_obj_gz(path: &Path) -> bool {
 
 /// The bytes of the mesh file at `path`, decompressed if it is gzip data.
 pub fn read_mesh_file(path: &Path) -> std::io::Result<Vec<u8>> {
-    let raw = std::fs::read(path)?;
+    decompress_if_gzip(std::fs::read(path)?)
+}
+
+/// `raw` decompressed if it is gzip data, else `raw` itself. The decompressed size is
+/// held to the memory budget ([`crate::target::memory_budget`]): a small file that
+/// inflates without end is an error, not an abort.
+pub fn decompress_if_gzip(raw: Vec<u8>) -> std::io::Result<Vec<u8>> {
     if !raw.starts_with(&MAGIC) {
         return Ok(raw);
     }
+    let budget = crate::target::memory_budget().map_err(std::io::Error::other)?;
     let mut out = Vec::with_capacity(raw.len() * 4);
     flate2::read::MultiGzDecoder::new(raw.as_slice())
+        .take(budget.saturating_add(1))
         .read_to_end(&mut out)
         .map_err(|e| std::io::Error::new(e.kind(), format!("not valid gzip data: {e}")))?;
+    if out.len() as u64 > budget {
+        return Err(std::io::Error::other(format!(
+            "decompresses to more than the memory budget ({budget} bytes)"
+        )));
+    }
     Ok(out)
 }
 

@@ -42,6 +42,72 @@ use file::{
 /// Largest accepted image side.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// Narrowest accepted vertical field of view, in degrees. Below it the projection's
+/// focal length (`1 / tan(fov / 2)`) runs past what f32 clip coordinates can carry.
+pub const MIN_FOV_Y_DEGREES: f32 = 1e-3;
+
+/// Checks a vertical field of view: finite, at least [`MIN_FOV_Y_DEGREES`], below 180.
+pub fn check_fov(fov_y_degrees: f32) -> Result<(), String> {
+    if (MIN_FOV_Y_DEGREES..180.0).contains(&fov_y_degrees) {
+        Ok(())
+    } else {
+        Err(format!(
+            "fov_y_degrees must be between {MIN_FOV_Y_DEGREES} and 180 (exclusive), got \
+             {fov_y_degrees}"
+        ))
+    }
+}
+
+/// [`Camera::validate`] with messages that name the real cause where it does not: a
+/// field of view out of range, an eye so far from its target that f32 arithmetic
+/// overflows, or, for a camera whose eye was `framed` to the scene bounds `(min, max,
+/// aspect)` by [`Camera::frame_bounds_with_fov`], a field of view too wide to frame at
+/// or bounds too large to frame at all.
+pub fn check_camera(camera: &Camera, framed: Option<(Vec3, Vec3, f32)>) -> Result<(), String> {
+    check_fov(camera.fov_y_degrees)?;
+    let v = |v: Vec3| format!("[{}, {}, {}]", v.x, v.y, v.z);
+    let result = camera.validate();
+    if let (Err(_), Some((min, max, aspect))) = (&result, framed) {
+        let at_fov = Camera::frame_bounds_with_fov(min, max, aspect, camera.fov_y_degrees);
+        if at_fov.validate().is_err() {
+            return Err(
+                if Camera::frame_bounds(min, max, aspect).validate().is_ok() {
+                    format!(
+                    "fov_y_degrees {} is too wide to frame the scene (the framed camera's near \
+                     plane would be at {}); give a smaller fov_y_degrees, or eye and target",
+                    camera.fov_y_degrees, at_fov.near
+                )
+                } else {
+                    format!(
+                        "cannot frame the scene: its bounds {} to {} are too large for f32 camera \
+                     arithmetic; give eye and target",
+                        v(min),
+                        v(max)
+                    )
+                },
+            );
+        }
+    }
+    let d = camera.target - camera.eye;
+    if camera.eye.is_finite() && camera.target.is_finite() && !d.length_squared().is_finite() {
+        return Err(format!(
+            "eye {} is too far from target {} for f32 camera arithmetic (the squared distance \
+             overflows); keep them within 1e18 of each other",
+            v(camera.eye),
+            v(camera.target)
+        ));
+    }
+    result
+}
+
+/// Most lights a scene may have: every fragment shades every light, so the render
+/// time grows with their number; the scenes here have at most 3.
+pub const MAX_LIGHTS: usize = 256;
+
+/// Most objects a scene may have, counting each material part of an OBJ as one (every
+/// object is a draw that visits the tiles it covers); Sponza is 25.
+pub const MAX_OBJECTS: usize = 65_536;
+
 /// Image size used by [`Scene::from_obj`].
 pub const OBJ_DEFAULT_SIZE: (u32, u32) = (800, 600);
 
@@ -102,8 +168,15 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
 impl Scene {
     /// Read and build a TOML scene file.
     pub fn from_toml_file(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SceneError::new(path, format!("cannot read scene file: {e}")))?;
+        let bytes = obj::read_within_budget(path, "scene")?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let line = e.as_bytes()[..e.utf8_error().valid_up_to()]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1;
+            SceneError::at_line(path, line, "not valid UTF-8")
+        })?;
         Scene::from_toml_str(&text, path)
     }
 
@@ -152,6 +225,16 @@ impl Scene {
     pub fn from_obj(path: &Path) -> Result<Scene, SceneError> {
         let mut b = Builder::new(path);
         let parts = obj::load_obj(path)?;
+        if parts.len() > MAX_OBJECTS {
+            return Err(SceneError::new(
+                path,
+                format!(
+                    "a scene may have at most {MAX_OBJECTS} objects (one for each material used), \
+                     this file has {}",
+                    parts.len()
+                ),
+            ));
+        }
         for part in parts {
             let material = match part.material {
                 Some(m) => b.add_obj_material(path, m),
@@ -165,13 +248,17 @@ impl Scene {
         }
         let (width, height) = OBJ_DEFAULT_SIZE;
         let (min, max) = scene_bounds(&b.objects);
+        let aspect = width as f32 / height as f32;
+        let camera = Camera::frame_bounds(min, max, aspect);
+        check_camera(&camera, Some((min, max, aspect)))
+            .map_err(|m| SceneError::param(path, "camera", m))?;
         Ok(Scene {
             source: path.to_path_buf(),
             width,
             height,
             background: Vec3::from(file::default_background()),
             ambient: Vec3::from(file::default_ambient()),
-            camera: Camera::frame_bounds(min, max, width as f32 / height as f32),
+            camera,
             lights: vec![Light::default_directional()],
             objects: b.objects,
             materials: b.materials,
@@ -189,6 +276,14 @@ impl Scene {
         for m in &mut self.materials {
             m.specular_aa = method;
         }
+    }
+}
+
+/// Whether `a` and `b` name the same existing file (by canonical path).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
     }
 }
 
@@ -236,6 +331,8 @@ struct Builder<'a> {
     /// Loaded OBJ files by (path, flat).
     meshes: HashMap<(PathBuf, bool), LoadedObj>,
     objects: Vec<Object>,
+    /// Memory of the distinct meshes built so far ([`Mesh::memory_bytes`]).
+    mesh_bytes: u64,
 }
 
 fn vec3_text(v: [f32; 3]) -> String {
@@ -255,7 +352,22 @@ impl<'a> Builder<'a> {
             default_material: None,
             meshes: HashMap::new(),
             objects: Vec::new(),
+            mesh_bytes: 0,
         }
+    }
+
+    /// Adds a new mesh of object `i` to the scene's mesh memory and checks the total
+    /// against the memory budget, so a file of many large shapes is an error, not an
+    /// abort. (Each mesh alone is bounded: shapes by their segment limit, OBJ files by
+    /// the check before they are read.)
+    fn count_mesh(&mut self, i: usize, bytes: u64) -> Result<(), SceneError> {
+        self.mesh_bytes += bytes;
+        crate::target::check_memory(self.mesh_bytes).map_err(|m| {
+            self.err(
+                format!("objects[{i}]"),
+                format!("with this object, the scene's meshes take too much memory: {m}"),
+            )
+        })
     }
 
     /// An error about `param`, at the table being checked if there is one.
@@ -333,9 +445,30 @@ impl<'a> Builder<'a> {
                 .insert(material.name.clone(), self.materials.len());
             self.materials.push(material);
         }
+        if f.lights.len() > MAX_LIGHTS {
+            self.at = Some(f.lights[MAX_LIGHTS].span().start);
+            return Err(self.err(
+                format!("lights[{MAX_LIGHTS}]"),
+                format!(
+                    "a scene may have at most {MAX_LIGHTS} lights (every fragment shades every \
+                     light), this one has {}",
+                    f.lights.len()
+                ),
+            ));
+        }
         for (i, o) in f.objects.iter().enumerate() {
             self.at = Some(o.span().start);
             self.object(i, o.get_ref())?;
+            if self.objects.len() > MAX_OBJECTS {
+                return Err(self.err(
+                    format!("objects[{i}]"),
+                    format!(
+                        "a scene may have at most {MAX_OBJECTS} objects (each material of an OBJ \
+                         is one), this one reaches {}",
+                        self.objects.len()
+                    ),
+                ));
+            }
         }
         let lights = if f.lights.is_empty() {
             vec![Light::default_directional()]
@@ -353,6 +486,10 @@ impl<'a> Builder<'a> {
 
         let aspect = f.width as f32 / f.height as f32;
         let (min, max) = scene_bounds(&self.objects);
+        if let Some(c) = &f.camera {
+            check_fov(c.get_ref().fov_y_degrees).map_err(|m| self.err("camera", m))?;
+        }
+        let framed_eye = f.camera.as_ref().is_none_or(|c| c.get_ref().eye.is_none());
         let camera = match &f.camera {
             None => Camera::frame_bounds(min, max, aspect),
             Some(c) => {
@@ -369,7 +506,8 @@ impl<'a> Builder<'a> {
                 }
             }
         };
-        camera.validate().map_err(|m| self.err("camera", m))?;
+        check_camera(&camera, framed_eye.then_some((min, max, aspect)))
+            .map_err(|m| self.err("camera", m))?;
         self.at = None;
 
         Ok(Scene {
@@ -841,6 +979,7 @@ impl<'a> Builder<'a> {
                 if o.flat {
                     mesh.make_flat();
                 }
+                self.count_mesh(i, mesh.memory_bytes())?;
                 let material = match material {
                     Some(m) => m,
                     None => self.default_material(),
@@ -865,9 +1004,18 @@ impl<'a> Builder<'a> {
                         self.err(p("mesh"), format!("mesh file {} not found", full.display()))
                     );
                 }
+                if same_file(&full, self.source) {
+                    return Err(self.err(
+                        p("mesh"),
+                        format!(
+                            "{} is this scene file itself; a mesh must be an OBJ file",
+                            full.display()
+                        ),
+                    ));
+                }
                 let key = (full.clone(), o.flat);
                 if !self.meshes.contains_key(&key) {
-                    let parts = obj::load_obj(&full)?
+                    let parts: LoadedObj = obj::load_obj(&full)?
                         .into_iter()
                         .map(|mut part| {
                             if o.flat {
@@ -876,6 +1024,8 @@ impl<'a> Builder<'a> {
                             (Arc::new(part.mesh), part.material)
                         })
                         .collect();
+                    let bytes = parts.iter().map(|(m, _)| m.memory_bytes()).sum();
+                    self.count_mesh(i, bytes)?;
                     self.meshes.insert(key.clone(), parts);
                 }
                 let parts = self.meshes[&key].clone();
