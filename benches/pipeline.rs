@@ -6,8 +6,8 @@
 //! ```
 //!
 //! Scenes: `scenes/default.toml` (size overridden to 1920x1080), `scenes/teapot.toml`
-//! (likewise) and the Sponza atrium from `../shared/meshes/sponza.obj` (skipped with a
-//! note when that file is absent, as it is in a plain clone).
+//! (likewise) and the Sponza atrium of the talk's table, `scenes/perf/sponza.toml`
+//! (its mesh is `scenes/meshes/sponza.obj.gz`).
 //!
 //! Stages, per scene (every object of the scene, in draw order):
 //!
@@ -55,22 +55,16 @@ fn manifest_path(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
-/// The benchmark scenes that exist on this machine, resized to 1920x1080.
+/// The benchmark scenes, resized to 1920x1080; a missing file stops the bench with
+/// its name.
 fn scenes() -> Vec<(&'static str, Scene)> {
     let mut out = Vec::new();
     for (name, rel) in [
         ("default", "scenes/default.toml"),
         ("teapot", "scenes/teapot.toml"),
-        ("sponza", "../shared/meshes/sponza.obj"),
+        ("sponza", "scenes/perf/sponza.toml"),
     ] {
         let path = manifest_path(rel);
-        if !path.is_file() {
-            eprintln!(
-                "note: {} not found; skipping the {name} scene",
-                path.display()
-            );
-            continue;
-        }
         match scene::load(&path) {
             Ok(mut s) => {
                 // The camera is kept; only the aspect ratio follows the new size.
@@ -78,7 +72,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
                 s.height = HEIGHT;
                 out.push((name, s));
             }
-            Err(e) => eprintln!("note: cannot load {}: {e}; skipping {name}", path.display()),
+            Err(e) => panic!("benchmark scene {}: {e}", path.display()),
         }
     }
     out
