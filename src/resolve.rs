@@ -31,10 +31,7 @@ pub fn linear_to_srgb(x: f32) -> f32 {
 /// [`Srgb8Table`].
 #[inline]
 pub fn tone_map_8bit(x: f32, exposure: f32) -> u8 {
-    let v = (x * exposure).clamp(0.0, 1.0);
-    // NaN fails the clamp's comparisons and stays NaN: map it to black.
-    let v = if v.is_nan() { 0.0 } else { v };
-    srgb8_table().encode(v)
+    srgb8_table().tone_map(x, exposure)
 }
 
 /// The tone map as documented, evaluated with `powf` every time (the reference
@@ -120,6 +117,20 @@ impl Srgb8Table {
         Srgb8Table { base, thresholds }
     }
 
+    /// The documented tone map of one channel, `round(255 * srgb(clamp(x * exposure,
+    /// 0, 1)))` with NaN as 0: `max(0)` then `min(1)` (Rust's, which return the other
+    /// operand for a NaN) give the same codes as the clamp without its NaN branch, and
+    /// the sign bit is cleared for `-0.0` (code 0 either way), so the lookup needs no
+    /// fallback. (An AVX2 copy of the loop, its two reads as gathers, measured slower on
+    /// this project's AMD machine: 14.6 against 12.2 ms for an empty 1080p frame.)
+    #[inline(always)]
+    pub fn tone_map(&self, x: f32, exposure: f32) -> u8 {
+        let v = (x * exposure).max(0.0).min(1.0);
+        let bits = v.to_bits() & 0x7fff_ffff;
+        let k = self.base[(bits >> BUCKET_SHIFT) as usize];
+        k + (bits >= self.thresholds[k as usize + 1]) as u8
+    }
+
     /// `round(255 * srgb(v))` for `v` in `[0, 1]` (or `-0.0`).
     #[inline]
     pub fn encode(&self, v: f32) -> u8 {
@@ -180,9 +191,7 @@ pub fn to_rgb8(img: &Image, encoding: Encoding) -> image::RgbImage {
             rows.for_each(|(o, p)| {
                 for (o, p) in o.chunks_exact_mut(3).zip(p) {
                     for c in 0..3 {
-                        let v = (p[c] * exposure).clamp(0.0, 1.0);
-                        // NaN fails the clamp's comparisons and stays NaN: black.
-                        o[c] = table.encode(if v.is_nan() { 0.0 } else { v });
+                        o[c] = table.tone_map(p[c], exposure);
                     }
                 }
             })
@@ -236,11 +245,7 @@ pub fn target_to_srgb8(target: &Target, exposure: f32, layout: PixelLayout, out:
     let table = srgb8_table();
     let (tiles_x, _) = target.tiles();
     let band = w * ch * TILE_SIZE as usize;
-    let encode = |x: f32| {
-        let v = (x * exposure).clamp(0.0, 1.0);
-        // NaN fails the clamp's comparisons and stays NaN: black.
-        table.encode(if v.is_nan() { 0.0 } else { v })
-    };
+    let encode = |x: f32| table.tone_map(x, exposure);
     out.par_chunks_mut(band).enumerate().for_each(|(ty, rows)| {
         for (y, row) in rows.chunks_exact_mut(w * ch).enumerate() {
             for tx in 0..tiles_x {
@@ -347,6 +352,22 @@ mod tests {
         // 0.5029 linear is sRGB 188.
         assert_eq!(tone_map_8bit(0.5029, 1.0), 188);
         assert_eq!(tone_map_8bit(-0.0, 1.0), 0);
+        assert_eq!(tone_map_8bit(-3.0, 1.0), 0);
+        assert_eq!(tone_map_8bit(f32::INFINITY, 1.0), 255);
+        assert_eq!(tone_map_8bit(f32::NEG_INFINITY, 1.0), 0);
+        // The branch-free form against the documented one, exposure included.
+        let mut h = 1u32;
+        for _ in 0..1_000_000 {
+            h = h.wrapping_mul(747796405).wrapping_add(2891336453);
+            let x = f32::from_bits(h);
+            for e in [1.0f32, 0.37, 4.0] {
+                assert_eq!(
+                    tone_map_8bit(x, e),
+                    tone_map_8bit_direct(x, e),
+                    "{x:e} x {e}"
+                );
+            }
+        }
     }
 
     /// The table against `powf` on every float within `WINDOW` of every code
@@ -360,6 +381,7 @@ mod tests {
         let mut check = |b: u32| {
             let v = f32::from_bits(b);
             assert_eq!(table.encode(v), encode_direct(v), "v = {v:e} (bits {b:#x})");
+            assert_eq!(table.tone_map(v, 1.0), encode_direct(v), "tone_map({v:e})");
             checked += 1;
         };
         let mut prev = encode_direct(0.0);
