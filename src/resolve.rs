@@ -125,6 +125,7 @@ impl Srgb8Table {
     /// this project's AMD machine: 14.6 against 12.2 ms for an empty 1080p frame.)
     #[inline(always)]
     pub fn tone_map(&self, x: f32, exposure: f32) -> u8 {
+        #[allow(clippy::manual_clamp)] // clamp keeps NaN; max(0) makes it 0
         let v = (x * exposure).max(0.0).min(1.0);
         let bits = v.to_bits() & 0x7fff_ffff;
         let k = self.base[(bits >> BUCKET_SHIFT) as usize];
