@@ -466,7 +466,7 @@ pub fn available_adapters() -> Vec<AdapterReport> {
         .collect()
 }
 
-pub(crate) fn wait_idle(device: &wgpu::Device) -> Result<(), GpuError> {
+fn wait_idle(device: &wgpu::Device) -> Result<(), GpuError> {
     device
         .poll(wgpu::PollType::wait_indefinitely())
         .map(|_| ())
@@ -1129,6 +1129,48 @@ impl GpuContext {
     }
 
     fn draw_and_read(&self, prep: &Prepared) -> Result<Vec<[f32; 4]>, GpuError> {
+        let shaded = prep.frame_uniform.mode == MODE_SHADED;
+        let g = prep.glints as usize;
+        let pipeline = match (shaded, prep.cull) {
+            (true, true) => &self.pipeline_shaded_cull[g],
+            (true, false) => &self.pipeline_shaded_no_cull[g],
+            (false, true) => &self.pipeline_cull,
+            (false, false) => &self.pipeline_no_cull,
+        };
+        let mut out = Vec::with_capacity((prep.width * prep.height) as usize);
+        let row_bytes = (prep.width * TEXEL_BYTES) as usize;
+        self.draw_and_map(
+            prep,
+            &prep.color_view,
+            &prep.color,
+            &prep.readback,
+            prep.padded_row,
+            |_| pipeline,
+            |row| {
+                // Mapped memory need not be 16-byte aligned for [f32; 4]; copy per texel.
+                out.extend(
+                    row[..row_bytes]
+                        .chunks_exact(TEXEL_BYTES as usize)
+                        .map(bytemuck::pod_read_unaligned::<[f32; 4]>),
+                );
+            },
+        )?;
+        Ok(out)
+    }
+
+    /// One frame of `prep`'s meshes into `color` (mesh `i` drawn with `pipeline(i)`),
+    /// copied into `readback` and mapped: `row` sees each padded row in order.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn draw_and_map<'p>(
+        &self,
+        prep: &Prepared,
+        color_view: &wgpu::TextureView,
+        color: &wgpu::Texture,
+        readback: &wgpu::Buffer,
+        padded_row: u32,
+        pipeline: impl Fn(usize) -> &'p wgpu::RenderPipeline,
+        mut row: impl FnMut(&[u8]),
+    ) -> Result<(), GpuError> {
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -1138,7 +1180,7 @@ impl GpuContext {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("crosscheck pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &prep.color_view,
+                    view: color_view,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
@@ -1158,15 +1200,8 @@ impl GpuContext {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            let shaded = prep.frame_uniform.mode == MODE_SHADED;
-            let g = prep.glints as usize;
-            pass.set_pipeline(match (shaded, prep.cull) {
-                (true, true) => &self.pipeline_shaded_cull[g],
-                (true, false) => &self.pipeline_shaded_no_cull[g],
-                (false, true) => &self.pipeline_cull,
-                (false, false) => &self.pipeline_no_cull,
-            });
-            for mesh in &prep.meshes {
+            for (i, mesh) in prep.meshes.iter().enumerate() {
+                pass.set_pipeline(pipeline(i));
                 pass.set_bind_group(0, &prep.bind_group, &[mesh.uniform_offset]);
                 pass.set_vertex_buffer(0, mesh.positions.slice(..));
                 pass.set_vertex_buffer(1, mesh.normals.slice(..));
@@ -1178,16 +1213,16 @@ impl GpuContext {
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
-                texture: &prep.color,
+                texture: color,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &prep.readback,
+                buffer: readback,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(prep.padded_row),
+                    bytes_per_row: Some(padded_row),
                     rows_per_image: Some(prep.height),
                 },
             },
@@ -1199,7 +1234,7 @@ impl GpuContext {
         );
         self.queue.submit([encoder.finish()]);
 
-        let slice = prep.readback.slice(..);
+        let slice = readback.slice(..);
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             // The receiver only goes away if we already returned an error.
@@ -1209,22 +1244,15 @@ impl GpuContext {
         rx.recv()
             .map_err(|e| GpuError::Readback(e.to_string()))?
             .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let mut out = Vec::with_capacity((prep.width * prep.height) as usize);
         {
             let data = slice
                 .get_mapped_range()
                 .map_err(|e| GpuError::Readback(e.to_string()))?;
-            let row_bytes = (prep.width * TEXEL_BYTES) as usize;
-            for row in data.chunks_exact(prep.padded_row as usize) {
-                // Mapped memory need not be 16-byte aligned for [f32; 4]; copy per texel.
-                out.extend(
-                    row[..row_bytes]
-                        .chunks_exact(TEXEL_BYTES as usize)
-                        .map(bytemuck::pod_read_unaligned::<[f32; 4]>),
-                );
+            for r in data.chunks_exact(padded_row as usize) {
+                row(r);
             }
         }
-        prep.readback.unmap();
-        Ok(out)
+        readback.unmap();
+        Ok(())
     }
 }

@@ -20,12 +20,10 @@
 //! lights unrolled). `crosscheck bench` times both on `scenes/perf/fullscreen.toml`
 //! and reports `specialised / minimal`; the peer counts as lean within 1.2x.
 
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use crate::gpu::{
-    specular_aa_uniform, wait_idle, GpuContext, GpuError, GpuFrame, GpuNdf, Prepared, DEPTH_FORMAT,
-    SHADER,
+    specular_aa_uniform, GpuContext, GpuError, GpuFrame, GpuNdf, Prepared, DEPTH_FORMAT, SHADER,
 };
 
 const MINIMAL: &str = include_str!("peer_minimal.wgsl");
@@ -264,93 +262,22 @@ impl GpuContext {
     /// `texel_bytes` a pixel, resized to fit): one frame as a host would run it.
     pub fn draw_peer(&self, frame: &PeerFrame, out: &mut Vec<u8>) -> Result<(), GpuError> {
         let prep = &frame.prep;
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("peer frame"),
-            });
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("peer pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &frame.color_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        // Cleared once a frame, as quadraster clears its target.
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &prep.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            for (mesh, pipeline) in prep.meshes.iter().zip(&frame.pipelines) {
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &prep.bind_group, &[mesh.uniform_offset]);
-                pass.set_vertex_buffer(0, mesh.positions.slice(..));
-                pass.set_vertex_buffer(1, mesh.normals.slice(..));
-                pass.set_vertex_buffer(2, mesh.uvs.slice(..));
-                pass.set_vertex_buffer(3, mesh.tangents.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-            }
-        }
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &frame.color,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
+        let row_bytes = (prep.width * frame.target.texel_bytes()) as usize;
+        out.resize(row_bytes * prep.height as usize, 0);
+        let mut rows = out.chunks_exact_mut(row_bytes);
+        self.draw_and_map(
+            prep,
+            &frame.color_view,
+            &frame.color,
+            &frame.readback,
+            frame.padded_row,
+            |i| &frame.pipelines[i],
+            |src| {
+                if let Some(dst) = rows.next() {
+                    dst.copy_from_slice(&src[..row_bytes]);
+                }
             },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &frame.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(frame.padded_row),
-                    rows_per_image: Some(prep.height),
-                },
-            },
-            wgpu::Extent3d {
-                width: prep.width,
-                height: prep.height,
-                depth_or_array_layers: 1,
-            },
-        );
-        self.queue.submit([encoder.finish()]);
-        let slice = frame.readback.slice(..);
-        let (tx, rx) = mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        wait_idle(&self.device)?;
-        rx.recv()
-            .map_err(|e| GpuError::Readback(e.to_string()))?
-            .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let row = (prep.width * frame.target.texel_bytes()) as usize;
-        out.resize(row * prep.height as usize, 0);
-        {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|e| GpuError::Readback(e.to_string()))?;
-            for (dst, src) in out
-                .chunks_exact_mut(row)
-                .zip(data.chunks_exact(frame.padded_row as usize))
-            {
-                dst.copy_from_slice(&src[..row]);
-            }
-        }
-        frame.readback.unmap();
-        Ok(())
+        )
     }
 
     /// The median time of `iterations` peer frames (after three untimed ones), with
