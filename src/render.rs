@@ -278,6 +278,20 @@ pub fn draw_scene_into<S: FragmentShader>(
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> S,
 ) -> Result<DrawStats, Error> {
+    draw_scene_into_then(buffers, ctx, target, state, progress, shader, None)
+}
+
+/// [`draw_scene_into`], the last draw finishing each tile with `finish`; `None` from
+/// a scene with no objects, whose target then still holds its pending clear.
+pub(crate) fn draw_scene_into_then<S: FragmentShader>(
+    buffers: &mut DrawBuffers,
+    ctx: &PreparedScene<'_>,
+    target: &mut Target,
+    state: &PipelineState,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    shader: impl Fn(usize) -> S,
+    finish: Option<raster::TileFinish<'_>>,
+) -> Result<DrawStats, Error> {
     let mut stats = DrawStats::default();
     let objects = &ctx.scene.objects;
     let (tx, ty) = target.tiles();
@@ -292,7 +306,8 @@ pub fn draw_scene_into<S: FragmentShader>(
                 p(base + done, total);
             }
         };
-        stats += raster::draw_into(
+        let last = i + 1 == objects.len();
+        stats += raster::draw_into_then(
             buffers,
             target,
             state,
@@ -301,6 +316,7 @@ pub fn draw_scene_into<S: FragmentShader>(
             &obj.mesh.indices,
             &shader,
             &report,
+            finish.filter(|_| last),
         )?;
     }
     Ok(stats)

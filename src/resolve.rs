@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::target::{Image, Target, TILE_SIZE};
+use crate::target::{Image, Target, TileTarget, TILE_SIZE};
 
 /// The sRGB transfer function (linear to encoded), IEC 61966-2-1.
 #[inline]
@@ -269,6 +269,92 @@ pub fn target_to_srgb8(target: &Target, exposure: f32, layout: PixelLayout, out:
             }
         }
     });
+}
+
+/// A caller's 8-bit frame that tile workers write into, each its own tile's pixels:
+/// the tone map of [`target_to_srgb8`], fused into the frame's last draw.
+pub(crate) struct Srgb8Sink<'a> {
+    ptr: *mut u8,
+    len: usize,
+    width: usize,
+    layout: PixelLayout,
+    exposure: f32,
+    table: &'static Srgb8Table,
+    _out: std::marker::PhantomData<&'a mut [u8]>,
+}
+
+// SAFETY: workers write through `ptr` only in `write_tile`, each into the rows and
+// columns of its own tile, which no other tile shares; the borrow of the buffer is held
+// for the sink's lifetime.
+unsafe impl Sync for Srgb8Sink<'_> {}
+
+impl<'a> Srgb8Sink<'a> {
+    /// A sink over `out`, which must be `width * height * layout.channels()` bytes.
+    pub(crate) fn new(
+        out: &'a mut [u8],
+        width: u32,
+        height: u32,
+        layout: PixelLayout,
+        exposure: f32,
+    ) -> Srgb8Sink<'a> {
+        assert_eq!(
+            out.len(),
+            width as usize * height as usize * layout.channels()
+        );
+        Srgb8Sink {
+            ptr: out.as_mut_ptr(),
+            len: out.len(),
+            width: width as usize,
+            layout,
+            exposure,
+            table: srgb8_table(),
+            _out: std::marker::PhantomData,
+        }
+    }
+
+    /// The buffer again, for a pass over the whole target instead.
+    pub(crate) fn into_inner(self) -> &'a mut [u8] {
+        // SAFETY: `ptr` and `len` are the buffer borrowed for 'a in `new`.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
+    }
+
+    /// Tone-maps `tile`'s pixels into their places in the frame.
+    pub(crate) fn write_tile(&self, tile: &TileTarget<'_>) {
+        let ch = self.layout.channels();
+        let n = tile.width as usize;
+        for y in 0..tile.height as usize {
+            let src = &tile.color[y * TILE_SIZE as usize..][..n];
+            let start = ((tile.y0 as usize + y) * self.width + tile.x0 as usize) * ch;
+            assert!(start + n * ch <= self.len);
+            // SAFETY: in bounds (checked above); the tile's row `y` is written by this
+            // worker only (see the Sync impl).
+            let dst = unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), n * ch) };
+            let e = self.exposure;
+            match self.layout {
+                PixelLayout::Rgba8 => {
+                    for (o, p) in dst.chunks_exact_mut(4).zip(src) {
+                        let t = self.table;
+                        o.copy_from_slice(&[
+                            t.tone_map(p[0], e),
+                            t.tone_map(p[1], e),
+                            t.tone_map(p[2], e),
+                            255,
+                        ]);
+                    }
+                }
+                PixelLayout::Rgb8 => {
+                    for (o, p) in dst.chunks_exact_mut(3).zip(src) {
+                        let t = self.table;
+                        o.copy_from_slice(&[
+                            t.tone_map(p[0], e),
+                            t.tone_map(p[1], e),
+                            t.tone_map(p[2], e),
+                        ]);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Saves 8-bit RGB bytes (row-major, `width * height * 3`) as PNG, atomically.

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::quad::FragmentShader;
-use crate::target::Target;
+use crate::target::{Target, TileTarget};
 pub use assembly::{clip_and_setup, AssemblyBuffers};
 pub use setup::CullMode;
 pub use setup::SetupTriangle;
@@ -148,6 +148,36 @@ pub fn draw_into<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
     fs: &FS,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<DrawStats, DrawError> {
+    draw_into_then(
+        buffers,
+        target,
+        state,
+        vs,
+        vertex_count,
+        indices,
+        fs,
+        progress,
+        None,
+    )
+}
+
+/// What a frame's last draw does with each tile once it is drawn, on the worker that
+/// drew it while the tile is in its cache (the prepared renderer's fused tone map).
+pub(crate) type TileFinish<'a> = &'a (dyn Fn(&TileTarget<'_>) + Sync);
+
+/// [`draw_into`], then `finish` on every tile (drawn or not).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn draw_into_then<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
+    buffers: &mut DrawBuffers,
+    target: &mut Target,
+    state: &PipelineState,
+    vs: &VS,
+    vertex_count: u32,
+    indices: &[u32],
+    fs: &FS,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    finish: Option<TileFinish<'_>>,
+) -> Result<DrawStats, DrawError> {
     if indices.len() % 3 != 0 {
         return Err(DrawError::IndexCount(indices.len()));
     }
@@ -217,6 +247,9 @@ pub fn draw_into<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
                     stats: &mut s,
                 };
                 crate::simd::dispatch(level, job);
+            }
+            if let Some(f) = finish {
+                f(tile);
             }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);
