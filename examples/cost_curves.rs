@@ -303,10 +303,8 @@ fn chart(
 }
 
 fn write_atomically(path: &Path, text: &str) -> Result<(), Box<dyn std::error::Error>> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    quadraster::atomic_write::write_bytes(path, text.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()).into())
 }
 
 /// `--frame`: one frame of `path` at `size` on one thread, with the material's shader or

@@ -331,17 +331,7 @@ fn write_error(path: &Path, e: &dyn std::fmt::Display) -> crate::Error {
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), crate::Error> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(write_error(path, &e));
-    }
-    Ok(())
+    crate::atomic_write::write_bytes(path, bytes).map_err(|e| write_error(path, &e))
 }
 
 // ---------------------------------------------------------------------------------

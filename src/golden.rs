@@ -86,10 +86,10 @@ fn save(img: &image::RgbImage, path: &Path) -> Result<(), GoldenError> {
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(|e| io(&e))?;
     }
-    let tmp = path.with_extension(format!("tmp.{}.png", std::process::id()));
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| io(&e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io(&e))
+    crate::atomic_write::write_with(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+    })
+    .map_err(|e| io(&e))
 }
 
 /// Whether goldens are being updated rather than compared.

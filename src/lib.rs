@@ -44,6 +44,7 @@
 //!
 //! Rendering a scene file is `scene::load` then `render::render`; see `examples/`.
 
+pub mod atomic_write;
 pub mod camera_path;
 pub mod chart;
 pub mod error;

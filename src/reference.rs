@@ -43,7 +43,6 @@
 //! size is treated as a miss and rewritten.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{parameter, Error};
 use crate::render::{RenderOptions, Renderer};
@@ -478,7 +477,6 @@ fn load_cached(path: &Path, width: u32, height: u32) -> Option<Image> {
 /// Writes an RGBA float EXR through a temporary file unique to this process and call,
 /// renamed into place.
 fn store(path: &Path, img: &Image) -> Result<(), Error> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let write_err = |message: String| Error::Write {
         path: path.to_path_buf(),
         message,
@@ -486,23 +484,13 @@ fn store(path: &Path, img: &Image) -> Result<(), Error> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| write_err(e.to_string()))?;
     }
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}-{n}.tmp.exr", std::process::id()));
     let data: Vec<f32> = img.pixels.iter().flatten().copied().collect();
     let buf = image::Rgba32FImage::from_raw(img.width, img.height, data)
         .expect("pixel count matches the size");
-    let result = buf
-        .save_with_format(&tmp, image::ImageFormat::OpenExr)
-        .map_err(|e| e.to_string())
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| e.to_string()));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(write_err)
+    crate::atomic_write::write_with(path, |tmp| {
+        buf.save_with_format(tmp, image::ImageFormat::OpenExr)
+    })
+    .map_err(write_err)
 }
 
 /// Renders the supersampled image without touching the cache (the overrides of

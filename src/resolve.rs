@@ -11,7 +11,7 @@
 //! Files are written to a temporary name beside the destination and renamed into
 //! place, so a failed or interrupted write never leaves a half-written image.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::target::{Image, Target, TileTarget, TILE_SIZE};
 
@@ -372,33 +372,14 @@ pub fn save_rgb8_png(
     write_atomically(path, |p| img.save_with_format(p, image::ImageFormat::Png))
 }
 
-/// A temporary path beside `path`, unique to this process.
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp.{ext}", std::process::id()))
-}
-
-/// Writes through a temporary file and renames it into place.
+/// Writes through a temporary file and renames it into place ([`crate::atomic_write`]).
 fn write_atomically(
     path: &Path,
     write: impl FnOnce(&Path) -> Result<(), image::ImageError>,
 ) -> Result<(), crate::Error> {
-    let tmp = temp_path(path);
-    let result =
-        write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(image::ImageError::IoError));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(|e| crate::Error::Write {
+    crate::atomic_write::write_with(path, write).map_err(|message| crate::Error::Write {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        message,
     })
 }
 

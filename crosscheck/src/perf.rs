@@ -641,11 +641,10 @@ pub fn markdown(rows: &[Row], header: &str) -> String {
     out
 }
 
-/// Writes `text` to `path` through a temporary name in the same folder.
+/// Writes `text` to `path` atomically (`quadraster::atomic_write`).
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    quadraster::atomic_write::write_bytes(path, text.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 #[cfg(test)]
