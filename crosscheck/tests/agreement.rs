@@ -44,15 +44,12 @@ fn test_size(scene: &quadraster::scene::Scene) -> (u32, u32) {
 #[test]
 fn every_specular_aa_method_agrees_with_wgpu() {
     let gpu = GpuContext::new().unwrap_or_else(|e| panic!("{e}"));
-    let methods = [
-        SpecularAa::KAPLANYAN16,
-        SpecularAa::Tokuyoshi19,
-        SpecularAa::Tokuyoshi21 {
-            axis_aligned: false,
-        },
-        SpecularAa::Tokuyoshi21 { axis_aligned: true },
-        SpecularAa::NORMAL_VARIANCE,
-    ];
+    // Every filter of the one list (None is the original path, covered above).
+    let methods: Vec<SpecularAa> = SpecularAa::ALL
+        .into_iter()
+        .filter(|m| !m.is_none())
+        .collect();
+    assert_eq!(methods.len(), 5);
     let mut paths = scenes();
     let specular = paths[0].parent().unwrap().join("specular");
     paths.push(specular.join("glossy_teapot.toml"));

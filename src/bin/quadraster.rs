@@ -250,26 +250,13 @@ fn save(
 
 /// A specular antialiasing method by name, with its default parameters.
 fn parse_specular_aa(name: &str) -> Result<SpecularAa, Error> {
-    const ALL: [SpecularAa; 6] = [
-        SpecularAa::None,
-        SpecularAa::KAPLANYAN16,
-        SpecularAa::Tokuyoshi19,
-        SpecularAa::Tokuyoshi21 {
-            axis_aligned: false,
-        },
-        SpecularAa::Tokuyoshi21 { axis_aligned: true },
-        SpecularAa::NORMAL_VARIANCE,
-    ];
-    ALL.iter()
-        .copied()
-        .find(|m| m.name() == name)
-        .ok_or_else(|| {
-            let names: Vec<&str> = ALL.iter().map(|m| m.name()).collect();
-            parameter(
-                "--specular-aa",
-                format!("unknown method \"{name}\" (one of: {})", names.join(", ")),
-            )
-        })
+    SpecularAa::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = SpecularAa::ALL.iter().map(|m| m.name()).collect();
+        parameter(
+            "--specular-aa",
+            format!("unknown method \"{name}\" (one of: {})", names.join(", ")),
+        )
+    })
 }
 
 fn parse_vec3(name: &str, s: &str) -> Result<Vec3, Error> {

@@ -105,6 +105,25 @@ impl SpecularAa {
         factor: NORMAL_VARIANCE_FACTOR,
     };
 
+    /// Every method, each with its default parameters, in the order the docs list
+    /// them: the one list the CLI, the studies' method tables and the cross-check's
+    /// tests take their methods (and names) from.
+    pub const ALL: [SpecularAa; 6] = [
+        SpecularAa::None,
+        SpecularAa::KAPLANYAN16,
+        SpecularAa::Tokuyoshi19,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+        SpecularAa::Tokuyoshi21 { axis_aligned: true },
+        SpecularAa::NORMAL_VARIANCE,
+    ];
+
+    /// The method named `name` ([`SpecularAa::name`]) with its default parameters.
+    pub fn from_name(name: &str) -> Option<SpecularAa> {
+        SpecularAa::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// The scene-file name of the method (`specular_aa = "..."`).
     pub fn name(&self) -> &'static str {
         match self {
@@ -364,6 +383,29 @@ pub fn frame_from_tangent(n: V3, tangent: V3, sign: F4, fallback: (V3, V3)) -> (
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    #[test]
+    fn every_method_is_listed_once_and_found_by_its_name() {
+        let names: Vec<&str> = SpecularAa::ALL.iter().map(|m| m.name()).collect();
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{names:?}");
+        for m in SpecularAa::ALL {
+            assert_eq!(SpecularAa::from_name(m.name()), Some(m));
+        }
+        assert_eq!(SpecularAa::from_name("tokuyoshi"), None);
+        // The scene file's names are the same ones.
+        for m in SpecularAa::ALL {
+            let text = format!(
+                "[[materials]]\nname = \"m\"\nroughness = 0.3\nspecular_aa = \"{}\"\n[[objects]]\nshape = \"plane\"\nmaterial = \"m\"\n",
+                m.name()
+            );
+            let s = crate::scene::Scene::from_toml_str(&text, std::path::Path::new("t.toml"))
+                .unwrap_or_else(|e| panic!("{}: {e}", m.name()));
+            assert_eq!(s.materials[0].specular_aa, m, "{}", m.name());
+        }
+    }
 
     fn orthonormal(n: V3, t: V3, b: V3, i: usize) -> bool {
         let (n, t, b) = (n.lane(i), t.lane(i), b.lane(i));
