@@ -64,7 +64,9 @@ fn every_specular_aa_method_agrees_with_wgpu() {
         let methods: Vec<SpecularAa> = if file == "glossy_teapot.toml" || file == "far_spheres.toml"
         {
             // Their own original path too (not a top-level scene).
-            std::iter::once(SpecularAa::None).chain(methods).collect()
+            std::iter::once(SpecularAa::None)
+                .chain(methods.iter().copied())
+                .collect()
         } else {
             methods.to_vec()
         };
