@@ -1,0 +1,60 @@
+//! The depth view: `z / w` as stored in the depth buffer.
+//!
+//! The fragment shader writes the quad's depth; the data is the resolved depth
+//! buffer (1 where nothing was drawn). The display shows the linear view distance
+//! between the nearest and the farthest surface, near white and far dark, the
+//! background black; the legend gives the two distances.
+
+use super::display_only;
+use crate::error::Error;
+use crate::quad::{Quad, F4, V4};
+use crate::render::{draw_scene, ObjectShader, PreparedScene, RenderOptions, Rendered};
+use crate::target::{Image, Target};
+
+/// Renders `View::Depth`.
+pub(crate) fn render(ctx: &PreparedScene<'_>, opts: &RenderOptions) -> Result<Rendered, Error> {
+    let scene = ctx.scene;
+    let (w, h) = (scene.width, scene.height);
+    let mut target = Target::new(w, h, [0.0; 4]);
+    let shader = |_: usize| -> ObjectShader<'_> {
+        Box::new(|q: &Quad| V4::new(q.depth, F4::ZERO, F4::ZERO, F4::ONE))
+    };
+    let stats = draw_scene(
+        ctx,
+        &mut target,
+        &super::pipeline(opts),
+        opts.progress,
+        shader,
+    )?;
+    let data = target.resolve_depth();
+    // Display: linear view distance between the nearest and farthest surface,
+    // near white, far dark, background black.
+    let cam = &scene.camera;
+    let lin = |d: f32| cam.near * cam.far / (cam.far - d * (cam.far - cam.near));
+    let covered: Vec<f32> = data
+        .pixels
+        .iter()
+        .filter(|p| p[0] < 1.0)
+        .map(|p| lin(p[0]))
+        .collect();
+    let lo = covered.iter().copied().fold(f32::INFINITY, f32::min);
+    let hi = covered.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut display = Image::new(w, h, [0.0, 0.0, 0.0, 1.0]);
+    for (o, p) in display.pixels.iter_mut().zip(&data.pixels) {
+        if p[0] < 1.0 {
+            let t = if hi > lo {
+                (lin(p[0]) - lo) / (hi - lo)
+            } else {
+                0.0
+            };
+            let v = 1.0 - 0.85 * t;
+            *o = [v, v, v, 1.0];
+        }
+    }
+    Ok(display_only(
+        data,
+        display,
+        format!("view distance {lo:.3} (white) to {hi:.3} (dark)"),
+        stats,
+    ))
+}
