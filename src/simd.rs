@@ -45,7 +45,9 @@
 //!
 //! The level is [`SimdLevel::preferred`] unless the environment variable
 //! `QUADRASTER_SIMD` (`portable`, `avx2`, `avx512`) or [`set_level`] says otherwise; a
-//! request the CPU cannot run falls back to the preferred level, with a warning.
+//! request the CPU cannot run (or an unknown name) falls back to the preferred level.
+//! The library prints nothing: [`level_request_warning`] returns the warning such a
+//! request deserves, and the CLI prints it.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -155,29 +157,44 @@ pub fn level() -> SimdLevel {
 
 #[cold]
 fn init() -> SimdLevel {
-    let level = match std::env::var(ENV_VAR) {
-        Ok(s) => match SimdLevel::parse(&s) {
-            Ok(l) if l.is_supported() => l,
-            Ok(l) => {
-                let best = SimdLevel::preferred();
-                eprintln!(
-                    "warning: {ENV_VAR}={}: this CPU cannot run it; using {}",
-                    l.name(),
-                    best.name()
-                );
-                best
-            }
-            Err(e) => {
-                let best = SimdLevel::preferred();
-                eprintln!("warning: {e}; using {}", best.name());
-                best
-            }
-        },
-        Err(_) => SimdLevel::preferred(),
-    };
+    let (level, _) = requested_level();
     // Another thread may have chosen meanwhile (set_level wins over the default).
     let _ = ACTIVE.compare_exchange(0, index(level), Ordering::Relaxed, Ordering::Relaxed);
     LEVELS[ACTIVE.load(Ordering::Relaxed) as usize - 1]
+}
+
+/// The level `QUADRASTER_SIMD` asks for ([`SimdLevel::preferred`] where it is unset),
+/// and the warning where the request cannot be had: the level is then the preferred
+/// one.
+fn requested_level() -> (SimdLevel, Option<String>) {
+    let Ok(s) = std::env::var(ENV_VAR) else {
+        return (SimdLevel::preferred(), None);
+    };
+    match SimdLevel::parse(&s) {
+        Ok(l) if l.is_supported() => (l, None),
+        Ok(l) => {
+            let best = SimdLevel::preferred();
+            let warning = format!(
+                "{ENV_VAR}={}: this CPU cannot run it; using {}",
+                l.name(),
+                best.name()
+            );
+            (best, Some(warning))
+        }
+        Err(e) => {
+            let best = SimdLevel::preferred();
+            (best, Some(format!("{e}; using {}", best.name())))
+        }
+    }
+}
+
+/// What is wrong with this process's `QUADRASTER_SIMD` request, if anything: a level
+/// the CPU cannot run or an unknown name, and the level used instead (without a
+/// `warning:` prefix). `None` where the variable is unset or names a level this CPU
+/// runs. The library does not print it; a program that wants users to see it does
+/// (the CLI prints it as `warning: ...`).
+pub fn level_request_warning() -> Option<String> {
+    requested_level().1
 }
 
 fn index(level: SimdLevel) -> u8 {
@@ -248,6 +265,22 @@ mod tests {
         assert!(e.contains("QUADRASTER_SIMD") && e.contains("sse9"), "{e}");
         assert!(SimdLevel::Portable.is_supported());
         assert!(SimdLevel::detect().is_supported());
+    }
+
+    #[test]
+    fn an_unsupported_request_is_a_warning_not_a_print() {
+        // The variable is read, never set, here: tests run in threads of one process.
+        match std::env::var(ENV_VAR) {
+            Err(_) => assert_eq!(level_request_warning(), None),
+            Ok(s) => {
+                let ok = SimdLevel::parse(&s).is_ok_and(|l| l.is_supported());
+                let w = level_request_warning();
+                assert_eq!(w.is_none(), ok, "{s:?}: {w:?}");
+                if let Some(w) = w {
+                    assert!(w.contains(ENV_VAR) && w.contains("using"), "{w}");
+                }
+            }
+        }
     }
 
     struct Floor(f32);

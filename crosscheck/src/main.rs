@@ -80,6 +80,9 @@ const TABLE: [&str; 10] = [
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(w) = quadraster::simd::level_request_warning() {
+        eprintln!("warning: {w}");
+    }
     let result = if args.get(1).map(String::as_str) == Some("bench") {
         let rest = std::iter::once(args[0].clone()).chain(args[2..].iter().cloned());
         bench(BenchArgs::parse_from(rest))

@@ -1033,6 +1033,9 @@ fn run_stability(
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(w) = quadraster::simd::level_request_warning() {
+        eprintln!("warning: {w}");
+    }
     let result = match &cli.command {
         Command::Render {
             scene,
