@@ -371,7 +371,9 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
     renderer
         .render_srgb8_into(&o, PixelLayout::Rgba8, &mut rgba)
         .map_err(e)?;
-    let kept_bytes = live_bytes().saturating_sub(before) - rgba.len();
+    let kept_bytes = live_bytes()
+        .saturating_sub(before)
+        .saturating_sub(rgba.len());
     renderer.render_into(&o, &mut image).map_err(e)?;
     // The timed call is the library's frame: the tone map of render::render's.
     let want = resolve::to_rgb8(
