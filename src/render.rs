@@ -281,8 +281,8 @@ pub fn draw_scene_into<S: FragmentShader>(
     draw_scene_into_then(buffers, ctx, target, state, progress, shader, None)
 }
 
-/// [`draw_scene_into`], the last draw finishing each tile with `finish`; `None` from
-/// a scene with no objects, whose target then still holds its pending clear.
+/// [`draw_scene_into`], the last draw finishing each tile with `finish` (a scene with
+/// nothing to draw has its clear written and every tile finished here).
 pub(crate) fn draw_scene_into_then<S: FragmentShader>(
     buffers: &mut DrawBuffers,
     ctx: &PreparedScene<'_>,
@@ -318,6 +318,11 @@ pub(crate) fn draw_scene_into_then<S: FragmentShader>(
             &report,
             finish.filter(|_| last),
         )?;
+    }
+    if let (Some(f), true) = (finish, objects.is_empty()) {
+        use rayon::prelude::*;
+        target.flush_clear();
+        target.tiles_mut().par_iter().for_each(f);
     }
     Ok(stats)
 }

@@ -13,7 +13,7 @@
 
 use std::path::Path;
 
-use crate::target::{Image, Target, TileTarget, TILE_SIZE};
+use crate::target::{Image, TileTarget, TILE_SIZE};
 
 /// The sRGB transfer function (linear to encoded), IEC 61966-2-1.
 #[inline]
@@ -233,46 +233,11 @@ impl PixelLayout {
     }
 }
 
-/// The tone map of [`to_rgb8`] (`Encoding::Radiance { exposure }`) read straight from
-/// a tiled target into `out` (row-major, `layout`), in parallel by row of tiles: each
-/// worker reads its tiles' rows in place and writes its own band of rows, so there is
-/// one pass over the pixels and no float image in between. The bytes equal
-/// `to_rgb8(&target.resolve_color(), ..)`'s (plus alpha 255 for RGBA), whatever the
-/// number of threads. `out` must be `width * height * layout.channels()` bytes.
-pub fn target_to_srgb8(target: &Target, exposure: f32, layout: PixelLayout, out: &mut [u8]) {
-    use rayon::prelude::*;
-    let (w, h) = (target.width() as usize, target.height() as usize);
-    let ch = layout.channels();
-    assert_eq!(out.len(), w * h * ch, "8-bit frame size");
-    let table = srgb8_table();
-    let (tiles_x, _) = target.tiles();
-    let band = w * ch * TILE_SIZE as usize;
-    let encode = |x: f32| table.tone_map(x, exposure);
-    out.par_chunks_mut(band).enumerate().for_each(|(ty, rows)| {
-        for (y, row) in rows.chunks_exact_mut(w * ch).enumerate() {
-            for tx in 0..tiles_x {
-                let src = target.tile_row(tx, ty as u32, y as u32);
-                let x0 = (tx * TILE_SIZE) as usize;
-                let dst = &mut row[x0 * ch..(x0 + src.len()) * ch];
-                match layout {
-                    PixelLayout::Rgba8 => {
-                        for (o, p) in dst.chunks_exact_mut(4).zip(src) {
-                            o.copy_from_slice(&[encode(p[0]), encode(p[1]), encode(p[2]), 255]);
-                        }
-                    }
-                    PixelLayout::Rgb8 => {
-                        for (o, p) in dst.chunks_exact_mut(3).zip(src) {
-                            o.copy_from_slice(&[encode(p[0]), encode(p[1]), encode(p[2])]);
-                        }
-                    }
-                }
-            }
-        }
-    });
-}
-
 /// A caller's 8-bit frame that tile workers write into, each its own tile's pixels:
-/// the tone map of [`target_to_srgb8`], fused into the frame's last draw.
+/// the tone map of [`to_rgb8`] (`Encoding::Radiance { exposure }`), fused into the
+/// frame's last draw, so there is no float image and no pass over the target after
+/// the draws. The bytes equal `to_rgb8(&target.resolve_color(), ..)`'s (plus alpha 255
+/// for RGBA), whatever the number of threads (`tests/frame_api.rs`).
 pub(crate) struct Srgb8Sink<'a> {
     ptr: *mut u8,
     len: usize,
@@ -310,12 +275,6 @@ impl<'a> Srgb8Sink<'a> {
             table: srgb8_table(),
             _out: std::marker::PhantomData,
         }
-    }
-
-    /// The buffer again, for a pass over the whole target instead.
-    pub(crate) fn into_inner(self) -> &'a mut [u8] {
-        // SAFETY: `ptr` and `len` are the buffer borrowed for 'a in `new`.
-        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
     }
 
     /// Tone-maps `tile`'s pixels into their places in the frame.

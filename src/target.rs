@@ -246,15 +246,6 @@ impl Target {
         self.invocations = Some(vec![Invocations::default(); self.color.len()]);
     }
 
-    /// The colour of tile-local row `y` of tile `(tx, ty)`: the pixels of that row
-    /// inside the target, left to right.
-    #[inline]
-    pub(crate) fn tile_row(&self, tx: u32, ty: u32, y: u32) -> &[[f32; 4]] {
-        let base = self.index(tx * TILE_SIZE, ty * TILE_SIZE + y);
-        let n = (self.width - tx * TILE_SIZE).min(TILE_SIZE) as usize;
-        &self.color[base..base + n]
-    }
-
     pub fn width(&self) -> u32 {
         self.width
     }

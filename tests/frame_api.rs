@@ -215,9 +215,18 @@ fn a_frame_with_nothing_to_draw_is_the_background() {
     drop(r0);
     scene.objects.clear();
     let mut r = Renderer::new(&scene).unwrap();
+    let bg = scene.background;
+    let want = to_rgb8(
+        &Image::new(scene.width, scene.height, [bg.x, bg.y, bg.z, 1.0]),
+        Encoding::Radiance { exposure: 1.0 },
+    );
+    let mut rgb = vec![7u8; scene.width as usize * scene.height as usize * 3];
     for _ in 0..2 {
         r.render_into(&RenderOptions::default(), &mut img).unwrap();
-        let bg = scene.background;
         assert!(img.pixels.iter().all(|p| *p == [bg.x, bg.y, bg.z, 1.0]));
+        // The 8-bit frame too: every tile is tone-mapped though none is drawn.
+        r.render_srgb8_into(&RenderOptions::default(), PixelLayout::Rgb8, &mut rgb)
+            .unwrap();
+        assert!(rgb == want.as_raw()[..]);
     }
 }

@@ -4,9 +4,9 @@
 # each --specular-aa method, written as EXR (raw f32, so any changed bit shows).
 # Speed work must leave every one identical.
 #
-#   cargo build --release && cp target/release/quadraster /tmp/quadraster-new
-#   git checkout OLD && cargo build --release && cp target/release/quadraster /tmp/quadraster-old
-#   bash scenes/perf/compare_binaries.sh /tmp/quadraster-old /tmp/quadraster-new
+#   cargo build --release && cp target/release/quadraster target/quadraster-new
+#   git checkout OLD && cargo build --release && cp target/release/quadraster target/quadraster-old
+#   bash scenes/perf/compare_binaries.sh target/quadraster-old target/quadraster-new
 #   QUADRASTER_SIMD=portable bash scenes/perf/compare_binaries.sh ...   # per SIMD level
 #
 # Scenes the old binary cannot render (one older than a scene's features, e.g. the

@@ -85,13 +85,13 @@ impl<'s> Renderer<'s> {
         result
     }
 
-    /// Draws the colour view into the kept target, the last draw finishing each tile
-    /// with `finish`; returns whether it ran (not for a scene with no objects).
+    /// Draws the colour view into the kept target, every tile finished with `finish`
+    /// once it is drawn for the last time.
     fn draw_color(
         &mut self,
         opts: &RenderOptions,
         finish: Option<crate::raster::TileFinish<'_>>,
-    ) -> Result<(DrawStats, bool), Error> {
+    ) -> Result<DrawStats, Error> {
         if opts.view != View::Color {
             return Err(parameter(
                 "view",
@@ -120,7 +120,7 @@ impl<'s> Renderer<'s> {
         out: &mut Image,
     ) -> Result<DrawStats, Error> {
         self.in_pool(opts.threads, |r| {
-            let (stats, _) = r.draw_color(opts, None)?;
+            let stats = r.draw_color(opts, None)?;
             r.target
                 .as_ref()
                 .expect("drawn above")
@@ -159,16 +159,11 @@ impl<'s> Renderer<'s> {
         }
         self.in_pool(opts.threads, |r| {
             // The tone map runs in the last draw's tile workers, each tile as soon as it
-            // is drawn (still in cache); a scene with nothing to draw gets a pass.
-            let (width, height) = (s.width, s.height);
-            let sink = crate::resolve::Srgb8Sink::new(out, width, height, layout, opts.exposure);
+            // is drawn (still in cache).
+            let sink =
+                crate::resolve::Srgb8Sink::new(out, s.width, s.height, layout, opts.exposure);
             let finish = |tile: &crate::target::TileTarget<'_>| sink.write_tile(tile);
-            let (stats, fused) = r.draw_color(opts, Some(&finish))?;
-            if !fused {
-                let target = r.target.as_ref().expect("drawn above");
-                crate::resolve::target_to_srgb8(target, opts.exposure, layout, sink.into_inner());
-            }
-            Ok(stats)
+            r.draw_color(opts, Some(&finish))
         })
     }
 

@@ -40,7 +40,7 @@ pub(crate) fn draw(
     buffers: &mut DrawBuffers,
     count_invocations: bool,
     finish: Option<crate::raster::TileFinish<'_>>,
-) -> Result<(DrawStats, bool), Error> {
+) -> Result<DrawStats, Error> {
     let s = ctx.scene;
     let bg = s.background;
     let target = clear_kept(kept, s.width, s.height, [bg.x, bg.y, bg.z, 1.0]);
@@ -57,8 +57,7 @@ pub(crate) fn draw(
         finish,
     );
     target.flush_clear();
-    // The last draw ran `finish` on every tile unless there was nothing to draw.
-    Ok((stats?, !ctx.scene.objects.is_empty()))
+    stats
 }
 
 /// Renders `View::Color`, `View::QuadGrid` or `View::Helpers` (`opts.view`) into
@@ -69,7 +68,7 @@ pub(crate) fn render(
     kept: &mut Option<Target>,
     buffers: &mut DrawBuffers,
 ) -> Result<Rendered, Error> {
-    let (stats, _) = draw(ctx, opts, kept, buffers, opts.view == View::Helpers, None)?;
+    let stats = draw(ctx, opts, kept, buffers, opts.view == View::Helpers, None)?;
     let target = kept.as_ref().expect("drawn above");
     let data = target.resolve_color();
     Ok(match opts.view {
