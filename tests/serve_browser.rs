@@ -4,8 +4,11 @@
 //! view and checks the image changed, and saves a screenshot (the one README shows,
 //! docs/images/serve.png, is rewritten with `QUADRASTER_UPDATE_GOLDEN=1`).
 //!
-//! Needs `apt-get install -y chromium chromium-driver`; without them it fails (it does
-//! not skip), saying so.
+//! Needs Debian's chromium and chromedriver, so it is `#[ignore]`d: a plain `cargo test`
+//! lists it as ignored (never passed without running), and `.ci/run` installs the
+//! browser and runs it with
+//! `cargo test --test serve_browser -- --include-ignored`. Run so without them, it
+//! fails, saying what to install.
 
 mod common;
 #[path = "common/serve.rs"]
@@ -188,6 +191,7 @@ fn base64_decode(s: &str) -> Vec<u8> {
 }
 
 #[test]
+#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test --test serve_browser -- --include-ignored"]
 fn the_page_shows_a_helper_lane_and_switches_views() {
     Driver::require();
     let path = common::scenes_dir().join("default.toml");
