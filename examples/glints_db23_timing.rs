@@ -38,6 +38,7 @@ fn main() {
                 duv_dx: V2::new(size * aniso * c, size * aniso * s),
                 duv_dy: V2::new(-size * s, size * c),
                 h: V3::new(st * phi.cos(), st * phi.sin(), ct),
+                l_dot_h: None,
             }
         })
         .collect();

@@ -26,7 +26,7 @@ use quadraster::shading::glints::deliot_belcour23::DeliotBelcour23;
 use quadraster::shading::glints::footprint::Footprint;
 use quadraster::shading::glints::random::{pcg, unit};
 use quadraster::shading::glints::zirr_kaplanyan16::{
-    cell_draw, Biscale, ZirrKaplanyan16, BRUSHED_METAL, GLITTER, SAND, SNOW,
+    cell_draw, Biscale, ZirrKaplanyan16Stable, BRUSHED_METAL, GLITTER, SAND, SNOW,
 };
 use quadraster::shading::glints::{GlintInput, GlintNdf, GlintParams};
 
@@ -183,6 +183,7 @@ fn quad(r: &mut Rng, alpha: f32) -> GlintInput {
         duv_dx: V2::from_lanes(lanes.map(|l| l.1)),
         duv_dy: V2::from_lanes(lanes.map(|l| l.2)),
         h: V3::from_lanes(lanes.map(|l| l.3)),
+        l_dot_h: None,
     }
 }
 
@@ -228,7 +229,7 @@ fn glint_ndf_bits_are_pinned() {
     let mut bad = Vec::new();
     let mut k = 0;
     for (mname, ndf) in [
-        ("zk16", &ZirrKaplanyan16 as &dyn GlintNdf),
+        ("zk16", &ZirrKaplanyan16Stable as &dyn GlintNdf),
         ("db23", &DeliotBelcour23 as &dyn GlintNdf),
     ] {
         for (s, (pname, params)) in materials().iter().enumerate() {
@@ -345,7 +346,7 @@ fn cells_and_cell_draws_are_pinned() {
 #[test]
 fn evaluating_some_lanes_keeps_their_bits() {
     use quadraster::quad::{LaneMask, F4};
-    let methods: [&dyn GlintNdf; 2] = [&ZirrKaplanyan16, &DeliotBelcour23];
+    let methods: [&dyn GlintNdf; 2] = [&ZirrKaplanyan16Stable, &DeliotBelcour23];
     for (name, params) in materials() {
         for ndf in methods {
             let mut r = Rng(0x51ed_270b ^ params.seed);

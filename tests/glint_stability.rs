@@ -97,6 +97,7 @@ fn glint_shader<'a>(
             duv_dx: dx,
             duv_dy: dy,
             h: V3::new(h.dot(t), h.dot(b), h.dot(n)),
+            l_dot_h: None,
         };
         let d = g.evaluate(&input).d;
         let c = d * n.dot(lv).max(F4::ZERO) * 0.05;

@@ -23,6 +23,7 @@ fn input(q: [Query; 4]) -> GlintInput {
         duv_dx: V2::new(f(&|q| q.dx[0]), f(&|q| q.dx[1])),
         duv_dy: V2::new(f(&|q| q.dy[0]), f(&|q| q.dy[1])),
         h: V3::new(f(&|q| q.h[0]), f(&|q| q.h[1]), f(&|q| q.h[2])),
+        l_dot_h: None,
     }
 }
 

@@ -32,6 +32,7 @@ fn d4(g: &GlintMaterial, uv: [Vec2; 4], w: f32) -> [f32; 4] {
         duv_dx: V2::splat(Vec2::new(w, 0.0)),
         duv_dy: V2::splat(Vec2::new(0.0, w)),
         h: V3::splat(half()),
+        l_dot_h: None,
     };
     g.evaluate(&input).d.0
 }

@@ -211,6 +211,7 @@ fn own_smooth_ndf_gives_the_unfiltered_draws() {
                 duv_dx: V2::splat(dx),
                 duv_dy: V2::splat(dy),
                 h: V3::splat(h),
+                l_dot_h: None,
             };
             let hh = (input.h.x, input.h.y, input.h.z);
             let a = DeliotBelcour23.evaluate(&params, &input);
@@ -237,6 +238,7 @@ fn degenerate_smooth_values_are_zero() {
             duv_dx: V2::splat(dx),
             duv_dy: V2::splat(dy),
             h: V3::splat(h),
+            l_dot_h: None,
         };
         let out =
             DeliotBelcour23.evaluate_with_smooth(&SNOW, &input, quadraster::quad::F4::splat(bad));

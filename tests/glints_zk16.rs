@@ -336,6 +336,7 @@ fn repeated_calls_give_the_same_bits() {
         duv_dx: V2::splat(Vec2::new(3e-4, 0.0)),
         duv_dy: V2::splat(Vec2::new(0.0, 4e-4)),
         h: V3::splat(half()),
+        l_dot_h: None,
     };
     let a = ZirrKaplanyan16.evaluate(&p, &input);
     let b = GlintMethod::ZirrKaplanyan16.ndf().evaluate(&p, &input);

@@ -88,7 +88,7 @@ fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
     let Some(g) = shader
         .material
         .glints
-        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16)
+        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16Stable)
     else {
         return zero;
     };
@@ -160,7 +160,7 @@ pub fn render_glint_inputs(
                 let zk = shader
                     .material
                     .glints
-                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16);
+                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16Stable);
                 let Some((g, _)) = shader.glint_probe(q).filter(|_| zk) else {
                     return none;
                 };

@@ -126,13 +126,29 @@ pub fn without_glints(scene: &Scene) -> Scene {
     s
 }
 
-/// `scene` with the glints of methods the WGSL does not port (Deliot & Belcour 2023)
-/// off: those materials shade their smooth NDF on both sides.
-pub fn without_unported_glints(scene: &Scene) -> Scene {
+/// `scene` with its Zirr & Kaplanyan 2016 glints drawn by the kernel the WGSL ports,
+/// `zirr-kaplanyan16-stable` (the plain name, the published kernel, is not ported):
+/// both sides render those materials with the stable variant.
+pub fn with_ported_zk16(scene: &Scene) -> Scene {
     let mut s = scene.clone();
     for m in &mut s.materials {
+        if let Some(g) = m.glints.as_mut() {
+            if g.method == GlintMethod::ZirrKaplanyan16 {
+                g.method = GlintMethod::ZirrKaplanyan16Stable;
+            }
+        }
+    }
+    s
+}
+
+/// `scene` with its ZK16 glints on the ported kernel ([`with_ported_zk16`]) and the
+/// glints of methods the WGSL does not port (Deliot & Belcour 2023) off: those
+/// materials shade their smooth NDF on both sides.
+pub fn without_unported_glints(scene: &Scene) -> Scene {
+    let mut s = with_ported_zk16(scene);
+    for m in &mut s.materials {
         if m.glints
-            .is_some_and(|g| g.method != GlintMethod::ZirrKaplanyan16)
+            .is_some_and(|g| g.method != GlintMethod::ZirrKaplanyan16Stable)
         {
             m.glints = None;
         }

@@ -96,8 +96,10 @@ fn glint_uniform(g: Option<&GpuGlints>) -> GlintUniform {
     let sigma = p.size_variation.ln() / 4.0;
     GlintUniform {
         method: match g.method {
-            GlintMethod::ZirrKaplanyan16 => 1,
+            GlintMethod::ZirrKaplanyan16Stable => 1,
             GlintMethod::DeliotBelcour23 => 2,
+            // Not ported: `frame::with_ported_zk16` maps it to the stable variant.
+            GlintMethod::ZirrKaplanyan16 => 0,
         },
         density: p.density.max(0.0),
         alpha_gx: b.alpha_g[0],

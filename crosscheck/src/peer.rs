@@ -110,8 +110,9 @@ impl GpuContext {
                 let m = &frame.draws[mesh.draw].material;
                 let (method, _, _) = specular_aa_uniform(m.specular_aa);
                 let glint = m.glints.map_or(0.0, |g| match g.method {
-                    quadraster::shading::glints::GlintMethod::ZirrKaplanyan16 => 1.0,
+                    quadraster::shading::glints::GlintMethod::ZirrKaplanyan16Stable => 1.0,
                     quadraster::shading::glints::GlintMethod::DeliotBelcour23 => 2.0,
+                    quadraster::shading::glints::GlintMethod::ZirrKaplanyan16 => 0.0,
                 });
                 let flag = |b: bool| b as u8 as f64;
                 let specialised = [

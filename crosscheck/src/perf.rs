@@ -196,7 +196,7 @@ pub fn wgpu_frame(scene: &Scene) -> Result<(GpuFrame, Option<String>), String> {
     let unported_glints = used.iter().any(|&i| {
         let m = &scene.materials[i];
         m.glints.is_some_and(|g| {
-            g.method != GlintMethod::ZirrKaplanyan16 || m.specular_aa != SpecularAa::None
+            g.method != GlintMethod::ZirrKaplanyan16Stable || m.specular_aa != SpecularAa::None
         })
     });
     if unported_glints {
@@ -340,9 +340,10 @@ pub struct BenchOptions {
     pub rounds: usize,
 }
 
-/// Loads `path` at the bench size without base-colour textures.
+/// Loads `path` at the bench size without base-colour textures, its ZK16 glints on
+/// the ported kernel ([`frame::with_ported_zk16`]).
 pub fn load(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
-    let s = quadraster::scene::load(path).map_err(|e| e.to_string())?;
+    let s = frame::with_ported_zk16(&quadraster::scene::load(path).map_err(|e| e.to_string())?);
     Ok(frame::untextured(&frame::resized(
         &s,
         Some(width),

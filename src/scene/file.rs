@@ -164,7 +164,8 @@ pub struct MaterialFile {
     /// lobe, so they converge to the filtered smooth image. Glint uv = mesh uv times
     /// `uv_scale`; densities are per glint-uv unit^2.
     pub glints: Option<GlintPresetName>,
-    /// Glints only: the method, `"zirr-kaplanyan16"` (default) or `"deliot-belcour23"`.
+    /// Glints only: the method, `"zirr-kaplanyan16"` (default),
+    /// `"zirr-kaplanyan16-stable"` or `"deliot-belcour23"`.
     pub glint_method: Option<GlintMethodName>,
     /// Glints only: microdetails per glint-uv unit^2, finite, >= 0. Default: the preset's.
     pub glint_density: Option<f32>,
@@ -276,9 +277,12 @@ impl GlintPresetName {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GlintMethodName {
-    /// Zirr & Kaplanyan 2016.
+    /// Zirr & Kaplanyan 2016, as NVIDIA's example code computes it.
     #[default]
     ZirrKaplanyan16,
+    /// Zirr & Kaplanyan 2016 with linear-p interpolation, the bin crossfade and the
+    /// binomial footprint.
+    ZirrKaplanyan16Stable,
     /// Deliot & Belcour 2023.
     DeliotBelcour23,
 }

@@ -730,6 +730,7 @@ impl<'a> Builder<'a> {
         };
         let method = match m.glint_method.unwrap_or_default() {
             GlintMethodName::ZirrKaplanyan16 => GlintMethod::ZirrKaplanyan16,
+            GlintMethodName::ZirrKaplanyan16Stable => GlintMethod::ZirrKaplanyan16Stable,
             GlintMethodName::DeliotBelcour23 => GlintMethod::DeliotBelcour23,
         };
         let mut params =
@@ -781,8 +782,8 @@ impl<'a> Builder<'a> {
         check(
             "glint_size_variation",
             m.glint_size_variation,
-            |x| x >= 1.0,
-            "at least 1",
+            |x| x >= 0.0,
+            "finite and non-negative",
             &mut params.size_variation,
         )?;
         if let Some(seed) = m.glint_seed {

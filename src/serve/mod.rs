@@ -63,8 +63,7 @@ pub struct ServeOptions {
 }
 
 /// Glint methods the page offers (a material without glints keeps none).
-pub const GLINT_METHODS: [GlintMethod; 2] =
-    [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
+pub const GLINT_METHODS: [GlintMethod; 3] = GlintMethod::ALL;
 
 /// Request handler threads: enough that the page, the progress and cached images are
 /// answered while renders wait for the render lock.

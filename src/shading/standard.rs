@@ -405,6 +405,7 @@ impl StandardShader<'_> {
                         duv_dx,
                         duv_dy,
                         h: V3::new(h_local.0, h_local.1, h.dot(n)),
+                        l_dot_h: Some(l.dot(h)),
                     };
                     // The filtered lobe (normal-map variance and NDF filter) is the
                     // glints' D_g (glints::filtered).
@@ -476,12 +477,15 @@ impl StandardShader<'_> {
         let Some(g) = self.material.glints.as_ref() else {
             return Vec::new();
         };
-        if g.method != GlintMethod::ZirrKaplanyan16 {
+        if !g.method.is_zirr_kaplanyan16() {
             return Vec::new();
         }
         let Some((params, input, smooth)) = self.glint_cell_space(q) else {
             return Vec::new();
         };
+        if g.method == GlintMethod::ZirrKaplanyan16 {
+            return published_cell_draws(&params, &input, smooth, l);
+        }
         let biscale = zk::Biscale::new(&params);
         let h = input.h.lane(l);
         if !h.is_finite() || h.z <= zk::MIN_COS {
@@ -578,6 +582,7 @@ impl StandardShader<'_> {
             duv_dx: scaled(uv.ddx_fine(), k),
             duv_dy: scaled(uv.ddy_fine(), k),
             h: V3::new(h.dot(t), h.dot(b), h.dot(n)),
+            l_dot_h: Some(l.dot(h)),
         };
         let m = &self.material;
         if m.specular_aa.is_none() && sigma.is_none() {
@@ -673,6 +678,50 @@ impl crate::simd::Kernel for PairJob<'_, '_, '_> {
         let (ca, cb) = c.split();
         [ca.extend(F4::ONE), cb.extend(F4::ONE)]
     }
+}
+
+/// The published kernel's cells of lane `l` as [`Cell`]s and [`CellDraw`]s: a cell's
+/// weight is its grid's blend weight times its coverage over the grid's coverage
+/// sum, so the weighted mean is the lane's `D` ([`zk::published::lane_visit`]).
+fn published_cell_draws(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    l: usize,
+) -> Vec<(Cell, CellDraw)> {
+    let cells = zk::published::lane_cells(params, input, smooth, l);
+    let sum = |level: i32| -> f64 {
+        cells
+            .iter()
+            .filter(|c| c.level == level)
+            .map(|c| c.coverage)
+            .sum()
+    };
+    cells
+        .iter()
+        .map(|c| {
+            let s = sum(c.level);
+            let weight = if s > 0.0 {
+                (c.grid_weight * c.coverage / s) as f32
+            } else {
+                0.0
+            };
+            let cell = Cell {
+                level: c.level,
+                ix: c.ix,
+                iy: c.iy,
+                weight,
+            };
+            let draw = CellDraw {
+                expected: c.expected as f32,
+                n: c.trials as f32,
+                p: c.p as f32,
+                count: c.count as f32,
+                d: c.d as f32,
+            };
+            (cell, draw)
+        })
+        .collect()
 }
 
 /// What the standard shader computes a quad at a time even when it shades two: the

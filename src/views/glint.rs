@@ -22,7 +22,7 @@ use crate::frame::{
     display_of_radiance, draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered,
 };
 use crate::quad::Quad;
-use crate::shading::glints::{GlintInput, GlintMethod, GlintOutput};
+use crate::shading::glints::{GlintInput, GlintOutput};
 use crate::target::{Image, Target};
 use crate::views::View;
 use crate::wide::{F4, V4};
@@ -39,7 +39,7 @@ pub(crate) fn render_count(
         let zk16 = shader
             .material
             .glints
-            .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16);
+            .is_some_and(|g| g.method.is_zirr_kaplanyan16());
         Box::new(move |q: &Quad| {
             if !zk16 {
                 return V4::default();

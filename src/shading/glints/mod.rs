@@ -48,6 +48,10 @@ pub struct GlintInput<L = F4> {
     pub duv_dy: V2<L>,
     /// Unit half vector in the tangent frame (z along the normal).
     pub h: V3<L>,
+    /// `dot(l, h)` of the light and the half vector, for the published Zirr &
+    /// Kaplanyan 2016 search-area push (`None`: taken as 1; the other methods ignore
+    /// it).
+    pub l_dot_h: Option<L>,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -61,18 +65,21 @@ impl GlintInput<F8> {
             self.duv_dy.split(),
             self.h.split(),
         );
+        let ldh = self.l_dot_h.map(|x| x.split());
         (
             GlintInput {
                 uv: uv.0,
                 duv_dx: dx.0,
                 duv_dy: dy.0,
                 h: h.0,
+                l_dot_h: ldh.map(|x| x.0),
             },
             GlintInput {
                 uv: uv.1,
                 duv_dx: dx.1,
                 duv_dy: dy.1,
                 h: h.1,
+                l_dot_h: ldh.map(|x| x.1),
             },
         )
     }
@@ -122,19 +129,41 @@ pub trait GlintNdf: Sync {
 /// Which glint method a material uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum GlintMethod {
-    /// Zirr & Kaplanyan 2016 ([`zirr_kaplanyan16::ZirrKaplanyan16`]).
+    /// Zirr & Kaplanyan 2016 as NVIDIA's example code computes it
+    /// ([`zirr_kaplanyan16::ZirrKaplanyan16`]).
     #[default]
     ZirrKaplanyan16,
+    /// Zirr & Kaplanyan 2016 with the changes for temporal stability and the binomial
+    /// footprint ([`zirr_kaplanyan16::ZirrKaplanyan16Stable`]).
+    ZirrKaplanyan16Stable,
     /// Deliot & Belcour 2023 ([`deliot_belcour23::DeliotBelcour23`]): 12 cell
     /// evaluations a pixel on grids fitted to the footprint ellipse.
     DeliotBelcour23,
 }
 
 impl GlintMethod {
+    /// Every method and variant, in the order the CLI, `serve` and the tables list
+    /// them.
+    pub const ALL: [GlintMethod; 3] = [
+        GlintMethod::ZirrKaplanyan16,
+        GlintMethod::ZirrKaplanyan16Stable,
+        GlintMethod::DeliotBelcour23,
+    ];
+
+    /// Whether the method is Zirr & Kaplanyan 2016, as published or a variant (one
+    /// count per cell, for the debug views).
+    pub fn is_zirr_kaplanyan16(self) -> bool {
+        matches!(
+            self,
+            GlintMethod::ZirrKaplanyan16 | GlintMethod::ZirrKaplanyan16Stable
+        )
+    }
+
     /// The scene-file name.
     pub fn name(self) -> &'static str {
         match self {
             GlintMethod::ZirrKaplanyan16 => "zirr-kaplanyan16",
+            GlintMethod::ZirrKaplanyan16Stable => "zirr-kaplanyan16-stable",
             GlintMethod::DeliotBelcour23 => "deliot-belcour23",
         }
     }
@@ -143,6 +172,7 @@ impl GlintMethod {
     pub fn ndf(self) -> &'static dyn GlintNdf {
         match self {
             GlintMethod::ZirrKaplanyan16 => &zirr_kaplanyan16::ZirrKaplanyan16,
+            GlintMethod::ZirrKaplanyan16Stable => &zirr_kaplanyan16::ZirrKaplanyan16Stable,
             GlintMethod::DeliotBelcour23 => &deliot_belcour23::DeliotBelcour23,
         }
     }

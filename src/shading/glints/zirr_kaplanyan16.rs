@@ -136,9 +136,13 @@ use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::shading::brdf::MIN_ALPHA;
 use crate::wide::{LaneMask, F4};
 
-/// The method, a unit struct: everything it reads is in [`GlintParams`].
+pub mod published;
+pub use published::ZirrKaplanyan16;
+
+/// The `zirr-kaplanyan16-stable` variant, a unit struct: everything it reads is in
+/// [`GlintParams`] (it ignores [`GlintInput::l_dot_h`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ZirrKaplanyan16;
+pub struct ZirrKaplanyan16Stable;
 
 /// Half vectors with `h.z` at or below this (grazing, or below the surface) reflect
 /// nothing.
@@ -629,7 +633,7 @@ fn lane(
     (if d.is_finite() { d } else { 0.0 }, cells, fp.level)
 }
 
-impl GlintNdf for ZirrKaplanyan16 {
+impl GlintNdf for ZirrKaplanyan16Stable {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
         evaluate_quad(params, input, None, LaneMask::ALL)
     }

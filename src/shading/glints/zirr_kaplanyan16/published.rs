@@ -1,0 +1,590 @@
+//! The `zirr-kaplanyan16` kernel: Zirr & Kaplanyan 2016 as NVIDIA's example code for
+//! the paper computes it (the `glints()` function of Shadertoy ldVGRh and of its
+//! isolated shading code), point by point, with the two deviations the parent module
+//! states (an integer hash, the normal branch's `sqrt(2)`). The fidelity table, the
+//! licence note and what differs from the `-stable` variant are in the parent
+//! module's docs ([`super`]); every step below names the row it implements.
+//!
+//! Everything is computed in `f64` (the example is `f32`): the `+100` texture offset
+//! and the binomial's `(1 - p)^N` keep their precision, and the test oracle
+//! (`tests/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
+
+use glam::{Vec2, Vec3};
+use std::f64::consts::{PI, SQRT_2};
+
+use super::{Biscale, MAX_EXPECTED, MIN_COS};
+use crate::shading::glints::footprint::{floor_f64, pow2_f64, MAX_LEVEL, MIN_LEVEL};
+use crate::shading::glints::random::{pcg4d, unit};
+use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
+use crate::wide::{LaneMask, F4};
+
+/// The method as published, a unit struct: everything it reads is in [`GlintParams`]
+/// and [`GlintInput`] (which gives it `dot(l, h)` for the search-area push).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ZirrKaplanyan16;
+
+/// Cells a lane visits at most, both grids together: the isolated shading code's
+/// bound (the Shadertoy's is 60). With [`MAX_COLUMNS`] columns of at most two rows
+/// a grid, a lane visits at most 72 cells, so 150 never binds; 60 would cut the
+/// coarser grid of footprints more anisotropic than about 7.5, whose weight sum
+/// would then be 0 (a `0 / 0` in the example).
+pub const MAX_ITERATIONS: u32 = 150;
+/// Columns along the long axis a grid visits at most (the example's static loop of
+/// 18): at anisotropy above about 8.5 the finer grid stops before the footprint's
+/// far end (`tests/glints_zk16.rs`, `published_columns_stop_at_18`).
+pub const MAX_COLUMNS: u32 = 18;
+/// Rows across a column (the example's static loop of 4; the band's two rows fit).
+pub const MAX_ROWS: u32 = 4;
+/// Above this `N p` the count is drawn from the normal approximation.
+pub const NORMAL_ABOVE: f64 = 5.0;
+/// Exact inversion steps before the example's geometric tail.
+pub const EXACT_STEPS: u32 = 17;
+/// The ratio of neighbouring quantised probabilities.
+pub const P_QUANTUM: f64 = 0.9;
+/// The texture offset added before the grid (the example's "noise coordinate"),
+/// which keeps cell indices positive and so decides their multilevel ids.
+pub const UV_OFFSET: f64 = 100.0;
+
+/// Hash domains of the three uniforms (the example hashes three integer combinations
+/// with one `fract(sin)`; here each has its own stream, with the material seed).
+const TAG_CELL: u32 = 0x2c9f_1a03;
+const TAG_SIZE: u32 = 0x7d41_e655;
+const TAG_COUNT: u32 = 0x51b3_09cf;
+
+/// A uniform in `[0, 1)` (the range of `fract(sin(x))`) of the integer `n`.
+#[inline]
+fn hash(n: i32, seed: u32, tag: u32) -> f64 {
+    unit(pcg4d([n as u32, seed, tag, 0])[0]) as f64
+}
+
+/// The multilevel id of a cell index: its trailing zero bits removed, so a cell and
+/// its first child (index `2i`) share the id, and so the draw.
+#[inline]
+pub fn multilevel_id(i: i32) -> i32 {
+    if i == 0 {
+        0
+    } else {
+        i >> i.trailing_zeros()
+    }
+}
+
+/// The example's `int(uvi + 0.5)` of an integer-valued `uvi`: `uvi` itself from 0
+/// up, one more below (truncation toward 0), folded to 32 bits.
+#[inline]
+fn rounded_index(i: i64) -> i32 {
+    (if i < 0 { i + 1 } else { i }) as i32
+}
+
+/// The inverse error function, Giles's single-precision polynomial as the example
+/// evaluates it, here in `f64`.
+#[inline]
+pub fn erfinv(x: f64) -> f64 {
+    let w = -((1.0 - x) * (1.0 + x)).ln();
+    let p = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_36e-8;
+        p = 3.432_739_39e-7 + p * w;
+        p = -3.523_387_7e-6 + p * w;
+        p = -4.391_506_54e-6 + p * w;
+        p = 0.000_218_580_87 + p * w;
+        p = -0.001_253_725_03 + p * w;
+        p = -0.004_177_681_64 + p * w;
+        p = 0.246_640_727 + p * w;
+        1.501_409_41 + p * w
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_257;
+        p = 0.000_100_950_558 + p * w;
+        p = 0.001_349_343_22 + p * w;
+        p = -0.003_673_428_44 + p * w;
+        p = 0.005_739_507_73 + p * w;
+        p = -0.007_622_461_3 + p * w;
+        p = 0.009_438_870_47 + p * w;
+        p = 1.001_674_06 + p * w;
+        2.832_976_82 + p * w
+    };
+    p * x
+}
+
+/// The count among `n` (real) trials with probability `p` for the uniform `u`:
+/// the normal approximation above `N p = 5` (with the `sqrt(2)` of the standard
+/// normal quantile, continuous, clamped to `[0, N]`), else [`binomial_interp`].
+pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
+    if p * n > NORMAL_ABOVE {
+        let e = n * p;
+        let sd = (n * p * (1.0 - p).max(0.0)).sqrt();
+        let k = e + SQRT_2 * erfinv(-0.999_999 + 1.999_998 * u) * sd;
+        k.max(0.0).min(n)
+    } else {
+        binomial_interp(u, n, p)
+    }
+}
+
+/// The example's stable binomial draw: `N` rounded up with `p` scaled by
+/// `N / ceil(N)` (the mean kept), `p` bracketed by the powers of 0.9 around it, the
+/// two binomials inverted from the same `u` (17 exact steps, then the example's
+/// geometric tail), mixed by the fractional part of `log_0.9 p`.
+pub fn binomial_interp(u: f64, n: f64, p: f64) -> f64 {
+    if p >= 1.0 {
+        return n;
+    }
+    if !(p > 1e-30) || !(n > 0.0) {
+        return 0.0;
+    }
+    let cn = n.ceil();
+    let p = p * (n / cn);
+    let n = cn;
+    let q = p.ln() / P_QUANTUM.ln();
+    let p_hi = (floor_f64(q) * P_QUANTUM.ln()).exp();
+    let ps = [p_hi * P_QUANTUM, p_hi];
+    let mut pm = ps.map(|x| (n * (-x).ln_1p()).exp());
+    let mut cp = pm;
+    let mut r = [n, n];
+    let mut i = 0.0f64;
+    for step in 0..=EXACT_STEPS {
+        if u < cp[0] {
+            r[0] = r[0].min(i);
+        }
+        if u < cp[1] {
+            r[1] = i;
+            break;
+        }
+        if step == EXACT_STEPS {
+            let c = 1.0 / (1.0 - p.powf(n - i - 1.0));
+            for k in 0..2 {
+                let uk = (u - cp[k]) / (1.0 - cp[k]);
+                let a = i + 1.0 + (1.0 - uk / c).ln() / p.ln();
+                r[k] = r[k].min(a);
+            }
+            break;
+        }
+        i += 1.0;
+        for k in 0..2 {
+            pm[k] = pm[k] / (1.0 - ps[k]) * ((n + 1.0 - i) / i) * ps[k];
+            cp[k] += pm[k];
+        }
+    }
+    let f = q - floor_f64(q);
+    r[1] + (r[0] - r[1]) * f
+}
+
+/// The grid compression of an anisotropic material, `(min(m_x / m_y, 1),
+/// min(m_y / m_x, 1))` of the meso widths `m = sqrt(max(alpha^2 - alpha_m^2, 1e-12))`:
+/// the cells, the footprint and the half-vector grid are shrunk along the axis the
+/// meso normals spread less (`(1, 1)` for an isotropic material).
+pub fn compression(b: &Biscale) -> [f64; 2] {
+    let mr = b.alpha_m as f64;
+    let meso = |g: f32| ((g as f64) * (g as f64) - mr * mr).max(1e-12).sqrt();
+    let (mx, my) = (meso(b.alpha_g[0]), meso(b.alpha_g[1]));
+    [(mx / my).min(1.0), (my / mx).min(1.0)]
+}
+
+/// What a lane's cells share: the material's and the half vector's part.
+#[derive(Clone, Copy, Debug)]
+pub struct LaneSetup {
+    /// The per-cell probability after the search-area push and `min(., 1)`.
+    pub pmf: f64,
+    /// The grid compression ([`compression`]).
+    pub aniso: [f64; 2],
+    /// The paraboloid map of `h`, compressed, over `alpha_m + search_cone`.
+    pub hg: [f64; 2],
+    /// `1 / (pi alpha_m^2)`: a ratio to `D`.
+    pub to_d: f64,
+}
+
+impl LaneSetup {
+    /// The lane's part for the unit half vector `h` (tangent frame, `h.z > MIN_COS`),
+    /// `dot(l, h)` (`None`: 1) and the smooth `D_g(h)` given (`None`: the material's
+    /// Beckmann).
+    pub fn new(params: &GlintParams, h: Vec3, l_dot_h: Option<f32>, smooth: Option<f32>) -> Self {
+        let b = Biscale::new(params);
+        let (rx, ry) = (b.alpha_g[0] as f64, b.alpha_g[1] as f64);
+        let mr = b.alpha_m as f64;
+        let (hx, hy, hz) = (h.x as f64, h.y as f64, h.z as f64);
+        // pmf = (mr_x mr_y) / (r_x r_y) exp(-|h.xy / h.z / r|^2) / h.z^4, which is
+        // pi alpha_m^2 D_g(h); with a filtered D_g given, pi alpha_m^2 times it.
+        let pmf = match smooth {
+            None => {
+                let (sx, sy) = (hx / hz / rx, hy / hz / ry);
+                mr * mr / (rx * ry) * (-(sx * sx + sy * sy)).exp() / (hz * hz * hz * hz)
+            }
+            Some(d) if d.is_finite() && d > 0.0 => PI * mr * mr * d as f64,
+            Some(_) => 0.0,
+        };
+        // The search-area push toward 1: cone^2 / (4 dot(l, h) h.z), clamped to [0, 1].
+        let cone = params.search_cone.max(0.0) as f64;
+        let ldh = l_dot_h.map_or(1.0, |x| x as f64);
+        let s = cone * cone / (4.0 * ldh * hz);
+        let s = if s.is_nan() { 0.0 } else { s.clamp(0.0, 1.0) };
+        let pmf = (pmf + (1.0 - pmf) * s).min(1.0);
+        let aniso = compression(&b);
+        let a = mr + cone;
+        let k = 0.75 / (hz + 1.0);
+        LaneSetup {
+            pmf,
+            aniso,
+            hg: [hx * k * aniso[0] / a, hy * k * aniso[1] / a],
+            to_d: 1.0 / (PI * mr * mr),
+        }
+    }
+
+    /// The expectation of a cell's `D` without size variation or clamp:
+    /// `pmf / (pi alpha_m^2)` (`D_g` where the push is negligible).
+    pub fn mean_d(&self) -> f64 {
+        self.pmf * self.to_d
+    }
+}
+
+/// The footprint as the example measures it, compressed: the box, its long axis,
+/// the skew correction and the fractional level.
+#[derive(Clone, Copy, Debug)]
+pub struct PublishedFootprint {
+    /// `(uv + 100)` times the compression.
+    pub tex: [f64; 2],
+    /// The compressed axis-aligned box of the two derivatives.
+    pub aacb: [f64; 2],
+    /// 0 when u is the long axis (`aacb.x > aacb.y`), else 1.
+    pub long_axis: usize,
+    /// Short-axis offset per unit along the long axis, compressed.
+    pub skew: f64,
+    /// `log2` of the isotropic extent (measured before the compression, raised to
+    /// the compressed long extent over 16), clamped to `MIN_LEVEL..=MAX_LEVEL`.
+    pub level: f64,
+    /// Whether there are cells to visit.
+    pub valid: bool,
+}
+
+fn finite_or_zero(v: Vec2) -> [f64; 2] {
+    let f = |x: f32| if x.is_finite() { x as f64 } else { 0.0 };
+    [f(v.x), f(v.y)]
+}
+
+impl PublishedFootprint {
+    pub fn new(uv: Vec2, duv_dx: Vec2, duv_dy: Vec2, aniso: [f64; 2]) -> Self {
+        let (dx, dy) = (finite_or_zero(duv_dx), finite_or_zero(duv_dy));
+        let aacb = [
+            dx[0].abs().max(dy[0].abs()) * aniso[0],
+            dx[1].abs().max(dy[1].abs()) * aniso[1],
+        ];
+        let la = if aacb[0] > aacb[1] { 0 } else { 1 };
+        let sa = 1 - la;
+        let det = (dx[0] * dy[1] - dy[0] * dx[1]).abs();
+        // The pixel steps per uv unit are the columns of inverse(J), here times det
+        // (which cancels): column u is (dy.y, -dx.y), column v (-dy.x, dx.x).
+        let col = |axis: usize| {
+            if axis == 0 {
+                [dy[1], -dx[1]]
+            } else {
+                [-dy[0], dx[0]]
+            }
+        };
+        let (cl, cs) = (col(la), col(sa));
+        let pick = if cs[0].abs() > cs[1].abs() { 0 } else { 1 };
+        let skew = -cl[pick] / cs[pick] * (aniso[sa] / aniso[la]);
+        let skew = if skew.is_finite() { skew } else { 0.0 };
+        // The extent across: |det| over the long axis's larger derivative component
+        // (uncompressed), at least the compressed long extent over 16.
+        let long = dx[la].abs().max(dy[la].abs());
+        let across = if long > 0.0 { det / long } else { 0.0 };
+        let min_w = pow2_f64(MIN_LEVEL);
+        let iso = across.max(aacb[la] / 16.0).max(min_w);
+        let raw = iso.log2();
+        let tex = [
+            (uv.x as f64 + UV_OFFSET) * aniso[0],
+            (uv.y as f64 + UV_OFFSET) * aniso[1],
+        ];
+        let valid = uv.is_finite() && raw.is_finite() && raw < MAX_LEVEL as f64;
+        PublishedFootprint {
+            tex,
+            aacb,
+            long_axis: la,
+            skew,
+            level: raw.clamp(MIN_LEVEL as f64, MAX_LEVEL as f64),
+            valid,
+        }
+    }
+}
+
+/// One visited cell and its draw, for the tests, the oracle and the debug views.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellSample {
+    /// Grid level (cells `2^level` compressed uv units wide) and the cell's integer
+    /// coordinates in the offset, compressed grid.
+    pub level: i32,
+    pub ix: i64,
+    pub iy: i64,
+    /// The multilevel ids the seeds are built from.
+    pub id: [i32; 2],
+    /// The cone (half-vector bin) index.
+    pub cone: [i32; 2],
+    /// The grid's blend weight and the cell's coverage weight within its grid.
+    pub grid_weight: f64,
+    pub coverage: f64,
+    /// The size factor `mls`, the expected count `eN` (times `mls`), the trial count
+    /// `sN`, the probability, the count and the cell's `D`.
+    pub size: f64,
+    pub expected: f64,
+    pub trials: f64,
+    pub p: f64,
+    pub count: f64,
+    pub d: f64,
+}
+
+/// One lane's `D`, cells visited and fractional level, calling `visit` on every cell
+/// in the example's order (finer grid first, columns along the long axis, rows
+/// across).
+pub fn lane_visit(
+    params: &GlintParams,
+    uv: Vec2,
+    duv_dx: Vec2,
+    duv_dy: Vec2,
+    h: Vec3,
+    l_dot_h: Option<f32>,
+    smooth: Option<f32>,
+    mut visit: impl FnMut(&CellSample),
+) -> (f32, u32, f32) {
+    let fp = PublishedFootprint::new(uv, duv_dx, duv_dy, compression(&Biscale::new(params)));
+    let level = fp.level as f32;
+    if !h.is_finite() || h.z <= MIN_COS {
+        return (0.0, 0, level);
+    }
+    let h = h.normalize();
+    let setup = LaneSetup::new(params, h, l_dot_h, smooth);
+    if !fp.valid {
+        return (finite(setup.mean_d()), 0, level);
+    }
+    let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
+    let uvb = [
+        fp.tex[0] - 0.5 * fp.aacb[0],
+        fp.tex[1] - 0.5 * fp.aacb[1],
+    ];
+    let uve = [
+        fp.tex[0] + 0.5 * fp.aacb[0],
+        fp.tex[1] + 0.5 * fp.aacb[1],
+    ];
+    let density = params.density.max(0.0) as f64;
+    let variation = params.size_variation as f64;
+    let seed = params.seed;
+    let clamp = params.dynamic_range.max(0.0) as f64 * setup.pmf;
+    let lower = floor_f64(fp.level);
+    let mut iter = 0u32;
+    let mut col = 0.0f64;
+    for g in 0..2 {
+        let mip = lower as i32 + g;
+        let grid_weight = 1.0 - (mip as f64 - fp.level).abs();
+        if grid_weight <= 0.0 {
+            continue;
+        }
+        let size = pow2_f64(mip);
+        let inv = pow2_f64(-mip);
+        // The plateau of the coverage along the long axis, at least the centre.
+        let bg = (uvb[la] + 0.5 * size).min(fp.tex[la]);
+        let eg = (uve[la] - 0.5 * size).max(fp.tex[la]);
+        let first = floor_f64(bg * inv);
+        let expected0 = (density * size * size).min(MAX_EXPECTED as f64);
+        let (mut reflection, mut weight) = (0.0f64, 0.0f64);
+        let mut column = 0u32;
+        while column < MAX_COLUMNS && iter < MAX_ITERATIONS {
+            // March while the column's offset is under the plateau's end plus a cell.
+            if !((column as f64) * size < eg + size - first * size) {
+                break;
+            }
+            let il = first + column as f64;
+            let x = il * size;
+            // The band's centre across at this column (skew correction).
+            let c = fp.tex[sa] + fp.skew * (x - fp.tex[la]);
+            let wl = (1.0 - ((bg - x) * inv).max(0.0)).max(0.0)
+                * (1.0 - ((x - eg) * inv).max(0.0)).max(0.0);
+            let mut is = floor_f64(c * inv);
+            let mut row = 0u32;
+            while row < MAX_ROWS && iter < MAX_ITERATIONS && is * size < c + size {
+                let y = is * size;
+                let ws = (1.0 - ((c - y) * inv).max(0.0)).max(0.0)
+                    * (1.0 - ((y - c) * inv).max(0.0)).max(0.0);
+                let coverage = wl * ws;
+                let (ix, iy) = if la == 0 {
+                    (il as i64, is as i64)
+                } else {
+                    (is as i64, il as i64)
+                };
+                let s = cell(&setup, seed, variation, clamp, expected0, mip, ix, iy);
+                let s = CellSample {
+                    grid_weight,
+                    coverage,
+                    ..s
+                };
+                visit(&s);
+                reflection += coverage * s.d;
+                weight += coverage;
+                iter += 1;
+                row += 1;
+                is += 1.0;
+            }
+            column += 1;
+        }
+        // A grid without weight (the example divides 0 by 0) adds nothing.
+        if weight > 0.0 {
+            col += grid_weight * (reflection / weight);
+        }
+    }
+    (finite(col), iter, level)
+}
+
+fn finite(x: f64) -> f32 {
+    let x = x as f32;
+    if x.is_finite() {
+        x
+    } else {
+        0.0
+    }
+}
+
+/// One cell's draw: ids, cone, size, counts and `D` (weights left 0).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn cell(
+    setup: &LaneSetup,
+    seed: u32,
+    variation: f64,
+    clamp: f64,
+    expected0: f64,
+    level: i32,
+    ix: i64,
+    iy: i64,
+) -> CellSample {
+    let id = [
+        multilevel_id(rounded_index(ix)),
+        multilevel_id(rounded_index(iy)),
+    ];
+    let n = id[0].wrapping_add(id[1].wrapping_mul(1549));
+    let r = pcg4d([n as u32, seed, TAG_CELL, 0]);
+    let u2 = [unit(r[0]) as f64, unit(r[1]) as f64];
+    let cone = [
+        ((setup.hg[0] + u2[0]).floor() + 533.0 * u2[0]) as i32,
+        ((setup.hg[1] + u2[1]).floor() + 533.0 * u2[1]) as i32,
+    ];
+    let vn = id[0]
+        .wrapping_add(id[1].wrapping_mul(763))
+        .wrapping_add(cone[0])
+        .wrapping_add(cone[1].wrapping_mul(577));
+    let var_u = hash(vn, seed, TAG_SIZE);
+    let mut mls = 1.0 + variation * erfinv(-0.999 + 1.998 * var_u);
+    if mls <= 0.0 {
+        mls = (mls - mls.floor()) / (1.0 - mls);
+    }
+    let mls = mls.max(1e-12);
+    let trials = (expected0 * mls).max(expected0.min(1.0));
+    let expected = expected0 * mls;
+    let u = hash(
+        cone[0].wrapping_add(cone[1].wrapping_mul(697)),
+        seed,
+        TAG_COUNT,
+    );
+    let count = approx_binomial(u, trials, setup.pmf);
+    let ratio = if expected > 0.0 {
+        (count / expected).min(clamp)
+    } else {
+        0.0
+    };
+    CellSample {
+        level,
+        ix,
+        iy,
+        id,
+        cone,
+        grid_weight: 0.0,
+        coverage: 0.0,
+        size: mls,
+        expected,
+        trials,
+        p: setup.pmf,
+        count,
+        d: ratio * setup.to_d,
+    }
+}
+
+/// One lane: the glint NDF, the cells visited and the fractional level.
+pub fn evaluate_lane(
+    params: &GlintParams,
+    uv: Vec2,
+    duv_dx: Vec2,
+    duv_dy: Vec2,
+    h: Vec3,
+    l_dot_h: Option<f32>,
+) -> (f32, u32, f32) {
+    lane_visit(params, uv, duv_dx, duv_dy, h, l_dot_h, None, |_| {})
+}
+
+/// Every cell lane `l` of `input` visits, with its draw.
+pub fn lane_cells(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    l: usize,
+) -> Vec<CellSample> {
+    let mut v = Vec::new();
+    lane_visit(
+        params,
+        input.uv.lane(l),
+        input.duv_dx.lane(l),
+        input.duv_dy.lane(l),
+        input.h.lane(l),
+        input.l_dot_h.map(|x| x.0[l]),
+        smooth.map(|s| s.0[l]),
+        |c| v.push(*c),
+    );
+    v
+}
+
+fn evaluate_quad(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+) -> GlintOutput {
+    let mut out = GlintOutput::default();
+    for i in 0..4 {
+        if !lanes.contains(i) {
+            continue;
+        }
+        let (d, cells, level) = lane_visit(
+            params,
+            input.uv.lane(i),
+            input.duv_dx.lane(i),
+            input.duv_dy.lane(i),
+            input.h.lane(i),
+            input.l_dot_h.map(|x| x.0[i]),
+            smooth.map(|s| s.0[i]),
+            |_| {},
+        );
+        out.d.0[i] = d;
+        out.cells[i] = cells;
+        out.level.0[i] = level;
+    }
+    out
+}
+
+impl GlintNdf for ZirrKaplanyan16 {
+    fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
+        evaluate_quad(params, input, None, LaneMask::ALL)
+    }
+
+    fn evaluate_with_smooth(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: F4,
+    ) -> GlintOutput {
+        evaluate_quad(params, input, Some(smooth), LaneMask::ALL)
+    }
+
+    fn evaluate_lanes(
+        &self,
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+    ) -> GlintOutput {
+        evaluate_quad(params, input, smooth, lanes)
+    }
+}
