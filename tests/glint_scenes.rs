@@ -130,7 +130,7 @@ fn glint_scene_is_deterministic_across_thread_counts() {
 /// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids), the
 /// full-screen pass and the dress with both methods, and the wheel with NDF filtering
 /// (the filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
-const GOLDENS: [(&str, GlintMethod, SpecularAa); 9] = [
+const GOLDENS: [(&str, GlintMethod, SpecularAa); 10] = [
     (
         "snow_terrain",
         GlintMethod::ZirrKaplanyan16,
@@ -155,6 +155,13 @@ const GOLDENS: [(&str, GlintMethod, SpecularAa); 9] = [
     ("fullscreen", GlintMethod::DeliotBelcour23, SpecularAa::None),
     ("dress", GlintMethod::ZirrKaplanyan16, SpecularAa::None),
     ("dress", GlintMethod::DeliotBelcour23, SpecularAa::None),
+    // The stable variant: the image `zk16` had before the plain name became the
+    // published kernel, unchanged.
+    (
+        "snow_terrain",
+        GlintMethod::ZirrKaplanyan16Stable,
+        SpecularAa::None,
+    ),
     (
         "car_grooves",
         GlintMethod::ZirrKaplanyan16,
@@ -167,6 +174,7 @@ const GOLDENS: [(&str, GlintMethod, SpecularAa); 9] = [
 fn golden_name(stem: &str, method: GlintMethod, aa: SpecularAa) -> String {
     let m = match method {
         GlintMethod::ZirrKaplanyan16 => "zk16",
+        GlintMethod::ZirrKaplanyan16Stable => "zk16-stable",
         GlintMethod::DeliotBelcour23 => "db23",
     };
     if aa.is_none() {

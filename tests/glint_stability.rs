@@ -22,7 +22,7 @@ use quadraster::shading::specular_aa::quad_tangent_frame;
 use quadraster::shading::standard::Surface;
 use quadraster::target::{Image, Target};
 
-const METHODS: [GlintMethod; 2] = [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
+const METHODS: [GlintMethod; 3] = GlintMethod::ALL;
 
 /// The snow field of `scenes/glints/snow_plane.toml` at 64x48 with `method`.
 fn snow_plane(method: GlintMethod) -> Scene {
@@ -209,7 +209,12 @@ fn sparkles_stay_put_under_a_sub_pixel_pan() {
             rmse.push(e);
         }
         let (min_ratio, own, screen) = match method {
-            GlintMethod::ZirrKaplanyan16 => (10.0, Some(0.75), 2.0),
+            // The published kernel's bin switches and log-p weights leave its flicker
+            // near the reference's own change (0.78x when measured) and its sparser,
+            // noisier cells its RMSE closer to the screen-space variant's (1.65x); the
+            // stable variant keeps them below 0.75x and above 2x.
+            GlintMethod::ZirrKaplanyan16 => (10.0, Some(0.85), 1.5),
+            GlintMethod::ZirrKaplanyan16Stable => (10.0, Some(0.75), 2.0),
             GlintMethod::DeliotBelcour23 => (3.0, None, 1.15),
         };
         assert!(

@@ -1,6 +1,9 @@
 //! Zirr & Kaplanyan 2016 glints: statistics (expectation, variance, noise falling with
 //! the footprint, convergence), continuity across levels, texture-space anchoring,
-//! robustness, determinism, and the scene-file integration.
+//! robustness, determinism, and the scene-file integration. The tests named
+//! `published_*` hold the plain name, `zirr-kaplanyan16` (NVIDIA's example code); the
+//! others hold `zirr-kaplanyan16-stable`, whose functions (`evaluate_lane`,
+//! `cell_draw`, `quantised_p`) they call.
 //!
 //! Run with `--nocapture` to see the measured numbers.
 
@@ -14,7 +17,7 @@ use quadraster::shading::glints::binomial::binomial;
 use quadraster::shading::glints::footprint::MAX_CELLS;
 use quadraster::shading::glints::footprint::{Cell, Footprint};
 use quadraster::shading::glints::zirr_kaplanyan16::{
-    cell_draw, evaluate_lane, quantised_p, smooth_d, Biscale, ZirrKaplanyan16, BIN_VARIANCE, SNOW,
+    cell_draw, evaluate_lane, quantised_p, smooth_d, Biscale, ZirrKaplanyan16Stable, BIN_VARIANCE, SNOW,
 };
 use quadraster::shading::glints::{GlintInput, GlintMethod, GlintNdf, GlintParams};
 
@@ -338,8 +341,8 @@ fn repeated_calls_give_the_same_bits() {
         h: V3::splat(half()),
         l_dot_h: None,
     };
-    let a = ZirrKaplanyan16.evaluate(&p, &input);
-    let b = GlintMethod::ZirrKaplanyan16.ndf().evaluate(&p, &input);
+    let a = ZirrKaplanyan16Stable.evaluate(&p, &input);
+    let b = GlintMethod::ZirrKaplanyan16Stable.ndf().evaluate(&p, &input);
     for i in 0..4 {
         assert_eq!(a.d.0[i].to_bits(), b.d.0[i].to_bits());
         let (v, c, l) = evaluate_lane(
@@ -394,7 +397,14 @@ fn scene_files_ask_for_glints() {
     assert!(e.contains("glint_sparkle"), "{e}");
     let e = load("glints = \"ice\"\n").unwrap_err();
     assert!(e.contains("ice"), "{e}");
-    let e = load("glints = \"snow\"\nglint_size_variation = 0.5\n").unwrap_err();
+    // The published size variation `mls = 1 + variation erfinv(..)` takes 0 for none.
+    assert!(load("glints = \"snow\"\nglint_size_variation = 0\n").is_ok());
+    let s = load("glints = \"snow\"\nglint_method = \"zirr-kaplanyan16-stable\"\n").unwrap();
+    assert_eq!(
+        s.materials[0].glints.unwrap().method,
+        GlintMethod::ZirrKaplanyan16Stable
+    );
+    let e = load("glints = \"snow\"\nglint_size_variation = -0.5\n").unwrap_err();
     assert!(e.contains("glint_size_variation"), "{e}");
     // Glints with NDF filtering: accepted, the filter kept, the NDF still Beckmann.
     let s = load("glints = \"snow\"\nspecular_aa = \"tokuyoshi21\"\n").unwrap();
@@ -457,5 +467,233 @@ fn both_methods_size_cells_by_the_footprint() {
         let (dx, dy) = (Vec2::new(0.01 * aniso, 0.0), Vec2::new(0.0, 0.01));
         let zk = Footprint::new(Vec2::ZERO, dx, dy).level;
         assert!((zk - db23(dx, dy)).abs() < 1e-3, "anisotropy {aniso}: {zk}");
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// The published kernel (`zirr-kaplanyan16`).
+
+mod published {
+    use super::*;
+    use quadraster::shading::glints::zirr_kaplanyan16::published::{
+        approx_binomial, lane_visit, LaneSetup, MAX_COLUMNS,
+    };
+    use quadraster::shading::glints::zirr_kaplanyan16::ZirrKaplanyan16;
+
+    /// `dot(l, h)` of the tests' light.
+    const LDH: f32 = 0.9;
+
+    /// The statistics material with the example's "no size variation", 0 (its
+    /// `mls = 1 + variation erfinv(..)`; the stable variant's 1).
+    fn params(density: f32, seed: u32) -> GlintParams {
+        GlintParams {
+            size_variation: 0.0,
+            ..super::params(density, seed)
+        }
+    }
+
+    fn d(p: &GlintParams, uv: Vec2, w: f32) -> f32 {
+        let (dx, dy) = iso(w);
+        lane_visit(p, uv, dx, dy, half(), Some(LDH), None, |_| {}).0
+    }
+
+    /// The expectation of a draw: `mix(pi alpha_m^2 D_g, 1, push) / (pi alpha_m^2)`.
+    /// The published search-area push (`cone^2 / (4 dot(l, h) h.z)`, 2.8e-5 here)
+    /// raises it above `D_g` (by 1.9% here): the mean tests compare with it, not D_g.
+    fn mean_d(p: &GlintParams) -> f64 {
+        LaneSetup::new(p, half(), Some(LDH), None).mean_d()
+    }
+
+    #[test]
+    fn published_expectation_is_the_pushed_smooth_ndf() {
+        // As `expectation_is_the_smooth_ndf`, with the pushed expectation; the
+        // example's log-p weights of the quantised p bias the mean of the binomial
+        // branch by up to +0.14% (0.9^f against 1 - 0.1 f), allowed on top.
+        let dg = smooth_d(&params(1.0, 0), half()) as f64;
+        let want = mean_d(&params(1.0, 0));
+        for (density, w) in [(3.3e5f32, 0.013f32), (3.0e6, 0.021), (5e4, 0.0071)] {
+            let mut xs = Vec::new();
+            for seed in 0..6u32 {
+                let p = params(density, seed * 7919 + 1);
+                for i in 0..60 {
+                    for j in 0..60 {
+                        let uv = Vec2::new(0.1 * i as f32 + 0.031, 0.1 * j as f32 - 2.717);
+                        xs.push(d(&p, uv, w) as f64);
+                    }
+                }
+            }
+            let (m, v) = mean_var(&xs);
+            let se = (v / xs.len() as f64).sqrt();
+            let tol = 5.0 * se + 1.4e-3 * want;
+            eprintln!(
+                "published expectation: density {density:e} width {w}: mean {m:.5} vs \
+                 pushed {want:.5} (D_g {dg:.5}), SE {se:.5}, tol {tol:.5}"
+            );
+            assert!((m - want).abs() < tol, "mean {m} vs {want} (SE {se})");
+        }
+        // The push is what separates the mean from D_g.
+        assert!(want > dg * 1.01 && want < dg * 1.03, "{want} vs {dg}");
+    }
+
+    /// The variance of one cell's count over the uniform, by quadrature, as the
+    /// published draw makes it (normal branch above N p = 5, else the two quantised
+    /// binomials mixed by log p).
+    fn count_variance(n: f64, p: f64) -> f64 {
+        let k = 200_000;
+        let (mut s1, mut s2) = (0.0f64, 0.0f64);
+        for i in 0..k {
+            let c = approx_binomial((i as f64 + 0.5) / k as f64, n, p);
+            s1 += c;
+            s2 += c * c;
+        }
+        let (m1, m2) = (s1 / k as f64, s2 / k as f64);
+        m2 - m1 * m1
+    }
+
+    #[test]
+    fn published_variance_over_seeds_is_the_binomials() {
+        // A footprint exactly one cell of level -4 wide whose centre, plus the example's
+        // offset of 100, is a cell's sample point: that cell alone has weight (the
+        // coarser grid has weight 0). D = k / (eN pi alpha_m^2), so Var D is the count's
+        // variance over (eN pi alpha_m^2)^2, within 5 standard errors of a sample
+        // variance. In the normal branch this is N p (1 - p) with the sqrt(2) kept (the
+        // example's would be half).
+        let s = 1.0 / 16.0;
+        let uv = Vec2::new(5.0 * s, -3.0 * s);
+        for k in [1000.0f32, 20_000.0] {
+            let density = k / (s * s);
+            let m = 20_000u32;
+            let mut cells = 0;
+            let xs: Vec<f64> = (0..m)
+                .map(|seed| {
+                    let (dx, dy) = iso(s);
+                    let (v, c, _) =
+                        lane_visit(&params(density, seed), uv, dx, dy, half(), Some(LDH), None, |_| {});
+                    cells = cells.max(c);
+                    v as f64
+                })
+                .collect();
+            assert_eq!(cells, 1, "one cell");
+            let setup = LaneSetup::new(&params(density, 0), half(), Some(LDH), None);
+            let (n, p) = (k as f64, setup.pmf);
+            let unit = setup.to_d / n;
+            let want = count_variance(n, p) * unit * unit;
+            let binomial_var = n * p * (1.0 - p) * unit * unit;
+            let (mean, var) = mean_var(&xs);
+            let np = n * p;
+            let tol = 5.0 * want * ((2.0 + 1.0 / (np * (1.0 - p))) / m as f64).sqrt();
+            eprintln!(
+                "published variance: N {k} p {p:.5} N p {np:.2}: mean {mean:.5} \
+                 (pushed {:.5}), variance {var:.6} vs the draw's {want:.6} \
+                 (N p (1-p) / (eN pi am^2)^2 = {binomial_var:.6}), tol {tol:.6}",
+                setup.mean_d()
+            );
+            assert!((var - want).abs() < tol, "variance {var} vs {want} (tol {tol})");
+            if np > 5.0 {
+                assert!((want / binomial_var - 1.0).abs() < 0.01, "{want} vs {binomial_var}");
+            }
+        }
+    }
+
+    #[test]
+    fn published_large_footprints_converge() {
+        let p = params(1e5, 3);
+        let want = mean_d(&p) as f32;
+        let mut errs = Vec::new();
+        // The relative noise of a cell falls like 1 / sqrt(N p): 4x per level.
+        for e in [-9, -7, -5, -3, -1, 1, 3, 5] {
+            let w = (e as f32).exp2() * 1.3;
+            let mut worst = 0.0f32;
+            for i in 0..20 {
+                let uv = Vec2::new(0.37 * i as f32, 1.0 - 0.11 * i as f32);
+                worst = worst.max((d(&p, uv, w) - want).abs() / want);
+            }
+            eprintln!("published convergence: width {w:.5}: worst relative error {worst:.4}");
+            errs.push(worst);
+        }
+        assert!(errs[0] > 0.5, "small footprints should sparkle");
+        assert!(*errs.last().unwrap() < 2e-3);
+        assert!(errs[4..].windows(2).all(|e| e[1] < e[0]));
+    }
+
+    #[test]
+    fn published_columns_stop_at_18() {
+        // The example marches at most 18 columns a grid: a footprint of anisotropy 16
+        // needs about 33 on the finer grid, so only the first 18 (from the footprint's
+        // start) are visited, and the finer grid sees about half of the footprint.
+        let p = params(1e6, 1);
+        let w = 1.3 / 1024.0;
+        let (dx, dy) = (Vec2::new(16.0 * w, 0.0), Vec2::new(0.0, w));
+        let mut cols = std::collections::BTreeMap::<i32, std::collections::BTreeSet<i64>>::new();
+        lane_visit(&p, Vec2::new(0.3, 0.6), dx, dy, half(), Some(LDH), None, |c| {
+            cols.entry(c.level).or_default().insert(c.ix);
+        });
+        let fine = cols.values().next().unwrap().len() as u32;
+        let coarse = cols.values().nth(1).unwrap().len() as u32;
+        eprintln!("published columns at anisotropy 16: finer grid {fine}, coarser {coarse}");
+        assert_eq!(fine, MAX_COLUMNS);
+        assert!(coarse < MAX_COLUMNS);
+    }
+
+    #[test]
+    fn published_grazing_and_degenerate_inputs_are_finite() {
+        let p = SNOW;
+        let nan = f32::NAN;
+        let footprints = [
+            (Vec2::ZERO, Vec2::ZERO),
+            (Vec2::splat(nan), Vec2::splat(nan)),
+            (Vec2::splat(f32::INFINITY), Vec2::ZERO),
+            (Vec2::splat(1e30), Vec2::splat(-1e30)),
+            (Vec2::new(0.01, 0.0), Vec2::new(0.0, 1e-9)),
+            iso(1e-3),
+        ];
+        for (dx, dy) in footprints {
+            for t in [0.0f32, 0.5, 1.2, 1.5, FRAC_PI_2 - 1e-4, FRAC_PI_2, 1.6, 3.0] {
+                let h = Vec3::new(t.sin(), 0.0, t.cos());
+                for uv in [Vec2::new(0.3, 0.7), Vec2::splat(nan), Vec2::splat(1e20)] {
+                    for ldh in [None, Some(0.0), Some(1e-8), Some(0.5), Some(nan)] {
+                        let (v, cells, level) = lane_visit(&p, uv, dx, dy, h, ldh, None, |_| {});
+                        assert!(v.is_finite() && v >= 0.0, "{v} at {uv} {dx} {dy} {h}");
+                        assert!(cells <= 150 && level.is_finite());
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn published_quad_is_its_lanes() {
+        let p = SNOW;
+        let uv = V2::from_lanes([
+            Vec2::new(0.1, 0.2),
+            Vec2::new(0.1003, 0.2),
+            Vec2::new(0.1, 0.2004),
+            Vec2::new(0.1003, 0.2004),
+        ]);
+        let input = GlintInput {
+            uv,
+            duv_dx: V2::splat(Vec2::new(3e-4, 0.0)),
+            duv_dy: V2::splat(Vec2::new(0.0, 4e-4)),
+            h: V3::splat(half()),
+            l_dot_h: Some(quadraster::wide::F4::splat(LDH)),
+        };
+        let a = ZirrKaplanyan16.evaluate(&p, &input);
+        let b = GlintMethod::ZirrKaplanyan16.ndf().evaluate(&p, &input);
+        for i in 0..4 {
+            assert_eq!(a.d.0[i].to_bits(), b.d.0[i].to_bits());
+            let (v, c, l) = lane_visit(
+                &p,
+                uv.lane(i),
+                Vec2::new(3e-4, 0.0),
+                Vec2::new(0.0, 4e-4),
+                half(),
+                Some(LDH),
+                None,
+                |_| {},
+            );
+            assert_eq!(v.to_bits(), a.d.0[i].to_bits());
+            assert_eq!(c, a.cells[i]);
+            assert_eq!(l.to_bits(), a.level.0[i].to_bits());
+        }
     }
 }

@@ -244,6 +244,7 @@ fn no_orphan_goldens() {
             "glints-dress-zk16",
             "glints-dress-db23",
             "glints-car_grooves-zk16-tokuyoshi21",
+            "glints-snow_terrain-zk16-stable",
             "glints-brushed_sphere-zk16-square",
             "glints-brushed_sphere-zk16-elongated",
         ]
