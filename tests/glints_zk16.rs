@@ -17,7 +17,8 @@ use quadraster::shading::glints::binomial::binomial;
 use quadraster::shading::glints::footprint::MAX_CELLS;
 use quadraster::shading::glints::footprint::{Cell, Footprint};
 use quadraster::shading::glints::zirr_kaplanyan16::{
-    cell_draw, evaluate_lane, quantised_p, smooth_d, Biscale, ZirrKaplanyan16Stable, BIN_VARIANCE, SNOW,
+    cell_draw, evaluate_lane, quantised_p, smooth_d, Biscale, ZirrKaplanyan16Stable, BIN_VARIANCE,
+    SNOW,
 };
 use quadraster::shading::glints::{GlintInput, GlintMethod, GlintNdf, GlintParams};
 
@@ -342,7 +343,9 @@ fn repeated_calls_give_the_same_bits() {
         l_dot_h: None,
     };
     let a = ZirrKaplanyan16Stable.evaluate(&p, &input);
-    let b = GlintMethod::ZirrKaplanyan16Stable.ndf().evaluate(&p, &input);
+    let b = GlintMethod::ZirrKaplanyan16Stable
+        .ndf()
+        .evaluate(&p, &input);
     for i in 0..4 {
         assert_eq!(a.d.0[i].to_bits(), b.d.0[i].to_bits());
         let (v, c, l) = evaluate_lane(
@@ -567,8 +570,16 @@ mod published {
             let xs: Vec<f64> = (0..m)
                 .map(|seed| {
                     let (dx, dy) = iso(s);
-                    let (v, c, _) =
-                        lane_visit(&params(density, seed), uv, dx, dy, half(), Some(LDH), None, |_| {});
+                    let (v, c, _) = lane_visit(
+                        &params(density, seed),
+                        uv,
+                        dx,
+                        dy,
+                        half(),
+                        Some(LDH),
+                        None,
+                        |_| {},
+                    );
                     cells = cells.max(c);
                     v as f64
                 })
@@ -588,9 +599,15 @@ mod published {
                  (N p (1-p) / (eN pi am^2)^2 = {binomial_var:.6}), tol {tol:.6}",
                 setup.mean_d()
             );
-            assert!((var - want).abs() < tol, "variance {var} vs {want} (tol {tol})");
+            assert!(
+                (var - want).abs() < tol,
+                "variance {var} vs {want} (tol {tol})"
+            );
             if np > 5.0 {
-                assert!((want / binomial_var - 1.0).abs() < 0.01, "{want} vs {binomial_var}");
+                assert!(
+                    (want / binomial_var - 1.0).abs() < 0.01,
+                    "{want} vs {binomial_var}"
+                );
             }
         }
     }
@@ -625,9 +642,18 @@ mod published {
         let w = 1.3 / 1024.0;
         let (dx, dy) = (Vec2::new(16.0 * w, 0.0), Vec2::new(0.0, w));
         let mut cols = std::collections::BTreeMap::<i32, std::collections::BTreeSet<i64>>::new();
-        lane_visit(&p, Vec2::new(0.3, 0.6), dx, dy, half(), Some(LDH), None, |c| {
-            cols.entry(c.level).or_default().insert(c.ix);
-        });
+        lane_visit(
+            &p,
+            Vec2::new(0.3, 0.6),
+            dx,
+            dy,
+            half(),
+            Some(LDH),
+            None,
+            |c| {
+                cols.entry(c.level).or_default().insert(c.ix);
+            },
+        );
         let fine = cols.values().next().unwrap().len() as u32;
         let coarse = cols.values().nth(1).unwrap().len() as u32;
         eprintln!("published columns at anisotropy 16: finer grid {fine}, coarser {coarse}");

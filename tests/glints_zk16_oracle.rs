@@ -196,18 +196,12 @@ fn oracle(
     let p = p.min(1.0);
     // Grid compression from the meso widths.
     let meso = r.map(|g| (g * g - mr * mr).max(1e-12).sqrt());
-    let c = [
-        (meso[0] / meso[1]).min(1.0),
-        (meso[1] / meso[0]).min(1.0),
-    ];
+    let c = [(meso[0] / meso[1]).min(1.0), (meso[1] / meso[0]).min(1.0)];
     let hg = [
         0.75 * hx / (hz + 1.0) * c[0] / (mr + m.search_cone as f64),
         0.75 * hy / (hz + 1.0) * c[1] / (mr + m.search_cone as f64),
     ];
-    let (dx, dy) = (
-        [dx.x as f64, dx.y as f64],
-        [dy.x as f64, dy.y as f64],
-    );
+    let (dx, dy) = ([dx.x as f64, dx.y as f64], [dy.x as f64, dy.y as f64]);
     let bx = [
         dx[0].abs().max(dy[0].abs()) * c[0],
         dx[1].abs().max(dy[1].abs()) * c[1],
@@ -225,10 +219,7 @@ fn oracle(
     let iso = uvpp_short.max(bx[long] / 16.0);
     let frac = iso.log2();
     let lower = frac.floor();
-    let t = [
-        (uv.x as f64 + 100.0) * c[0],
-        (uv.y as f64 + 100.0) * c[1],
-    ];
+    let t = [(uv.x as f64 + 100.0) * c[0], (uv.y as f64 + 100.0) * c[1]];
     let ml = |i: i64| -> i32 {
         let i = (if i < 0 { i + 1 } else { i }) as i32;
         if fault == Fault::NoMultilevelId || i == 0 {
@@ -295,14 +286,12 @@ fn oracle(
                 let size = size.max(1e-12);
                 let e0 = m.density as f64 * s * s;
                 let trials = (e0 * size).max(e0.min(1.0));
-                let cu = u01(
-                    pcg4d([
-                        cone[0].wrapping_add(cone[1].wrapping_mul(697)) as u32,
-                        m.seed,
-                        COUNT,
-                        0,
-                    ])[0],
-                );
+                let cu = u01(pcg4d([
+                    cone[0].wrapping_add(cone[1].wrapping_mul(697)) as u32,
+                    m.seed,
+                    COUNT,
+                    0,
+                ])[0]);
                 let k = count(cu, trials, p, fault);
                 let ratio = (k / (e0 * size)).min(m.dynamic_range as f64 * p);
                 let d = ratio / (std::f64::consts::PI * mr * mr);

@@ -1479,7 +1479,10 @@ mod tests {
                 specular_aa: GpuSpecularAa::None,
                 uv_scale: [1.0, 1.0],
                 glints: glints.then(|| {
-                    GpuGlints::new(GlintMethod::ZirrKaplanyan16Stable, zirr_kaplanyan16::GLITTER)
+                    GpuGlints::new(
+                        GlintMethod::ZirrKaplanyan16Stable,
+                        zirr_kaplanyan16::GLITTER,
+                    )
                 }),
             },
         }

@@ -57,7 +57,9 @@ pub fn load_scene(path: &Path, width: Option<u32>, height: Option<u32>) -> Resul
     }
     let scene = quadraster::scene::load(path).map_err(|e| e.to_string())?;
     // ZK16 materials on the kernel the WGSL ports (`zirr-kaplanyan16-stable`).
-    Ok(frame::with_ported_zk16(&frame::resized(&scene, width, height)))
+    Ok(frame::with_ported_zk16(&frame::resized(
+        &scene, width, height,
+    )))
 }
 
 /// Loads `path` ([`load_scene`]), renders both sides and compares them.

@@ -21,7 +21,7 @@
 //!   `sqrt|det J|`, the minor half-axis Deliot & Belcour 2023 size their grids by, for
 //!   an isotropic footprint at every rotation;
 //! * the fractional level is `level = log2(iso)` (the example's
-//!   `float fracMip = log2(isoUVPP);`; a cell of level `l` is `2^l` uv units wide), so
+//!   `log2` of its extent; a cell of level `l` is `2^l` uv units wide), so
 //!   the finer grid's cells are between one half and one isotropic extent wide and the
 //!   coarser's between one and two: the finer grid resolves the footprint;
 //! * two grids are blended, `L0 = floor(level)` with weight `1 - |level - L0|` and

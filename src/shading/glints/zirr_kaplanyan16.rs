@@ -1,52 +1,54 @@
 //! Zirr & Kaplanyan 2016, "Real-time Rendering of Procedural Multiscale Materials"
-//! (I3D): a stochastic, footprint-aware replacement for the smooth NDF, written from
-//! the paper and checked against NVIDIA's example code for it (a GLSL `glints()`
-//! function, "Copyright (c) 2016, NVIDIA CORPORATION ... Created by Tobias Zirr (KIT,
-//! NVIDIA) and Anton Kaplanyan (NVIDIA)", CC BY 3.0, the code of Shadertoy ldVGRh; no
-//! code is taken from it).
+//! (I3D): a stochastic, footprint-aware replacement for the smooth NDF, in two forms.
 //!
-//! # What the example code does, and what is done here
+//! * `zirr-kaplanyan16` ([`ZirrKaplanyan16`], [`published`]): the formulas of NVIDIA's
+//!   example code for the paper, the `glints()` function of Shadertoy ldVGRh (licence
+//!   CC BY-NC-SA 3.0) and of the isolated shading code it points to. Formulas carry
+//!   over; none of its code or comments is in this repository. Two deviations: an
+//!   integer hash (`pcg4d`, with the material seed) for the example's `fract(sin(x))`,
+//!   whose bits depend on the platform's `sin`, and the `sqrt(2)` of the standard normal
+//!   quantile in the binomial's normal branch, which the example leaves out (its
+//!   variance is half the binomial's).
+//! * `zirr-kaplanyan16-stable` ([`ZirrKaplanyan16Stable`], this module's kernel, the
+//!   one `crosscheck/` ports to WGSL): changes for temporal stability and for the
+//!   binomial model of the footprint, described from "The biscale NDF" on.
 //!
-//! * **Grid level** (`glints()`): `float fracMip = log2(isoUVPP); float lowerMip =
-//!   floor(fracMip); float uvPerLowerC = exp2(lowerMip);` with `isoUVPP` the footprint's
-//!   extent across its long axis, so the finer grid's cells are 1/2 to 1 footprint wide.
-//!   Done so ([`Footprint`]); this module used `log2 + 1` before, one level coarser,
-//!   whose cells held up to 4x the microdetails of the footprint (per-pixel variance up
-//!   to 4x too low, sparkles ~2x2 pixels).
-//! * **Skew correction** (`glints()`): `vec2 skewCorr2 = -(uvToPx * uvLongAxis) /
-//!   (uvToPx * uvShortAxis);` and, per step along the long axis, `float uvShortCenter =
-//!   dot(texCO, uvShortAxis) + skewCorr * dot(uv - texCO, uvLongAxis);`: the cell rows
-//!   follow the footprint's long edge, so a diagonal anisotropic footprint visits the
-//!   cells along its diagonal, not its bounding box. Done so ([`Footprint`]: a sheared
-//!   rectangle of the parallelogram's area), with two changes: the isotropic extent
-//!   is the band's perpendicular thickness (the example's `isoUVPP` is measured along
-//!   a uv axis, up to `sqrt(2)` larger for a rotated footprint), which makes the level
-//!   that of Deliot & Belcour 2023 for every isotropic footprint; and across the band
-//!   the weights are box overlaps of the footprint's thickness instead of the example's
-//!   linear interpolation between two rows.
-//! * **Quantised p** (`binomial_interp`): `// round p to nearest powers of .9 (more
-//!   stability)`, two binomials from the same uniform, `return mix(r.y, r.x,
-//!   fract(pQef));`. Done so ([`quantised_p`]), with the weight linear in `p` rather
-//!   than in `log p`, so the mean stays `N p` exactly (the example's is up to 0.14%
-//!   high: linear in `log p` over-weights the larger `p`). Unlike the example (whose
-//!   normal branch is continuous) it is applied to both branches here, whose normal
-//!   one rounds.
-//! * **Half-vector bins**: the example's `vec2 hs = floor(hg + u2) + u2 * 533.;` draws
-//!   an independent count when `h` crosses a bin edge, a pop the quantised `p` does
-//!   not remove (the orbit test of `tests/glint_stability.rs` measures it). Here the
-//!   draws of neighbouring bins are crossfaded over [`BIN_BLEND`] of a bin
-//!   ([`bin_blend`]): continuous in `h`, unbiased, the cell's variance times
-//!   [`BIN_VARIANCE`].
-//! * Differences kept: an integer hash (`pcg4d`) for the example's `fract(sin(x))`;
-//!   the binomial's normal branch with the `sqrt(2)` the example's `erfinv(mix(-.999999,
-//!   .999999, u)) * std` lacks (half the variance); no "search area" push of `p`
-//!   toward 1 (`pmf = mix(pmf, 1., clamp(searchAreaProj, 0.0, 1.0))`, phenomenological);
-//!   lognormal sizes with `E = 1` for the example's `mls = 1. + variation *
-//!   erfinv(...)`; the example always compresses the grid of an anisotropic material
-//!   (`texAnisotropy`), here that is opt-in ([`super::GlintMaterial::elongated_cells`]);
-//!   the example caps its cells at 150 (60 in the Shadertoy), here construction bounds
-//!   them at 183 (no truncation).
+//! # Fidelity: the published kernel against the example
 //!
+//! | formula | example | `zirr-kaplanyan16` | held by |
+//! |---|---|---|---|
+//! | per-cell probability | `(mr_x mr_y)/(r_x r_y) exp(-|h.xy/h.z/r|^2)/h.z^4` (`= pi alpha_m^2 D_g`) | same (filtered `D_g` times `pi alpha_m^2` under NDF filtering) | oracle; `published_expectation_is_the_pushed_smooth_ndf` |
+//! | search-area push | `mix(pmf, 1, clamp(cone^2/(4 dot(l,h) h.z), 0, 1))`, then `min(pmf, 1)` | same; `dot(l, h)` from [`super::GlintInput::l_dot_h`] (1 when absent) | oracle (planted fault `NoSearchPush`) |
+//! | fractional N | `cN = ceil(N)`, `p *= N / cN` | same | oracle (planted fault `NoCeil`) |
+//! | normal branch | when `N p > 5`, `N p + erfinv(mix(-.999999, .999999, u)) sd`, clamped, unrounded | same with `sqrt(2)` (deviation) | `published_variance_over_seeds_is_the_binomials` (normal case within 1% of `N p (1 - p)`) |
+//! | exact branch | inversion at the two powers of 0.9 around `p`, 17 steps then a geometric tail, mixed by `fract(log_0.9 p)` | same, `(1 - p)^N` in `f64` | oracle; variance test (`N p = 1.47`) |
+//! | sizes | `mls = 1 + variation erfinv(mix(-.999, .999, u))`, negatives to `fract(mls)/(1 - mls)`, `sN = max(eN mls, min(1, eN))`, `eN *= mls`, count `~ B(sN, pmf)`, `ratio = min(lN/eN, dynamicRange pmf)` | same (`size_variation = 0`: none) | oracle |
+//! | `D` | `ratio / (pi mr_x mr_y)` (the example's `pmfToBRDF` less the `1/4` and `G` the Cook-Torrance here applies) | same | expectation test |
+//! | half-vector bin | one bin a cell, `floor(h2/(mr + cone) + u2) + 533 u2`, `h2 = 0.75 h.xy/(h.z + 1)` | same, no crossfade | oracle (cone indices) |
+//! | compression | `texAnisotropy` from the meso widths scales `h2`, `(uv + 100)`, the box and the skew; `isoUVPP` measured before | same | oracle (brushed metal) |
+//! | footprint | box of `max(|duv_dx|, |duv_dy|)`, skew from `inverse(J)`, level `log2(isoUVPP)` (at least long/16), two grids, long-axis trapezoid and across-axis tent weights, per-grid normalisation | same, positions in `f64` | oracle (cells, weights via `D`) |
+//! | seeds | `int(uvi + .5)`, trailing zero bits stripped (`multilevelGridIdx`), `x + 1549 y`; size `x + 763 y + cone.x + 577 cone.y`; count `cone.x + 697 cone.y` | same integers through `pcg4d` | oracle (planted fault `NoMultilevelId`) |
+//! | loop bounds | 18 columns, 4 rows a grid; 150 cells (isolated code; 60 in the Shadertoy) | same, 150 | `published_columns_stop_at_18` |
+//!
+//! The cap: with 18 columns of at most two rows a grid, 150 never binds; 60 cuts the
+//! coarser grid of footprints more anisotropic than about 7.5, whose weight sum is then
+//! 0 (`0 / 0` in the example; a grid without weight adds nothing here). The 18
+//! columns are kept: at anisotropy 16 the finer grid sees the first 18 of about 33.
+//!
+//! # The stable variant's changes, measured against the published kernel
+//!
+//! `tests/glint_stability.rs` on the snow plane (64x48, `--nocapture`): RMS change per
+//! 1 degree orbit step 0.01245 published, 0.00261 stable (4.8x less); under a
+//! sub-pixel pan the footprint-filtered flicker is 0.78x the reference's own change
+//! published and below 0.75x stable. The stable kernel differs in: `p = D_g h.z Omega`
+//! over the bin's solid angle at `alpha_m + search_cone` (about 2.26 `(a/alpha_m)^2`
+//! times the published `p` at the normal), no search-area push, stochastic rounding of
+//! `N`, a normal branch from mean 16 (rounded), linear-in-`p` weights of the quantised
+//! `p` (the log-p weights are up to 0.14% high), a crossfade of neighbouring bins,
+//! lognormal sizes with `E = 1`, level-coherent ids of the finest grid, a sheared
+//! rectangle with box-overlap weights and the perpendicular extent, no cap that
+//! truncates, and grid compression only with [`super::GlintMaterial::elongated_cells`].
+
 //! # The biscale NDF (paper, sec. 3)
 //!
 //! A microdetail's centre normal is drawn from `D_m` (Beckmann, widths
@@ -294,8 +296,8 @@ fn coherent(i: i64, level: i32) -> u32 {
     (x ^ (x >> 32)) as u32
 }
 
-/// `p` quantised as NVIDIA's example code for the paper does (`binomial_interp`:
-/// "round p to nearest powers of .9 (more stability)"): `(hi, lo, t)` with
+/// `p` quantised to the powers of 0.9 around it, as NVIDIA's example code for the
+/// paper does, with the weights linear in `p`: `(hi, lo, t)` with
 /// `hi = 0.9^j >= p > lo = 0.9^(j+1)` and `t` the weight of `lo`. A cell's count is
 /// `(1 - t) k(hi) + t k(lo)`, the two binomial draws from the same uniform; both are
 /// constant while `p` stays between the same powers, and at a power the weight has

@@ -354,14 +354,8 @@ pub fn lane_visit(
         return (finite(setup.mean_d()), 0, level);
     }
     let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
-    let uvb = [
-        fp.tex[0] - 0.5 * fp.aacb[0],
-        fp.tex[1] - 0.5 * fp.aacb[1],
-    ];
-    let uve = [
-        fp.tex[0] + 0.5 * fp.aacb[0],
-        fp.tex[1] + 0.5 * fp.aacb[1],
-    ];
+    let uvb = [fp.tex[0] - 0.5 * fp.aacb[0], fp.tex[1] - 0.5 * fp.aacb[1]];
+    let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
     let density = params.density.max(0.0) as f64;
     let variation = params.size_variation as f64;
     let seed = params.seed;
