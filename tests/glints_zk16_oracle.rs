@@ -382,7 +382,7 @@ fn samples() -> Vec<(GlintParams, Vec2, Vec2, Vec2, Vec3, f32)> {
         let dy = Vec2::new(-s, c) * minor;
         let uv = Vec2::new(r.range(-3.0, 7.0), r.range(-3.0, 7.0));
         let th = r.range(0.0, 1.2);
-        let ph = r.range(0.0, 6.283);
+        let ph = r.range(0.0, std::f32::consts::TAU);
         let h = Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
         v.push((m, uv, dx, dy, h, r.range(0.05, 1.0)));
     }

@@ -92,11 +92,13 @@ fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
     else {
         return zero;
     };
+    // The stable kernel the WGSL ports reads no `dot(l, h)`.
     let GlintInput {
         uv,
         duv_dx,
         duv_dy,
         h,
+        l_dot_h: _,
     } = input;
     let counts = F4(std::array::from_fn(|lane| {
         count_sum(

@@ -128,7 +128,7 @@ pub fn binomial_interp(u: f64, n: f64, p: f64) -> f64 {
     if p >= 1.0 {
         return n;
     }
-    if !(p > 1e-30) || !(n > 0.0) {
+    if p.is_nan() || p <= 1e-30 || n.is_nan() || n <= 0.0 {
         return 0.0;
     }
     let cn = n.ceil();
@@ -330,6 +330,7 @@ pub struct CellSample {
     pub d: f64,
 }
 
+#[allow(clippy::too_many_arguments)]
 /// One lane's `D`, cells visited and fractional level, calling `visit` on every cell
 /// in the example's order (finer grid first, columns along the long axis, rows
 /// across).
@@ -380,7 +381,8 @@ pub fn lane_visit(
         let mut column = 0u32;
         while column < MAX_COLUMNS && iter < MAX_ITERATIONS {
             // March while the column's offset is under the plateau's end plus a cell.
-            if !((column as f64) * size < eg + size - first * size) {
+            let inside = (column as f64) * size < eg + size - first * size;
+            if !inside {
                 break;
             }
             let il = first + column as f64;
