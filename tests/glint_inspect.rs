@@ -2,15 +2,27 @@
 //! ones the shader drew, so their weighted mean is the lane's `D` exactly (the same
 //! operations in the same order), also with elongated cells and with NDF filtering,
 //! where the draws happen in cell space and with the filtered `D_g`; and the lane
-//! colours it lists are the ones written.
+//! colours it lists are the ones written. The exact rebuild holds the stable variant
+//! (f32 cells in the kernel's order); the published kernel sums in `f64`, so its
+//! listed f32 weights and draws rebuild `D` to 1e-5 relative.
 
 use std::path::Path;
 
 use quadraster::inspect::inspect;
 use quadraster::raster::CullMode;
 use quadraster::scene::Scene;
+use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::views::Quantity;
+
+fn with_method(mut s: Scene, method: GlintMethod) -> Scene {
+    for m in &mut s.materials {
+        if let Some(g) = &mut m.glints {
+            g.method = method;
+        }
+    }
+    s
+}
 
 fn brushed_sphere(elongated: bool, filter: SpecularAa) -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints/brushed_sphere.toml");
@@ -23,12 +35,17 @@ fn brushed_sphere(elongated: bool, filter: SpecularAa) -> Scene {
         }
     }
     s.set_specular_aa(filter);
-    s
+    with_method(s, GlintMethod::ZirrKaplanyan16Stable)
 }
 
 /// Over a grid of pixels, the lanes with glints whose listed cells rebuild `D`
 /// exactly, and those that do not.
 fn rebuilt(scene: &Scene) -> (usize, usize, usize) {
+    rebuilt_within(scene, 0.0)
+}
+
+/// [`rebuilt`] with `D` rebuilt to `rel` relative (0: bit for bit).
+fn rebuilt_within(scene: &Scene, rel: f32) -> (usize, usize, usize) {
     let (mut exact, mut wrong, mut lit) = (0, 0, 0);
     for y in (2..scene.height).step_by(5) {
         for x in (2..scene.width).step_by(5) {
@@ -54,7 +71,7 @@ fn rebuilt(scene: &Scene) -> (usize, usize, usize) {
                     }
                     let mean = if wsum > 0.0 { sum / wsum } else { d };
                     lit += (d > 0.0) as usize;
-                    if mean.to_bits() == d.to_bits() {
+                    if mean.to_bits() == d.to_bits() || (mean - d).abs() <= rel * d.abs() {
                         exact += 1;
                     } else {
                         wrong += 1;
@@ -104,6 +121,7 @@ fn listed_cells_rebuild_the_lane_d_with_a_normal_map() {
     let mut s = Scene::from_toml_file(&path).unwrap();
     s.width = 96;
     s.height = 54;
+    let s = with_method(s, GlintMethod::ZirrKaplanyan16Stable);
     let (exact, wrong, lit) = rebuilt(&s);
     println!("normal map: {exact} exact, {wrong} not, {lit} with D > 0");
     assert!(lit >= 10, "too few lit lanes to test ({lit})");
@@ -147,4 +165,23 @@ fn count_view_sums_the_listed_counts() {
             .unwrap();
     let e = render(&plain, &opts).unwrap_err().to_string();
     assert!(e.contains("glint-count"), "{e}");
+}
+
+#[test]
+fn listed_cells_rebuild_the_published_lane_d() {
+    for filter in [
+        SpecularAa::None,
+        SpecularAa::Tokuyoshi21 {
+            axis_aligned: false,
+        },
+    ] {
+        let s = with_method(brushed_sphere(false, filter), GlintMethod::ZirrKaplanyan16);
+        let (close, wrong, lit) = rebuilt_within(&s, 1e-5);
+        println!("published, {filter:?}: {close} within 1e-5, {wrong} not, {lit} with D > 0");
+        assert!(lit >= 10, "too few lit lanes to test ({lit})");
+        assert_eq!(
+            wrong, 0,
+            "{filter:?}: {wrong} lanes' cells do not rebuild D"
+        );
+    }
 }

@@ -68,8 +68,10 @@ fn elongated_cells_streak_along_the_grooves() {
     let w = 2e-4;
     let step = w / 2.0;
     let mut ratios = Vec::new();
+    // Elongated cells are the stable variant's opt-in; the published kernel compresses
+    // the grid of an anisotropic material itself (below).
     for elongated in [false, true] {
-        let mut g = GlintMaterial::new(GlintMethod::ZirrKaplanyan16, params(7));
+        let mut g = GlintMaterial::new(GlintMethod::ZirrKaplanyan16Stable, params(7));
         g.elongated_cells = elongated;
         let along = correlation_length(&g, Vec2::X, w, step);
         let across = correlation_length(&g, Vec2::Y, w, step);
@@ -84,7 +86,7 @@ fn elongated_cells_streak_along_the_grooves() {
     assert_eq!(
         GlintMaterial {
             elongated_cells: true,
-            ..GlintMaterial::new(GlintMethod::ZirrKaplanyan16, params(7))
+            ..GlintMaterial::new(GlintMethod::ZirrKaplanyan16Stable, params(7))
         }
         .cell_aspect(),
         Some((0, aspect))
@@ -97,6 +99,19 @@ fn elongated_cells_streak_along_the_grooves() {
     let gain = ratios[1] / ratios[0];
     let a = aspect as f64;
     assert!(gain > a / 2.0 && gain < a * 2.0, "gain {gain}");
+    // The published kernel's grid compression (the meso widths' ratio, about the
+    // aspect 7 here) streaks its square-celled sparkles along the grooves by itself.
+    let g = GlintMaterial::new(
+        GlintMethod::ZirrKaplanyan16,
+        GlintParams {
+            size_variation: 0.0,
+            ..params(7)
+        },
+    );
+    let published =
+        correlation_length(&g, Vec2::X, w, step) / correlation_length(&g, Vec2::Y, w, step);
+    eprintln!("published (compressed grid): along / across {published:.2}");
+    assert!(published > a / 2.0 && published < a * 2.0, "{published}");
 }
 
 #[test]
@@ -108,7 +123,7 @@ fn elongated_cells_keep_the_expectation() {
     for seed in 0..6u32 {
         let g = GlintMaterial {
             elongated_cells: true,
-            ..GlintMaterial::new(GlintMethod::ZirrKaplanyan16, params(seed * 131 + 1))
+            ..GlintMaterial::new(GlintMethod::ZirrKaplanyan16Stable, params(seed * 131 + 1))
         };
         for i in 0..60 {
             for j in (0..60).step_by(4) {

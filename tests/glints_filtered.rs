@@ -32,12 +32,19 @@ const T21: SpecularAa = SpecularAa::Tokuyoshi21 {
 /// clamps `p` and both are unbiased; no size variation and no dynamic-range clamp,
 /// so the only noise is the binomial's.
 fn sphere(method: Option<GlintMethod>, density: f32, seed: u32, aa: SpecularAa) -> Scene {
+    // The published ZK16 (`zirr-kaplanyan16`) is unbiased only without its search-area
+    // push (cone 0) and with its "no size variation", 0 (its sizes are
+    // `1 + variation erfinv(..)`): the push raises the mean by design.
+    let (cone, variation) = match method {
+        Some(GlintMethod::ZirrKaplanyan16) => (0.0, 0.0),
+        _ => (0.005, 1.0),
+    };
     let glints = match method {
         None => "ndf = \"beckmann\"\n".to_string(),
         Some(m) => format!(
             "glints = \"snow\"\nglint_method = \"{}\"\nglint_density = {density:e}\n\
-             glint_micro_roughness = 0.005\nglint_search_cone = 0.005\n\
-             glint_size_variation = 1\nglint_dynamic_range = 1e9\nglint_seed = {seed}\n",
+             glint_micro_roughness = 0.005\nglint_search_cone = {cone}\n\
+             glint_size_variation = {variation}\nglint_dynamic_range = 1e9\nglint_seed = {seed}\n",
             m.name()
         ),
     };
@@ -115,6 +122,7 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
     let seeds = 6u32;
     for (method, base) in [
         (GlintMethod::ZirrKaplanyan16, 1e7f32),
+        (GlintMethod::ZirrKaplanyan16Stable, 1e7),
         (GlintMethod::DeliotBelcour23, 1e7),
     ] {
         let mut scaled = Vec::new();
