@@ -88,15 +88,17 @@ fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
     let Some(g) = shader
         .material
         .glints
-        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16)
+        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16Stable)
     else {
         return zero;
     };
+    // The stable kernel the WGSL ports reads no `dot(l, h)`.
     let GlintInput {
         uv,
         duv_dx,
         duv_dy,
         h,
+        l_dot_h: _,
     } = input;
     let counts = F4(std::array::from_fn(|lane| {
         count_sum(
@@ -160,7 +162,7 @@ pub fn render_glint_inputs(
                 let zk = shader
                     .material
                     .glints
-                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16);
+                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16Stable);
                 let Some((g, _)) = shader.glint_probe(q).filter(|_| zk) else {
                     return none;
                 };
