@@ -22,7 +22,7 @@
 use glam::{Vec2, Vec3};
 use quadraster::quad::{V2, V3};
 use quadraster::shading::glints::binomial::binomial;
-use quadraster::shading::glints::deliot_belcour23::DeliotBelcour23;
+use quadraster::shading::glints::deliot_belcour23::{DeliotBelcour23, DeliotBelcour23Stable};
 use quadraster::shading::glints::footprint::Footprint;
 use quadraster::shading::glints::random::{pcg, unit};
 use quadraster::shading::glints::zirr_kaplanyan16::{
@@ -229,7 +229,8 @@ fn glint_ndf_bits_are_pinned() {
     let mut k = 0;
     for (mname, ndf) in [
         ("zk16", &ZirrKaplanyan16 as &dyn GlintNdf),
-        ("db23", &DeliotBelcour23 as &dyn GlintNdf),
+        // "db23" is the `deliot-belcour23-stable` kernel, whose bits these pin.
+        ("db23", &DeliotBelcour23Stable as &dyn GlintNdf),
     ] {
         for (s, (pname, params)) in materials().iter().enumerate() {
             let (hash, lit) = method_hash(ndf, params, s as u32 + 1);
@@ -345,7 +346,7 @@ fn cells_and_cell_draws_are_pinned() {
 #[test]
 fn evaluating_some_lanes_keeps_their_bits() {
     use quadraster::quad::{LaneMask, F4};
-    let methods: [&dyn GlintNdf; 2] = [&ZirrKaplanyan16, &DeliotBelcour23];
+    let methods: [&dyn GlintNdf; 3] = [&ZirrKaplanyan16, &DeliotBelcour23Stable, &DeliotBelcour23];
     for (name, params) in materials() {
         for ndf in methods {
             let mut r = Rng(0x51ed_270b ^ params.seed);

@@ -97,7 +97,7 @@ fn glint_uniform(g: Option<&GpuGlints>) -> GlintUniform {
     GlintUniform {
         method: match g.method {
             GlintMethod::ZirrKaplanyan16 => 1,
-            GlintMethod::DeliotBelcour23 => 2,
+            GlintMethod::DeliotBelcour23 | GlintMethod::DeliotBelcour23Stable => 2,
         },
         density: p.density.max(0.0),
         alpha_gx: b.alpha_g[0],

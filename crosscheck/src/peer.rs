@@ -111,7 +111,8 @@ impl GpuContext {
                 let (method, _, _) = specular_aa_uniform(m.specular_aa);
                 let glint = m.glints.map_or(0.0, |g| match g.method {
                     quadraster::shading::glints::GlintMethod::ZirrKaplanyan16 => 1.0,
-                    quadraster::shading::glints::GlintMethod::DeliotBelcour23 => 2.0,
+                    quadraster::shading::glints::GlintMethod::DeliotBelcour23
+                    | quadraster::shading::glints::GlintMethod::DeliotBelcour23Stable => 2.0,
                 });
                 let flag = |b: bool| b as u8 as f64;
                 let specialised = [

@@ -164,7 +164,8 @@ pub struct MaterialFile {
     /// lobe, so they converge to the filtered smooth image. Glint uv = mesh uv times
     /// `uv_scale`; densities are per glint-uv unit^2.
     pub glints: Option<GlintPresetName>,
-    /// Glints only: the method, `"zirr-kaplanyan16"` (default) or `"deliot-belcour23"`.
+    /// Glints only: the method, `"zirr-kaplanyan16"` (default), `"deliot-belcour23"` or
+    /// `"deliot-belcour23-stable"`.
     pub glint_method: Option<GlintMethodName>,
     /// Glints only: microdetails per glint-uv unit^2, finite, >= 0. Default: the preset's.
     pub glint_density: Option<f32>,
@@ -279,8 +280,10 @@ pub enum GlintMethodName {
     /// Zirr & Kaplanyan 2016.
     #[default]
     ZirrKaplanyan16,
-    /// Deliot & Belcour 2023.
+    /// Deliot & Belcour 2023, as the authors' shader draws it.
     DeliotBelcour23,
+    /// Deliot & Belcour 2023 with exact binomial moments (`deliot-belcour23-stable`).
+    DeliotBelcour23Stable,
 }
 
 /// A procedural shape.

@@ -731,6 +731,7 @@ impl<'a> Builder<'a> {
         let method = match m.glint_method.unwrap_or_default() {
             GlintMethodName::ZirrKaplanyan16 => GlintMethod::ZirrKaplanyan16,
             GlintMethodName::DeliotBelcour23 => GlintMethod::DeliotBelcour23,
+            GlintMethodName::DeliotBelcour23Stable => GlintMethod::DeliotBelcour23Stable,
         };
         let mut params =
             zirr_kaplanyan16::preset(preset.name()).expect("every preset name has parameters");

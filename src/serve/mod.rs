@@ -63,8 +63,11 @@ pub struct ServeOptions {
 }
 
 /// Glint methods the page offers (a material without glints keeps none).
-pub const GLINT_METHODS: [GlintMethod; 2] =
-    [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
+pub const GLINT_METHODS: [GlintMethod; 3] = [
+    GlintMethod::ZirrKaplanyan16,
+    GlintMethod::DeliotBelcour23,
+    GlintMethod::DeliotBelcour23Stable,
+];
 
 /// Request handler threads: enough that the page, the progress and cached images are
 /// answered while renders wait for the render lock.

@@ -111,6 +111,13 @@
 //! (-19%). Most of what is left is hashing, inherent to the method: 5 `pcg4d` a cell,
 //! 60 a lane (over a third of the instructions); libm is under 8%.
 
+mod published;
+pub use published::{
+    authors_blend, authors_count, authors_ellipse, authors_law, authors_tetrahedron, AuthorsBlend,
+    AuthorsEllipse, AuthorsGrid, DeliotBelcour23, DENSITY_RANDOMIZATION, DISCRIMINANT_DIVISOR,
+    LEVEL_RANGE, MAX_LOG_DENSITY, MAX_RATIO, SCREEN_SPACE_SCALE, SLOPE_OFFSET_RANGE,
+};
+
 use super::footprint::{floor_f32, floor_f64, pow2_f32, pow2_f64};
 use super::random::{normal_quantile, open_unit, pcg4d, pcg4d_x4, unit};
 use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
@@ -138,7 +145,7 @@ pub const MAX_CELL_COUNT: f32 = 1e12;
 
 /// The unit struct of the method, see the module documentation.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct DeliotBelcour23;
+pub struct DeliotBelcour23Stable;
 
 /// The footprint ellipse: major-axis angle (radians, from the u axis) and half-axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -593,7 +600,7 @@ fn eval_lane(
     (out, blend.level, evaluations)
 }
 
-impl DeliotBelcour23 {
+impl DeliotBelcour23Stable {
     /// The smooth NDF the method converges to: Beckmann with the global roughness.
     pub fn smooth_d(params: &GlintParams, h: (F4, F4, F4)) -> F4 {
         let (_, ax, ay) = Material::new(params);
@@ -601,7 +608,7 @@ impl DeliotBelcour23 {
     }
 }
 
-impl GlintNdf for DeliotBelcour23 {
+impl GlintNdf for DeliotBelcour23Stable {
     fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
         let (m, ax, ay) = Material::new(params);
         let h = input.h;

@@ -128,6 +128,10 @@ pub enum GlintMethod {
     /// Deliot & Belcour 2023 ([`deliot_belcour23::DeliotBelcour23`]): 12 cell
     /// evaluations a pixel on grids fitted to the footprint ellipse.
     DeliotBelcour23,
+    /// Deliot & Belcour 2023 with exact binomial moments, floor levels, a fixed angle
+    /// resolution and the count over the lattice cell's area
+    /// ([`deliot_belcour23::DeliotBelcour23Stable`]).
+    DeliotBelcour23Stable,
 }
 
 impl GlintMethod {
@@ -136,6 +140,7 @@ impl GlintMethod {
         match self {
             GlintMethod::ZirrKaplanyan16 => "zirr-kaplanyan16",
             GlintMethod::DeliotBelcour23 => "deliot-belcour23",
+            GlintMethod::DeliotBelcour23Stable => "deliot-belcour23-stable",
         }
     }
 
@@ -144,6 +149,7 @@ impl GlintMethod {
         match self {
             GlintMethod::ZirrKaplanyan16 => &zirr_kaplanyan16::ZirrKaplanyan16,
             GlintMethod::DeliotBelcour23 => &deliot_belcour23::DeliotBelcour23,
+            GlintMethod::DeliotBelcour23Stable => &deliot_belcour23::DeliotBelcour23Stable,
         }
     }
 }
