@@ -377,8 +377,8 @@ fn lanes(r: &mut Rng, count: usize) -> Vec<([f32; 2], [f32; 2], [f32; 2], [f32; 
 }
 
 /// Kernel and oracle on the same lanes: `(lanes, lanes with D > 0, mismatches, worst
-/// relative difference among the matching)`. A mismatch differs by more than
-/// `1e-3` of the larger value (plus `1e-6 D(0)`).
+/// relative difference among the matching above `1e-3 D(0)`)`. A mismatch differs by
+/// more than `1e-4` of the larger value (plus `1e-7 D(0)`).
 fn compare(fault: Fault) -> (usize, usize, usize, f64) {
     let mut r = Rng(0x0dd_b23);
     let (mut total, mut lit, mut bad, mut worst) = (0, 0, 0, 0.0f64);
@@ -402,12 +402,12 @@ fn compare(fault: Fault) -> (usize, usize, usize, f64) {
                 total += 1;
                 lit += (kv > 0.0) as usize;
                 let diff = (kv - o).abs();
-                if diff > 1e-3 * kv.max(o) + 1e-6 * d0 {
+                if diff > 1e-4 * kv.max(o) + 1e-7 * d0 {
                     bad += 1;
                     if fault == Fault::None && bad <= 5 {
                         eprintln!("{name}: lane {l:?}: kernel {kv} oracle {o}");
                     }
-                } else if kv.max(o) > 0.0 {
+                } else if kv.max(o) > 1e-3 * d0 {
                     worst = worst.max(diff / kv.max(o));
                 }
             }
@@ -418,17 +418,17 @@ fn compare(fault: Fault) -> (usize, usize, usize, f64) {
 
 /// The kernel is the published formulas: all but a few lanes in a thousand (where an
 /// `f32` count lands on the other side of a `floor` or a gate than the `f64` one)
-/// agree to `1e-3`.
+/// agree to `1e-4`.
 #[test]
 fn kernel_matches_the_oracle() {
     let (total, lit, bad, worst) = compare(Fault::None);
     eprintln!(
-        "{total} lanes, {lit} with D > 0: {bad} differ by more than 1e-3, worst relative \
+        "{total} lanes, {lit} with D > 0: {bad} differ by more than 1e-4, worst relative \
          difference of the others {worst:.2e}"
     );
     assert!(lit > total / 4, "too few lit lanes to test: {lit}");
     assert!(bad * 500 <= total, "{bad} of {total} lanes differ");
-    assert!(worst < 1e-3);
+    assert!(worst < 1e-4, "{worst}");
 }
 
 /// A planted fault in the oracle (a fixed `pi / 16` angle resolution, or `N` over the
