@@ -3,9 +3,20 @@
 //! and determinism.
 
 use quadraster::quad::{F4, V2, V3};
-use quadraster::shading::glints::deliot_belcour23::{DeliotBelcour23, CELLS_PER_PIXEL};
+use quadraster::shading::glints::deliot_belcour23::{
+    authors_count, authors_law, DeliotBelcour23, DeliotBelcour23Stable, CELLS_PER_PIXEL,
+    DENSITY_RANDOMIZATION, SCREEN_SPACE_SCALE,
+};
+use quadraster::shading::glints::random::normal_quantile;
 use quadraster::shading::glints::random::{pcg, unit};
 use quadraster::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
+
+/// The published kernel (`deliot-belcour23`) and the variant (`-stable`).
+const METHODS: [(&str, &dyn GlintNdf); 2] = [
+    ("deliot-belcour23", &DeliotBelcour23),
+    ("deliot-belcour23-stable", &DeliotBelcour23Stable),
+];
+const STABLE: &dyn GlintNdf = &DeliotBelcour23Stable;
 
 /// One lane's query: uv, the two derivatives, the half vector.
 #[derive(Clone, Copy, Debug)]
@@ -27,18 +38,18 @@ fn input(q: [Query; 4]) -> GlintInput {
 }
 
 /// Evaluates queries four at a time.
-fn eval_all(params: &GlintParams, qs: &[Query]) -> Vec<GlintOutput> {
+fn eval_all(ndf: &dyn GlintNdf, params: &GlintParams, qs: &[Query]) -> Vec<GlintOutput> {
     qs.chunks(4)
         .map(|c| {
             let mut q = [c[0]; 4];
             q[..c.len()].copy_from_slice(c);
-            DeliotBelcour23.evaluate(params, &input(q))
+            ndf.evaluate(params, &input(q))
         })
         .collect()
 }
 
-fn values(params: &GlintParams, qs: &[Query]) -> Vec<f64> {
-    let out = eval_all(params, qs);
+fn values(ndf: &dyn GlintNdf, params: &GlintParams, qs: &[Query]) -> Vec<f64> {
+    let out = eval_all(ndf, params, qs);
     (0..qs.len())
         .map(|i| out[i / 4].d.0[i % 4] as f64)
         .collect()
@@ -115,10 +126,11 @@ fn samples(count: u32, h: [f32; 3], minor: f32, random_shape: bool, stream: u32)
 /// within 5 standard errors (estimated from the same samples) plus the 1% the clamp at
 /// zero may bias (measured by the unit tests), over sparse and dense footprints,
 /// random anisotropic footprints and an anisotropic roughness.
-#[test]
-fn mean_equals_smooth_d() {
+/// `(case, mean, D, standard error)` of `ndf` over sparse to dense footprints (random
+/// anisotropic shapes and angles), three half vectors and an anisotropic roughness.
+fn mean_cases(ndf: &dyn GlintNdf) -> Vec<(String, f64, f64, f64)> {
     let m = 40_000;
-    let mut report = Vec::new();
+    let mut out = Vec::new();
     for (case, (minor, aniso_rough)) in [
         (1.0 / 4096.0, None),             // ~0.5 microfacets a cell: sparse glints
         (1.0 / 512.0, None),              // ~30
@@ -139,27 +151,73 @@ fn mean_equals_smooth_d() {
             for (s, chunk) in qs.chunks(1000).enumerate() {
                 let mut p = params(s as u32 * 7919 + 1);
                 p.anisotropic_roughness = aniso_rough;
-                x.extend(values(&p, chunk));
+                x.extend(values(ndf, &p, chunk));
             }
             let mut p = params(0);
             p.anisotropic_roughness = aniso_rough;
             let d = smooth(&p, h);
             let (mean, var) = mean_var(&x);
             let se = (var / m as f64).sqrt();
-            let err = (mean - d).abs();
-            report.push(format!(
-                "minor {minor:.2e} aniso {aniso_rough:?} theta {theta}: mean {mean:.4} D {d:.4} \
-                 rel err {:.2e} ({:.1} se)",
-                err / d,
-                err / se
+            out.push((
+                format!("minor {minor:.2e} aniso {aniso_rough:?} theta {theta}"),
+                mean,
+                d,
+                se,
             ));
-            assert!(err < 5.0 * se + 0.01 * d, "{}", report.last().unwrap());
         }
+    }
+    out
+}
+
+/// `deliot-belcour23-stable`: the mean over many independent cells and seeds is the
+/// smooth Beckmann `D(h)`, within 5 standard errors (estimated from the same samples)
+/// plus the 1% the clamp at zero may bias (measured by the unit tests).
+#[test]
+fn mean_equals_smooth_d() {
+    let mut report = Vec::new();
+    for (case, mean, d, se) in mean_cases(STABLE) {
+        let err = (mean - d).abs();
+        report.push(format!(
+            "{case}: mean {mean:.4} D {d:.4} rel err {:.2e} ({:.1} se)",
+            err / d,
+            err / se
+        ));
+        assert!(err < 5.0 * se + 0.01 * d, "{}", report.last().unwrap());
     }
     eprintln!("{}", report.join("\n"));
 }
 
-/// The relative variance is the binomial's `(1 - p) / (N p)` times the blend's
+/// `deliot-belcour23` (the authors' count law) is biased: its count given a hit,
+/// `1 + floor((N - 1) p + sd z)` clamped to `[0, N]`, is not the binomial's. The
+/// relative bias of the mean, `mean / D - 1`, measured per case, stays within the
+/// bounds asserted here (each measured value +- 5 standard errors + 0.5%).
+#[test]
+fn published_mean_bias_is_bounded() {
+    let mut report = Vec::new();
+    let mut worst = 0.0f64;
+    let cases = mean_cases(&DeliotBelcour23);
+    for (case, mean, d, se) in &cases {
+        let rel = mean / d - 1.0;
+        worst = worst.max(rel.abs());
+        report.push(format!(
+            "{case}: mean {mean:.4} D {d:.4} relative bias {rel:+.4} (se {:.4})",
+            se / d
+        ));
+    }
+    eprintln!("{}", report.join("\n"));
+    eprintln!("worst |relative bias| {worst:.4}");
+    for (case, mean, d, se) in cases {
+        let rel = mean / d - 1.0;
+        // Measured: +0.9% to +3.6%, never below 0.
+        assert!((-0.01..0.045).contains(&rel), "{case}: {rel}");
+        if se / d < 0.003 {
+            // Where the estimate is precise, the bias is there: the law overshoots.
+            assert!(rel > 0.005, "{case}: {rel} (se {})", se / d);
+        }
+    }
+}
+
+/// `deliot-belcour23-stable`: the relative variance is the binomial's `(1 - p) / (N p)` times the blend's
 /// `E[sum beta^2] E[sum bilinear^2] = (1/2) (4/9)`: on an integer level and an
 /// isotropic footprint only one grid has weight, with `N = density sqrt(3)/2 4^level`
 /// microfacets a cell. So it falls as `1 / N`, and a normal deviate without its
@@ -178,7 +236,7 @@ fn variance_is_binomial_and_falls_with_n() {
         let qs = samples(m, h, minor, false, (1000 + level) as u32);
         let mut x = Vec::new();
         for (s, chunk) in qs.chunks(500).enumerate() {
-            x.extend(values(&params(s as u32 + 17), chunk));
+            x.extend(values(STABLE, &params(s as u32 + 17), chunk));
         }
         let (mean, var) = mean_var(&x);
         let rel = var / (mean * mean);
@@ -233,16 +291,22 @@ fn twelve_cells_for_any_footprint() {
             h: half(0.3, 1.0),
         });
     }
-    for o in eval_all(&p, &qs) {
-        assert_eq!(o.cells, [CELLS_PER_PIXEL; 4]);
-        assert_eq!(CELLS_PER_PIXEL, 12);
-        assert!(o.level.0.iter().all(|l| l.is_finite()));
+    for (_, ndf) in METHODS {
+        for o in eval_all(ndf, &p, &qs) {
+            assert_eq!(o.cells, [CELLS_PER_PIXEL; 4]);
+            assert_eq!(CELLS_PER_PIXEL, 12);
+            assert!(o.level.0.iter().all(|l| l.is_finite()));
+        }
     }
 }
 
 /// For each of many lanes, the largest change between consecutive steps of a sweep
 /// relative to the lane's largest value over the sweep.
-fn sweep_max_jump(steps: usize, at: impl Fn(f32) -> ([f32; 2], [f32; 2])) -> Vec<f64> {
+fn sweep_max_jump(
+    ndf: &dyn GlintNdf,
+    steps: usize,
+    at: impl Fn(f32) -> ([f32; 2], [f32; 2]),
+) -> Vec<f64> {
     let p = params(11);
     let lanes = 64u32;
     let mut prev: Option<Vec<f64>> = None;
@@ -258,7 +322,7 @@ fn sweep_max_jump(steps: usize, at: impl Fn(f32) -> ([f32; 2], [f32; 2])) -> Vec
                 h: half(0.1, 2.0),
             })
             .collect();
-        let v = values(&p, &qs);
+        let v = values(ndf, &p, &qs);
         for i in 0..lanes as usize {
             max_d[i] = max_d[i].max(v[i]);
             if let Some(pv) = &prev {
@@ -295,7 +359,7 @@ fn continuous_in_footprint_size_and_angle() {
         ("angle", &angle),
     ] {
         let stats = |steps: usize| {
-            let mut v = sweep_max_jump(steps, f);
+            let mut v = sweep_max_jump(STABLE, steps, f);
             v.sort_by(f64::total_cmp);
             (v[v.len() / 2], v[v.len() - 1])
         };
@@ -331,7 +395,7 @@ fn no_pop_at_level_boundaries() {
                     h: half(0.1, 2.0),
                 })
                 .collect();
-            values(&p, &qs)
+            values(STABLE, &p, &qs)
         };
         let (below, above) = (at(level - eps), at(level + eps));
         let scale = below.iter().chain(&above).fold(0.0f64, |a, &b| a.max(b));
@@ -392,8 +456,8 @@ fn finite_everywhere() {
             }
         }
     }
-    for p in &ps {
-        for o in eval_all(p, &qs) {
+    for (p, (_, ndf)) in ps.iter().flat_map(|p| METHODS.map(|m| (p, m))) {
+        for o in eval_all(ndf, p, &qs) {
             assert!(
                 o.d.0.iter().all(|d| d.is_finite() && *d >= 0.0),
                 "{p:?}: {o:?}"
@@ -407,10 +471,169 @@ fn finite_everywhere() {
 #[test]
 fn deterministic() {
     let qs = samples(4000, half(0.15, 0.7), 1.0 / 1024.0, true, 900);
-    let a = values(&params(5), &qs);
-    let b = values(&params(5), &qs);
-    assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
-    let c = values(&params(6), &qs);
-    let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
-    assert!(differ > qs.len() / 2, "{differ}");
+    for (_, ndf) in METHODS {
+        let a = values(ndf, &params(5), &qs);
+        let b = values(ndf, &params(5), &qs);
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        let c = values(ndf, &params(6), &qs);
+        let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+        assert!(differ > qs.len() / 2, "{differ}");
+    }
+}
+
+/// Mean and variance of the authors' count (`authors_count`) over the gate uniform and
+/// the normal deviate, by the midpoint rule in both (no sampling noise).
+fn authors_count_moments(n: f32, p: f32) -> (f64, f64) {
+    let (q, w, mean, sd) = authors_law(n, p);
+    let (ku, kz) = (4000, 4000);
+    let (mut s1, mut s2) = (0.0f64, 0.0f64);
+    for a in 0..ku {
+        let u = (a as f32 + 0.5) / ku as f32;
+        for b in 0..kz {
+            let z = normal_quantile((b as f32 + 0.5) / kz as f32);
+            let c = authors_count(q, w, mean, sd, n, u, z) as f64;
+            s1 += c;
+            s2 += c * c;
+        }
+    }
+    let k = (ku * kz) as f64;
+    (s1 / k, s2 / k - (s1 / k) * (s1 / k))
+}
+
+/// The authors' count law against the binomial `(N p, N p (1 - p))`: its mean
+/// overshoots most where `N p ~ 1` (the `+ 1` given a hit on top of `(N - 1) p`, with
+/// `floor` taking back about 1/2 only once the normal is wide), and `floor` makes it
+/// undershoot by about `1/2` a cell once `N p` is large. `deliot-belcour23-stable`
+/// draws the exact conditional moments instead.
+#[test]
+fn authors_count_law_bias() {
+    let mut report = Vec::new();
+    let mut worst = (0.0f64, 0.0f32, 0.0f32);
+    for &n in &[2.0f32, 5.0, 10.0, 30.0, 100.0, 1000.0] {
+        for &p in &[1e-3f32, 0.01, 0.05, 0.1, 0.3] {
+            let (m, v) = authors_count_moments(n, p);
+            let (em, ev) = ((n * p) as f64, (n * p * (1.0 - p)) as f64);
+            let rel = m / em - 1.0;
+            if rel.abs() > worst.0.abs() {
+                worst = (rel, n, p);
+            }
+            report.push(format!(
+                "N {n} p {p} Np {:.3}: mean {m:.4} vs {em:.4} ({rel:+.3}), variance {v:.4} vs \
+                 {ev:.4} (x{:.3})",
+                n * p,
+                v / ev
+            ));
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+    eprintln!(
+        "worst relative mean bias {:+.3} at N {} p {}",
+        worst.0, worst.1, worst.2
+    );
+    // Measured: +10.0% at N 30, p 0.1; -9.6% at N 2, p 0.3.
+    assert!((0.08..0.12).contains(&worst.0), "{worst:?}");
+    let (m, _) = authors_count_moments(2.0, 0.3);
+    assert!((-0.12..-0.08).contains(&(m / 0.6 - 1.0)), "{m}");
+    // Large N p: about 1/2 - p a lit cell too many (N 1000, p 0.1: +0.40).
+    let (m, _) = authors_count_moments(1000.0, 0.1);
+    assert!((m - 100.0 - 0.4).abs() < 0.02, "{m}");
+    // Small N p: the smooth gate's E[gate^2] = q - w/3 with w = q takes a third of
+    // the variance (x0.55 to x0.66 measured).
+    for (n, p) in [
+        (2.0f32, 0.01f32),
+        (10.0, 0.001),
+        (100.0, 0.001),
+        (30.0, 0.001),
+    ] {
+        let (_, v) = authors_count_moments(n, p);
+        let r = v / (n * p * (1.0 - p)) as f64;
+        assert!((0.5..0.7).contains(&r), "N {n} p {p}: x{r}");
+    }
+}
+
+/// `deliot-belcour23`'s per-pixel variance against the binomial of its footprint: one
+/// grid (an isotropic footprint just above a level, where the truncated level puts
+/// all the weight on level `L + 1`), cells of `4^(L+1)` uv, `N` lognormal with median
+/// `density * area` and `sigma =` [`DENSITY_RANDOMIZATION`], so the binomial's relative
+/// variance is `(1 - p) / p * E[1 / N]`, `E[1 / N] = exp(sigma^2 / 2) / median`, times
+/// the blend's `(1/2) (4/9)`. The ratio measured is asserted per level: below 1
+/// where `N p < 1` (the smooth gate's lost variance), up to 3.3 near `N p ~ 2` (the
+/// count law's excess `~1/2` a lit cell divided by a lognormal `N`), 0.71 for large
+/// `N p`.
+#[test]
+fn published_variance_against_the_binomial() {
+    let m = 40_000;
+    let h = half(0.2, 0.5);
+    let p0 = params(0);
+    let d = smooth(&p0, h);
+    let d0 = smooth(&p0, [0.0, 0.0, 1.0]);
+    let p = p0.micro_roughness as f64 * d / d0;
+    let sigma = DENSITY_RANDOMIZATION as f64;
+    let mut report = Vec::new();
+    let mut ratios = Vec::new();
+    for level in [-12i32, -11, -10, -9, -8, -7] {
+        // log2(minor * scale / 2) = level + 0.001.
+        let minor = (level as f32 + 0.001).exp2() / (0.5 * SCREEN_SPACE_SCALE);
+        let area = 4f64.powi(level + 1);
+        let median = p0.density as f64 * area;
+        let qs = samples(m, h, minor, false, (2000 + level) as u32);
+        let mut x = Vec::new();
+        for (s, chunk) in qs.chunks(500).enumerate() {
+            x.extend(values(&DeliotBelcour23, &params(s as u32 + 17), chunk));
+        }
+        let (mean, var) = mean_var(&x);
+        let rel = var / (mean * mean);
+        let expect = (2.0 / 9.0) * (1.0 - p) / p * (sigma * sigma / 2.0).exp() / median;
+        let ratio = rel / expect;
+        report.push(format!(
+            "level {} median N {median:.1} Np {:.2}: relative variance {rel:.4e}, binomial \
+             {expect:.4e}, ratio {ratio:.3}",
+            level + 1,
+            median * p,
+        ));
+        ratios.push(ratio);
+    }
+    eprintln!("{}", report.join("\n"));
+    // Measured 0.261, 0.540, 1.412, 3.261, 0.708, 0.709 (heavy-tailed: the lognormal
+    // density's rare small N make single cells dominate); each +-30%.
+    let measured = [0.261, 0.540, 1.412, 3.261, 0.708, 0.709];
+    for (r, band) in ratios.iter().zip(measured.map(|m| (0.7 * m, 1.3 * m))) {
+        assert!(*r > band.0 && *r < band.1, "{}", report.join("\n"));
+    }
+}
+
+/// The authors' truncated level (`(int)` of `log2(minor * scale / 2)`, blended by
+/// `frac`) puts the grid one level too coarse for every negative level and jumps at
+/// level 0: just below, the blend is nearly all level 1; just above, level 0. Measured
+/// here: the lanes that change by more than 10% across `+-0.005` there (the shader's
+/// discriminant divisor puts an isotropic footprint's level 0.0011 low).
+/// `deliot-belcour23-stable` uses `floor` and does not pop.
+#[test]
+fn published_level_pops_at_zero() {
+    let mut p = params(21);
+    p.density = 100.0;
+    let at = |l: f32| -> Vec<f64> {
+        let (dx, dy) = footprint(l.exp2() / (0.5 * SCREEN_SPACE_SCALE), 1.0, 0.3);
+        let qs: Vec<Query> = (0..512u32)
+            .map(|i| Query {
+                uv: [100.0 * rnd(i, 80), 100.0 * rnd(i, 81)],
+                dx,
+                dy,
+                h: half(0.1, 2.0),
+            })
+            .collect();
+        values(&DeliotBelcour23, &p, &qs)
+    };
+    let popped = |level: f32| {
+        let (below, above) = (at(level - 5e-3), at(level + 5e-3));
+        below
+            .iter()
+            .zip(&above)
+            .filter(|(a, b)| (*a - *b).abs() > 0.1 * a.max(**b))
+            .count()
+    };
+    let (at_zero, at_minus_two) = (popped(0.0), popped(-2.0));
+    eprintln!("lanes of 512 that pop: {at_zero} at level 0, {at_minus_two} at level -2");
+    assert!(at_zero > 256, "{at_zero}");
+    assert!(at_minus_two < 64, "{at_minus_two}");
 }

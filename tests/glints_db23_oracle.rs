@@ -130,8 +130,20 @@ fn tetra(centre: bool, t: f64, r: f64, l: f64) -> [[f64; 3]; 4] {
             [b, a, c, e]
         }
     } else {
-        let (a, b, c, d, e) = ([0., 1., 0.], [0., 0., 0.], [0.5, 1., 0.], [1., 0., 0.], [1., 1., 0.]);
-        let (f, g, h, i, j) = ([0., 1., 1.], [0., 0., 1.], [0.5, 1., 1.], [1., 0., 1.], [1., 1., 1.]);
+        let (a, b, c, d, e) = (
+            [0., 1., 0.],
+            [0., 0., 0.],
+            [0.5, 1., 0.],
+            [1., 0., 0.],
+            [1., 1., 0.],
+        );
+        let (f, g, h, i, j) = (
+            [0., 1., 1.],
+            [0., 0., 1.],
+            [0.5, 1., 1.],
+            [1., 0., 1.],
+            [1., 1., 1.],
+        );
         if t < 0.5 && t * 2.0 < r {
             if l > 1.0 - r {
                 if remap01(l, 1.0 - r, 1.0) > remap01(t * 2.0, 0.0, r) {
@@ -144,7 +156,9 @@ fn tetra(centre: bool, t: f64, r: f64, l: f64) -> [[f64; 3]; 4] {
             }
         } else if 1.0 - (t - 0.5) * 2.0 > r {
             if l < 1.0 - r {
-                if remap01(l, 0.0, 1.0 - r) > remap01(t, 0.5 - (1.0 - r) * 0.5, 0.5 + (1.0 - r) * 0.5) {
+                if remap01(l, 0.0, 1.0 - r)
+                    > remap01(t, 0.5 - (1.0 - r) * 0.5, 0.5 + (1.0 - r) * 0.5)
+                {
                     [b, g, i, c]
                 } else {
                     [d, b, c, i]
@@ -167,7 +181,12 @@ fn tetra(centre: bool, t: f64, r: f64, l: f64) -> [[f64; 3]; 4] {
 /// Barycentric weights by the shader's successive elimination.
 fn tetra_weights(p: [f64; 3], v: [[f64; 3]; 4]) -> [f64; 4] {
     let sub = |x: [f64; 3], y: [f64; 3]| [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
-    let (c11, c21, c31, c41) = (sub(v[0], v[3]), sub(v[1], v[3]), sub(v[2], v[3]), sub(v[3], p));
+    let (c11, c21, c31, c41) = (
+        sub(v[0], v[3]),
+        sub(v[1], v[3]),
+        sub(v[2], v[3]),
+        sub(v[3], p),
+    );
     let m1 = [c31[1] / c31[0], c31[2] / c31[0]];
     let e = |c: [f64; 3]| [c[1] - c[0] * m1[0], c[2] - c[0] * m1[1]];
     let (c12, c22, c32) = (e(c11), e(c21), e(c41));
@@ -188,7 +207,14 @@ fn beckmann(h: [f64; 3], ax: f64, ay: f64) -> f64 {
 }
 
 /// The published NDF value for one lane.
-fn oracle(params: &GlintParams, uv: [f64; 2], dx: [f64; 2], dy: [f64; 2], h: [f64; 3], fault: Fault) -> f64 {
+fn oracle(
+    params: &GlintParams,
+    uv: [f64; 2],
+    dx: [f64; 2],
+    dy: [f64; 2],
+    h: [f64; 3],
+    fault: Fault,
+) -> f64 {
     let [ax, ay] = params
         .anisotropic_roughness
         .unwrap_or([params.roughness, params.roughness])
@@ -283,8 +309,14 @@ fn oracle(params: &GlintParams, uv: [f64; 2], dx: [f64; 2], dy: [f64; 2], h: [f6
         let bary = [-fz * s2, st - fr[1] * s2, st - fr[0] * s2];
         let mut grid_sum = 0.0;
         for (cell, b) in cells.iter().zip(bary) {
-            let rnd = pcg4d([cell[0] as i64 as u32, cell[1] as i64 as u32, seed[0], seed[1]]);
-            let ld = (log_density + DENSITY_RANDOMIZATION * inv_normal(u01_open(rnd[0]))).clamp(0.0, 50.0);
+            let rnd = pcg4d([
+                cell[0] as i64 as u32,
+                cell[1] as i64 as u32,
+                seed[0],
+                seed[1],
+            ]);
+            let ld = (log_density + DENSITY_RANDOMIZATION * inv_normal(u01_open(rnd[0])))
+                .clamp(0.0, 50.0);
             let n = (area * ld.exp()).max(1e-8);
             let nb = n * wts[k];
             let q = 1.0 - (1.0 - hit).abs().powf(nb);
@@ -315,7 +347,12 @@ fn oracle(params: &GlintParams, uv: [f64; 2], dx: [f64; 2], dy: [f64; 2], h: [f6
                 let f = if f.is_nan() { 0.0 } else { f.max(0.0).min(nb) };
                 gate * (1.0 + f)
             };
-            let (v00, v01, v10, v11) = (corner(bx, by), corner(bx, by + 1.0), corner(bx + 1.0, by), corner(bx + 1.0, by + 1.0));
+            let (v00, v01, v10, v11) = (
+                corner(bx, by),
+                corner(bx, by + 1.0),
+                corner(bx + 1.0, by),
+                corner(bx + 1.0, by + 1.0),
+            );
             let v = lerp(lerp(v00, v10, lx), lerp(v01, v11, lx), ly);
             grid_sum += b * v / n;
         }
@@ -363,13 +400,21 @@ fn lanes(r: &mut Rng, count: usize) -> Vec<([f32; 2], [f32; 2], [f32; 2], [f32; 
     (0..count)
         .map(|i| {
             let minor = (-14.0 + 9.0 * r.next()).exp2() as f32;
-            let aniso = if i % 4 == 0 { 1.0 } else { (1.0 + 23.0 * r.next()) as f32 };
+            let aniso = if i % 4 == 0 {
+                1.0
+            } else {
+                (1.0 + 23.0 * r.next()) as f32
+            };
             let ang = (PI * r.next()) as f32;
             let (s, c) = ang.sin_cos();
             let dx = [minor * aniso * c, minor * aniso * s];
             let dy = [-minor * s, minor * c];
             let (th, ph) = (0.5 * r.next(), 2.0 * PI * r.next());
-            let h = [(th.sin() * ph.cos()) as f32, (th.sin() * ph.sin()) as f32, th.cos() as f32];
+            let h = [
+                (th.sin() * ph.cos()) as f32,
+                (th.sin() * ph.sin()) as f32,
+                th.cos() as f32,
+            ];
             let uv = [(40.0 * r.next()) as f32, (40.0 * r.next()) as f32];
             (uv, dx, dy, h)
         })
@@ -439,6 +484,9 @@ fn planted_faults_fail() {
     for fault in [Fault::FixedAngleResolution, Fault::LatticeCellArea] {
         let (total, lit, bad, _) = compare(fault);
         eprintln!("planted fault: {bad} of {total} lanes ({lit} lit) differ");
-        assert!(bad * 3 > lit, "a planted fault went unnoticed: {bad} of {lit}");
+        assert!(
+            bad * 3 > lit,
+            "a planted fault went unnoticed: {bad} of {lit}"
+        );
     }
 }
