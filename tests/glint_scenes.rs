@@ -168,6 +168,7 @@ fn golden_name(stem: &str, method: GlintMethod, aa: SpecularAa) -> String {
     let m = match method {
         GlintMethod::ZirrKaplanyan16 => "zk16",
         GlintMethod::DeliotBelcour23 => "db23",
+        GlintMethod::DeliotBelcour23Stable => "db23-stable",
     };
     if aa.is_none() {
         format!("glints-{stem}-{m}")

@@ -22,7 +22,11 @@ use quadraster::shading::specular_aa::quad_tangent_frame;
 use quadraster::shading::standard::Surface;
 use quadraster::target::{Image, Target};
 
-const METHODS: [GlintMethod; 2] = [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
+const METHODS: [GlintMethod; 3] = [
+    GlintMethod::ZirrKaplanyan16,
+    GlintMethod::DeliotBelcour23,
+    GlintMethod::DeliotBelcour23Stable,
+];
 
 /// The snow field of `scenes/glints/snow_plane.toml` at 64x48 with `method`.
 fn snow_plane(method: GlintMethod) -> Scene {
@@ -209,7 +213,7 @@ fn sparkles_stay_put_under_a_sub_pixel_pan() {
         }
         let (min_ratio, own, screen) = match method {
             GlintMethod::ZirrKaplanyan16 => (10.0, Some(0.75), 2.0),
-            GlintMethod::DeliotBelcour23 => (3.0, None, 1.15),
+            GlintMethod::DeliotBelcour23 | GlintMethod::DeliotBelcour23Stable => (3.0, None, 1.15),
         };
         assert!(
             flicker[1] > min_ratio * flicker[0],

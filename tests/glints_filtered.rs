@@ -113,9 +113,12 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
     // The filter must matter on this scene for the test to mean anything.
     assert!(filter_gap > 0.05, "{filter_gap}");
     let seeds = 6u32;
+    // `deliot-belcour23` (the authors' count law) is biased high (energy / S_f 1.016 at
+    // 1e7, 1.057 at 1.6e8: bounded in tests/glints_db23.rs), so the unbiased
+    // convergence is asserted for the `-stable` variant.
     for (method, base) in [
         (GlintMethod::ZirrKaplanyan16, 1e7f32),
-        (GlintMethod::DeliotBelcour23, 1e7),
+        (GlintMethod::DeliotBelcour23Stable, 1e7),
     ] {
         let mut scaled = Vec::new();
         let mut per_seed = Vec::new();
