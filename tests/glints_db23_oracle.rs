@@ -46,7 +46,7 @@ fn inv_normal(p: f64) -> f64 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.383_577_518_672_69e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];
@@ -295,7 +295,7 @@ fn oracle(
             area *= 3f64.sqrt() / 2.0;
         }
         // Skewed grid.
-        let sk = [g[0] - 0.57735026918962576 * g[1], 1.1547005383792515 * g[1]];
+        let sk = [g[0] - g[1] / 3f64.sqrt(), 2.0 * g[1] / 3f64.sqrt()];
         let base = [sk[0].floor(), sk[1].floor()];
         let fr = [sk[0] - base[0], sk[1] - base[1]];
         let fz = 1.0 - fr[0] - fr[1];
@@ -396,7 +396,10 @@ fn materials() -> Vec<(&'static str, GlintParams)> {
 
 /// `(uv, dx, dy, h)` lanes: footprints of minor `2^-14 .. 2^-5`, anisotropy 1 to 24 at
 /// any angle, half vectors within 0.5 rad of the normal.
-fn lanes(r: &mut Rng, count: usize) -> Vec<([f32; 2], [f32; 2], [f32; 2], [f32; 3])> {
+/// `(uv, duv/dx, duv/dy, h)`.
+type Lane = ([f32; 2], [f32; 2], [f32; 2], [f32; 3]);
+
+fn lanes(r: &mut Rng, count: usize) -> Vec<Lane> {
     (0..count)
         .map(|i| {
             let minor = (-14.0 + 9.0 * r.next()).exp2() as f32;
@@ -430,7 +433,7 @@ fn compare(fault: Fault) -> (usize, usize, usize, f64) {
     for (name, p) in materials() {
         let ls = lanes(&mut r, 2000);
         for c in ls.chunks(4) {
-            let f = |g: &dyn Fn(usize) -> f32| F4(std::array::from_fn(|k| g(k)));
+            let f = |g: &dyn Fn(usize) -> f32| F4(std::array::from_fn(g));
             let input = GlintInput {
                 uv: V2::new(f(&|k| c[k].0[0]), f(&|k| c[k].0[1])),
                 duv_dx: V2::new(f(&|k| c[k].1[0]), f(&|k| c[k].1[1])),

@@ -1,19 +1,61 @@
 //! Deliot & Belcour 2023 (HPG / CGF 42(8)), "Real-Time Rendering of Glinty Appearances
 //! using Distributed Binomial Laws on Anisotropic Grids": a glint NDF whose cost is a
-//! fixed 12 cell evaluations a pixel, whatever the footprint.
+//! fixed 12 cell evaluations a pixel, whatever the footprint. Two kernels:
+//! [`DeliotBelcour23`] (`deliot-belcour23`) draws what the authors' shader draws;
+//! [`DeliotBelcour23Stable`] (`deliot-belcour23-stable`) is the variant described in
+//! "The method, step by step" below, with exact binomial moments.
 //!
-//! # Sources, and what could not be confirmed
+//! # Sources and licences
 //!
-//! The paper's text was not available while this was written: the abstract (counting
-//! flakes per texel under an arbitrary footprint "with the correct statistics", an
-//! anisotropic parameterisation of texture space, 1.5x to 5x faster), the project notes
-//! on glints (not part of this repository) and the structure of the authors' public HLSL
-//! (`Glints2023.hlsl`, read for the algorithm only; no code is taken from it) are what
-//! this follows. **No equation or section number below could be checked against the
-//! paper**; each step says whether it is the paper's idea as the notes state it
-//! ("paper") or a choice made here ("choice").
+//! The authors' shader `Glints2023.hlsl` (Unity), read through its ports: the
+//! `Glints2023.hlsli` of doodlum/skyrim-community-shaders (repository GPL-3.0, its
+//! `package/Shaders/LICENSE` MIT) and public GLSL and HDRP ports with the authors'
+//! parameter names (`_ScreenSpaceScale` 1.5, `_LogMicrofacetDensity`,
+//! `_MicrofacetRoughness` 0.005 to 0.25, `_DensityRandomization` 2). Formulas only;
+//! no code or comments are taken from them.
 //!
-//! # The method, step by step
+//! # The published kernel ([`DeliotBelcour23`])
+//!
+//! 1. **Ellipse**: the eigenvalues of `(J J^T)^-1` with the shader's discriminant
+//!    `T^2 / 3.99999 - det` ([`DISCRIMINANT_DIVISOR`]); the major axis's angle from
+//!    the v axis, in `[0, pi]` ([`authors_ellipse`]).
+//! 2. **Level** `lod = log2(minor * s / 2)`, `s =` [`SCREEN_SPACE_SCALE`]; the two
+//!    levels are `trunc(lod)` and one above, blended by `lod - floor(lod)`: for a
+//!    negative level the grid is one level coarser than `floor` would give, and the
+//!    level jumps at `lod = 0` (`tests/glints_db23.rs`, `published_level_pops_at_zero`).
+//! 3. **Ratio** octave `r0 = 2^floor(log2(major / minor))`, blended *linearly* in the
+//!    ratio towards `2 r0`; no cap (here [`MAX_RATIO`], for countable bins).
+//! 4. **Angle** bins of `pi / (4 max(r0, 2))` (down to `pi / 64` at ratio 16), a
+//!    half-bin vertex on the finer ratio's face.
+//! 5. **Tetrahedron**: the shader's three prisms (two at ratio 1, where the coarser
+//!    face is the unrotated grid), each cut into three tetrahedra
+//!    ([`authors_tetrahedron`]); barycentric weights of (angle, ratio, level) lerps.
+//! 6. **Grid** of each vertex: uv rotated by its angle, divided by `2^level` across and
+//!    `2^level * ratio` along the major axis, skewed onto the triangular lattice; its
+//!    cells hold `N = area * exp(ln density + 2 Z)` microfacets, `area = ratio 4^level`
+//!    (the full grid cell), `ln` density clamped to `[0, 50]`
+//!    ([`DENSITY_RANDOMIZATION`], [`MAX_LOG_DENSITY`]); the grid gets `w N`.
+//! 7. **Hit probability** `p = R D(h) / D(0)` with `R = GlintParams::micro_roughness`
+//!    (the authors' microfacet roughness, clamped to `[1e-3, 1]`), also the slope bin
+//!    width: bins of `|h.xy| / R` shifted per cell by `64 U` ([`SLOPE_OFFSET_RANGE`]),
+//!    bilinear over the four corners.
+//! 8. **Count** per corner ([`authors_law`], [`authors_count`]): gate on
+//!    `q = 1 - (1 - p)^{wN}`, a linear ramp of half-width
+//!    `0.1 clamp(10 q) clamp(10 (1 - q))`, times `1 + clamp(floor((wN - 1) p + sd Z), 0, wN)`.
+//!    The mean overshoots the binomial's by up to 10% (`N 30, p 0.1`) and undershoots by
+//!    up to 10% (`N 2, p 0.3`); the ramp loses a third of the variance where `q < 0.1`
+//!    (`tests/glints_db23.rs`, `authors_count_law_bias`).
+//! 9. **Result** `sum_grids sum_cells beta * bilinear / N * D(0) / R`; the shader's
+//!    `min(., 20)` of one port is not applied (the others have none).
+//!
+//! Deviations from the shader: the integer PCG hash (keyed by each grid's level, ratio
+//! octave and angle bin, and each cell) instead of the float hash and the noise
+//! texture; `q` through `expm1`/`log1p`; a footprint the shader cannot measure (zero,
+//! non-finite, or a ratio past ~1265 where the discriminant divisor makes an eigenvalue
+//! negative) shades the smooth `D(h)`. `tests/glints_db23_oracle.rs` holds the kernel
+//! to an independent `f64` implementation of these formulas.
+//!
+//! # The variant, step by step ([`DeliotBelcour23Stable`])
 //!
 //! 1. **Footprint ellipse** (paper: grids fitted to the footprint ellipse). With
 //!    `J = [duv_dx | duv_dy]`, the pixel (the unit disk in pixel space) maps to the
