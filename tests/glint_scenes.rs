@@ -176,6 +176,7 @@ fn golden_name(stem: &str, method: GlintMethod, aa: SpecularAa) -> String {
         GlintMethod::ZirrKaplanyan16 => "zk16",
         GlintMethod::ZirrKaplanyan16Stable => "zk16-stable",
         GlintMethod::DeliotBelcour23 => "db23",
+        GlintMethod::DeliotBelcour23Stable => "db23-stable",
     };
     if aa.is_none() {
         format!("glints-{stem}-{m}")

@@ -97,7 +97,8 @@ fn glint_uniform(g: Option<&GpuGlints>) -> GlintUniform {
     GlintUniform {
         method: match g.method {
             GlintMethod::ZirrKaplanyan16Stable => 1,
-            GlintMethod::DeliotBelcour23 => 2,
+            // Not ported: the smooth NDF on both sides.
+            GlintMethod::DeliotBelcour23 | GlintMethod::DeliotBelcour23Stable => 2,
             // Not ported: `frame::with_ported_zk16` maps it to the stable variant.
             GlintMethod::ZirrKaplanyan16 => 0,
         },

@@ -165,7 +165,7 @@ pub struct MaterialFile {
     /// `uv_scale`; densities are per glint-uv unit^2.
     pub glints: Option<GlintPresetName>,
     /// Glints only: the method, `"zirr-kaplanyan16"` (default),
-    /// `"zirr-kaplanyan16-stable"` or `"deliot-belcour23"`.
+    /// `"zirr-kaplanyan16-stable"`, `"deliot-belcour23"` or `"deliot-belcour23-stable"`.
     pub glint_method: Option<GlintMethodName>,
     /// Glints only: microdetails per glint-uv unit^2, finite, >= 0. Default: the preset's.
     pub glint_density: Option<f32>,
@@ -285,6 +285,8 @@ pub enum GlintMethodName {
     ZirrKaplanyan16Stable,
     /// Deliot & Belcour 2023.
     DeliotBelcour23,
+    /// Deliot & Belcour 2023 with exact binomial moments (`deliot-belcour23-stable`).
+    DeliotBelcour23Stable,
 }
 
 /// A procedural shape.

@@ -732,6 +732,7 @@ impl<'a> Builder<'a> {
             GlintMethodName::ZirrKaplanyan16 => GlintMethod::ZirrKaplanyan16,
             GlintMethodName::ZirrKaplanyan16Stable => GlintMethod::ZirrKaplanyan16Stable,
             GlintMethodName::DeliotBelcour23 => GlintMethod::DeliotBelcour23,
+            GlintMethodName::DeliotBelcour23Stable => GlintMethod::DeliotBelcour23Stable,
         };
         let mut params =
             zirr_kaplanyan16::preset(preset.name()).expect("every preset name has parameters");

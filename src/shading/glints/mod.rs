@@ -139,15 +139,20 @@ pub enum GlintMethod {
     /// Deliot & Belcour 2023 ([`deliot_belcour23::DeliotBelcour23`]): 12 cell
     /// evaluations a pixel on grids fitted to the footprint ellipse.
     DeliotBelcour23,
+    /// Deliot & Belcour 2023 with exact binomial moments, floor levels, a fixed angle
+    /// resolution and the count over the lattice cell's area
+    /// ([`deliot_belcour23::DeliotBelcour23Stable`]).
+    DeliotBelcour23Stable,
 }
 
 impl GlintMethod {
     /// Every method and variant, in the order the CLI, `serve` and the tables list
     /// them.
-    pub const ALL: [GlintMethod; 3] = [
+    pub const ALL: [GlintMethod; 4] = [
         GlintMethod::ZirrKaplanyan16,
         GlintMethod::ZirrKaplanyan16Stable,
         GlintMethod::DeliotBelcour23,
+        GlintMethod::DeliotBelcour23Stable,
     ];
 
     /// Whether the method is Zirr & Kaplanyan 2016, as published or a variant (one
@@ -165,6 +170,7 @@ impl GlintMethod {
             GlintMethod::ZirrKaplanyan16 => "zirr-kaplanyan16",
             GlintMethod::ZirrKaplanyan16Stable => "zirr-kaplanyan16-stable",
             GlintMethod::DeliotBelcour23 => "deliot-belcour23",
+            GlintMethod::DeliotBelcour23Stable => "deliot-belcour23-stable",
         }
     }
 
@@ -174,6 +180,7 @@ impl GlintMethod {
             GlintMethod::ZirrKaplanyan16 => &zirr_kaplanyan16::ZirrKaplanyan16,
             GlintMethod::ZirrKaplanyan16Stable => &zirr_kaplanyan16::ZirrKaplanyan16Stable,
             GlintMethod::DeliotBelcour23 => &deliot_belcour23::DeliotBelcour23,
+            GlintMethod::DeliotBelcour23Stable => &deliot_belcour23::DeliotBelcour23Stable,
         }
     }
 }
