@@ -62,10 +62,10 @@ for step in "${steps[@]}"; do
       run_step cost "scenes/perf/charts/cost_*" \
         cargo run --release --example cost_curves -- --frames 5 ;;
     glints)
-      # The printed table is the committed glint_table.md (after a short header).
+      # The example's stdout is the whole of glint_table.md (its header says how the
+      # talk's GTX 980 times are scaled); per-frame times go to stderr.
       run_step glints scenes/glints/charts/ \
-        bash -c '{ printf "# Glint table results\n\nOutput of \`cargo run --release --example glint_table\` (the default 5 frames), as\n\`bash scenes/regenerate.sh glints\` writes it; machine, commit and load in\n\`scenes/regenerated.md\`. Chart: snow_terrain_glints.png / .csv / .svg.\n\n"; \
-          cargo run --release --example glint_table | grep -v "^wrote "; } > scenes/glints/charts/glint_table.md.tmp \
+        bash -c 'cargo run --release --example glint_table > scenes/glints/charts/glint_table.md.tmp \
           && mv scenes/glints/charts/glint_table.md.tmp scenes/glints/charts/glint_table.md' ;;
     specular)
       # Each printed table goes beside its chart as SCENE-chart.md.

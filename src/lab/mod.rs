@@ -1,7 +1,8 @@
 //! The lab: what measures the renderer, above it and apart from it.
 //!
 //! Supersampled references, error metrics, the specular antialiasing studies (speed
-//! against accuracy, temporal stability), camera paths and charts. Everything here
+//! against accuracy, temporal stability), camera paths, charts and the machine's peak
+//! FP32 throughput. Everything here
 //! calls the renderer through its public frame API ([`crate::render::Renderer`]); no
 //! module outside `lab` imports one inside it (`tests/module_graph.rs` checks), so the
 //! lab can be removed without touching the pipeline.
@@ -9,5 +10,6 @@
 pub mod camera_path;
 pub mod chart;
 pub mod metrics;
+pub mod peak;
 pub mod reference;
 pub mod study;
