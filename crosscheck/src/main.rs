@@ -45,8 +45,9 @@ struct CheckArgs {
 struct BenchArgs {
     /// Scene files (with --table: added after the table's).
     scenes: Vec<PathBuf>,
-    /// The ten scenes of the talk's table (scenes/perf/*.toml, in its order), then the
-    /// top-level scenes (scenes/*.toml).
+    /// The twelve scenes of the talk's table (scenes/perf/*.toml, in its order; the
+    /// full-screen pass without and with glints), then the top-level scenes
+    /// (scenes/*.toml).
     #[arg(long)]
     table: bool,
     #[arg(long, default_value_t = 1920)]
@@ -65,9 +66,11 @@ struct BenchArgs {
 const TOP_LEVEL: [&str; 4] = ["default", "checker_plane", "spheres", "teapot"];
 
 /// The talk's table (GTX 980, 1080p, anisotropy 16x), each scene isotropic then grazing.
-const TABLE: [&str; 10] = [
+const TABLE: [&str; 12] = [
     "fullscreen",
     "fullscreen_grazing",
+    "fullscreen_glints",
+    "fullscreen_glints_grazing",
     "snow",
     "snow_grazing",
     "dress",
