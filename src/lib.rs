@@ -52,14 +52,11 @@ pub mod error;
 pub mod frame;
 pub mod golden;
 pub mod inspect;
-pub mod lab;
 pub mod quad;
 pub mod raster;
 pub mod render;
 pub mod resolve;
 pub mod scene;
-#[cfg(feature = "cli")]
-pub mod serve;
 pub mod shading;
 pub mod simd;
 pub mod target;

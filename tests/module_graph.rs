@@ -1,5 +1,5 @@
-//! The shape of the source tree, checked: no module imports one that imports it back,
-//! and nothing outside `src/lab/` reaches into the lab.
+//! The shape of the source tree, checked: no module imports one that imports it back.
+//! (The lab and the CLI are crates of their own, so the library cannot import them.)
 //!
 //! Every `crate::` and `super::` path in `src/` (outside comments and the trailing
 //! `#[cfg(test)]` module) is resolved to the deepest module file it names, which gives
@@ -273,26 +273,6 @@ fn no_top_level_module_imports_one_that_imports_it_back() {
     }
 }
 
-#[test]
-fn nothing_outside_the_lab_imports_it() {
-    let (_, edges) = graph();
-    let lab = vec!["lab".to_string()];
-    for (from, to) in &edges {
-        if from.starts_with(&lab) {
-            continue;
-        }
-        for t in to {
-            assert!(
-                !t.starts_with(&lab),
-                "{} imports {}: the renderer must not depend on the lab",
-                name(from),
-                name(t)
-            );
-        }
-    }
-}
-
-/// The checker itself finds a circle and a lab import when there is one.
 #[test]
 fn the_checker_sees_paths_in_groups_and_super_chains() {
     let code = code_of(

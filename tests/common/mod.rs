@@ -10,9 +10,14 @@ use quadraster::render::{render, RenderOptions, Rendered};
 use quadraster::scene::{self, Scene};
 use quadraster::views::View;
 
-/// The repository root (where `scenes/` and `golden/` are).
+/// The repository root (where `scenes/` and `golden/` are): the library's folder, the
+/// parent of the lab's and the CLI's, whose tests share this file.
 pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    match here.file_name().and_then(|n| n.to_str()) {
+        Some("lab" | "cli") => here.parent().expect("a crate folder has a parent").into(),
+        _ => here.into(),
+    }
 }
 
 /// `scenes/` in the repository.

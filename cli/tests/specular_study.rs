@@ -1,4 +1,4 @@
-//! The specular study (`quadraster::lab::study`) and its scenes in `scenes/specular/`:
+//! The specular study (`quadraster_lab::study`) and its scenes in `scenes/specular/`:
 //! (a) no NaN or Inf in any scene for any method; (b) on the smooth scenes every filter
 //! lowers flicker and error against `none`, by a measured margin; (c) the `chart` and
 //! `stability` commands run on a tiny size, write their files and reject bad options.
@@ -6,15 +6,16 @@
 //! Sizes are small (64x48, 16-spp reference sequences, cache off) to keep this file a
 //! few seconds in the debug profile; the release measurements are in the README.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use common::{root, TempDir};
-use quadraster::lab::camera_path::CameraPath;
-use quadraster::lab::reference::CacheDir;
-use quadraster::lab::study::{self, default_methods, StudyOptions};
+use quadraster_lab::camera_path::CameraPath;
+use quadraster_lab::reference::CacheDir;
+use quadraster_lab::study::{self, default_methods, StudyOptions};
 use quadraster::render::RenderOptions;
 use quadraster::scene::{self, Scene};
 use quadraster::shading::specular_aa::SpecularAa;
@@ -216,7 +217,7 @@ fn chart_and_stability_commands_write_their_files() {
         assert!(f.is_file(), "{} missing", f.display());
     }
     let csv = std::fs::read_to_string(out.join("glossy_teapot-chart.csv")).unwrap();
-    let points = quadraster::lab::chart::parse_csv(&csv).unwrap();
+    let points = quadraster_lab::chart::parse_csv(&csv).unwrap();
     // 4 unfiltered counts, 7 filters at 1 spp, 7 with 4 spp.
     assert_eq!(points.len(), 18, "{csv}");
 

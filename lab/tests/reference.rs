@@ -1,14 +1,15 @@
 //! Sub-pixel jitter, the supersampled reference and its cache, and convergence.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
-use quadraster::lab::camera_path::{project, CameraPath};
-use quadraster::lab::metrics;
-use quadraster::lab::reference::{
+use quadraster_lab::camera_path::{project, CameraPath};
+use quadraster_lab::metrics;
+use quadraster_lab::reference::{
     cache_key, reference, render_supersampled, CacheDir, ReferenceOptions, ReferenceProgress,
 };
 use quadraster::render::{render, RenderOptions};

@@ -5,8 +5,8 @@
 //! normal-mapped scene was further from the truth than one plain sample
 //! (`src/lab/reference.rs`).
 
-use quadraster::lab::metrics;
-use quadraster::lab::reference::{
+use quadraster_lab::metrics;
+use quadraster_lab::reference::{
     render_samples, render_supersampled, sample_footprint_scale, CacheDir, PixelFilter,
     ReferenceOptions,
 };
@@ -21,7 +21,7 @@ const H: u32 = 30;
 const K: u32 = 8;
 
 fn load(path: &str, width: u32, height: u32) -> Scene {
-    let root = env!("CARGO_MANIFEST_DIR");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let mut s = quadraster::scene::load(std::path::Path::new(&format!("{root}/{path}"))).unwrap();
     s.width = width;
     s.height = height;
@@ -111,7 +111,7 @@ fn errors(path: &str) -> Errors {
     let reference = render_supersampled(&scene, &opts(spp, PixelFilter::Box)).unwrap();
     let plain = render(&scene, &RenderOptions::default()).unwrap().data;
     // The old reference: jittered, every sample with the pixel's footprint.
-    let offsets = quadraster::lab::reference::sample_offsets(spp).unwrap();
+    let offsets = quadraster_lab::reference::sample_offsets(spp).unwrap();
     let mut old = vec![[0f64; 4]; (W * H) as usize];
     for &jitter in &offsets {
         let img = render(
@@ -287,7 +287,7 @@ fn filtered_and_glint_supersamples_match_the_high_resolution_render() {
         ("scenes/glints/snow_plane.toml", None),
     ] {
         let at = |w, h| {
-            let root = env!("CARGO_MANIFEST_DIR");
+            let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
             let mut s =
                 quadraster::scene::load(std::path::Path::new(&format!("{root}/{path}"))).unwrap();
             (s.width, s.height) = (w, h);
@@ -313,7 +313,7 @@ fn filtered_and_glint_supersamples_match_the_high_resolution_render() {
         )
         .unwrap();
         let mut old = vec![[0f64; 4]; (W * H) as usize];
-        for &jitter in &quadraster::lab::reference::sample_offsets(spp).unwrap() {
+        for &jitter in &quadraster_lab::reference::sample_offsets(spp).unwrap() {
             let opts = RenderOptions {
                 jitter,
                 ..RenderOptions::default()

@@ -14,7 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
-use quadraster::lab::chart::{parse_csv, Chart};
+use quadraster_lab::chart::{parse_csv, Chart};
 
 /// A committed chart: its stem under the repository (no extension) and its text.
 struct Entry {
@@ -149,15 +149,15 @@ fn redraw(root: &Path, e: &Entry) -> Result<(), Box<dyn std::error::Error>> {
         write(svg, chart.svg()?.as_bytes())?;
     }
     let png = chart.png(
-        quadraster::lab::chart::DEFAULT_WIDTH,
-        quadraster::lab::chart::DEFAULT_HEIGHT,
+        quadraster_lab::chart::DEFAULT_WIDTH,
+        quadraster_lab::chart::DEFAULT_HEIGHT,
     )?;
     write(with_ext(&stem, "png"), &png)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let only: Vec<String> = std::env::args().skip(1).collect();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
     let mut done = 0;
     for e in charts() {
         if only.is_empty() || only.iter().any(|s| e.stem.ends_with(s.as_str())) {

@@ -8,7 +8,7 @@
 //!   quantities, specular antialiasing and glint methods the controls offer;
 //! - `GET /api/image?view=&quantity=&aa=&glint=&eye=&target=&fov=&exposure=`: a PNG of
 //!   one view (the legend of a false-colour view in the `X-Legend` header);
-//! - `GET /api/pixel?x=&y=&...`: the [`crate::inspect::Report`] of that pixel's quad,
+//! - `GET /api/pixel?x=&y=&...`: the [`quadraster::inspect::Report`] of that pixel's quad,
 //!   serialised as it is: the very records `quadraster inspect` prints;
 //! - `GET /api/progress`: whether a render is running and its tiles done.
 //!
@@ -40,13 +40,13 @@ use std::net::{IpAddr, SocketAddr};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use crate::error::Error;
-use crate::raster::CullMode;
-use crate::render::Renderer;
-use crate::scene::Scene;
-use crate::shading::glints::GlintMethod;
-use crate::shading::specular_aa::SpecularAa;
-use crate::views::Quantity;
+use quadraster::error::Error;
+use quadraster::raster::CullMode;
+use quadraster::render::Renderer;
+use quadraster::scene::Scene;
+use quadraster::shading::glints::GlintMethod;
+use quadraster::shading::specular_aa::SpecularAa;
+use quadraster::views::Quantity;
 
 /// How to serve.
 #[derive(Clone, Debug)]
@@ -176,7 +176,7 @@ impl Server {
     /// Binds `opts.host:opts.port` for `scene` (kept for the life of the process).
     pub fn bind(scene: Scene, opts: ServeOptions) -> Result<Server, Error> {
         let http = tiny_http::Server::http((opts.host, opts.port)).map_err(|e| {
-            crate::error::parameter(
+            quadraster::error::parameter(
                 "--port",
                 format!("cannot listen on {}:{}: {e}", opts.host, opts.port),
             )
@@ -184,7 +184,7 @@ impl Server {
         let addr = http
             .server_addr()
             .to_ip()
-            .ok_or_else(|| crate::error::parameter("--host", "not an IP address"))?;
+            .ok_or_else(|| quadraster::error::parameter("--host", "not an IP address"))?;
         let scene: &'static Scene = Box::leak(Box::new(scene));
         Ok(Server {
             http: Arc::new(http),

@@ -2,7 +2,7 @@
 //!
 //! Supersampled references, error metrics, the specular antialiasing studies (speed
 //! against accuracy, temporal stability), camera paths and charts. Everything here
-//! calls the renderer through its public frame API ([`crate::render::Renderer`]); no
+//! calls the renderer through its public frame API ([`quadraster::render::Renderer`]); no
 //! module outside `lab` imports one inside it (`tests/module_graph.rs` checks), so the
 //! lab can be removed without touching the pipeline.
 

@@ -8,7 +8,7 @@
 //! cargo run --example chart_demo
 //! ```
 
-use quadraster::lab::chart::{Chart, ChartPoint};
+use quadraster_lab::chart::{Chart, ChartPoint};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut chart = Chart::new("Sponza 1280x720: error against time per frame");

@@ -2,8 +2,9 @@
 //! byte for byte; images are the library's renders; bad requests get a 4xx with a
 //! message and the server goes on.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
-#[path = "common/serve.rs"]
+#[path = "../../tests/common/serve.rs"]
 mod serve;
 
 use quadraster::inspect::inspect;

@@ -1,6 +1,8 @@
 //! The `quadraster` command: argument parsing, progress bars and printing, and nothing
 //! the library lacks.
 
+mod serve;
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -659,9 +661,9 @@ fn run_reference(
     spp: i64,
     exposure: f32,
     stats: bool,
-    filter: quadraster::lab::reference::PixelFilter,
+    filter: quadraster_lab::reference::PixelFilter,
 ) -> Result<(), Error> {
-    use quadraster::lab::reference::{reference, ReferenceOptions, ReferenceProgress, MAX_SPP};
+    use quadraster_lab::reference::{reference, ReferenceOptions, ReferenceProgress, MAX_SPP};
     if !(1..=MAX_SPP as i64).contains(&spp) {
         return Err(parameter(
             "--spp",
@@ -734,7 +736,7 @@ fn run_reference(
             reference(
                 &scene,
                 &ReferenceOptions {
-                    cache: quadraster::lab::reference::CacheDir::Off,
+                    cache: quadraster_lab::reference::CacheDir::Off,
                     ..opts.clone()
                 },
             )?
@@ -763,8 +765,8 @@ fn run_reference(
 
 /// The reference cache, if a file can be written there; else a warning and no cache,
 /// so an unwritable cache costs the reuse, not the render.
-fn reference_cache() -> quadraster::lab::reference::CacheDir {
-    use quadraster::lab::reference::CacheDir;
+fn reference_cache() -> quadraster_lab::reference::CacheDir {
+    use quadraster_lab::reference::CacheDir;
     let Some(dir) = CacheDir::Default.path() else {
         return CacheDir::Off;
     };
@@ -821,14 +823,14 @@ fn run_inspect(args: &SceneArgs, pixel: &str) -> Result<(), Error> {
 }
 
 fn run_serve(args: &SceneArgs, host: std::net::IpAddr, port: u16) -> Result<(), Error> {
-    let opts = quadraster::serve::ServeOptions {
+    let opts = serve::ServeOptions {
         host,
         port,
         threads: args.threads,
         cull: args.cull(),
         quantity: args.quantity()?,
     };
-    let server = quadraster::serve::Server::bind(args.load()?, opts)?;
+    let server = serve::Server::bind(args.load()?, opts)?;
     let reach = if server.addr().ip().is_loopback() {
         "loopback only: other machines cannot connect"
     } else {
@@ -884,14 +886,14 @@ fn run_chart(
     reference_spp: i64,
     frames_timed: i64,
     exposure: f32,
-    reference_filter: quadraster::lab::reference::PixelFilter,
+    reference_filter: quadraster_lab::reference::PixelFilter,
 ) -> Result<(), Error> {
-    use quadraster::lab::study::{self, StudyOptions};
+    use quadraster_lab::study::{self, StudyOptions};
     let reference_spp = count_in(
         "--reference-spp",
         reference_spp,
         1,
-        quadraster::lab::reference::MAX_SPP as i64,
+        quadraster_lab::reference::MAX_SPP as i64,
     )?;
     let frames_timed = count_in("--frames-timed", frames_timed, 1, 1000)?;
     refuse_ignored(
@@ -980,10 +982,10 @@ fn run_stability(
     frames: i64,
     reference_spp: i64,
     out: &Path,
-    reference_filter: quadraster::lab::reference::PixelFilter,
+    reference_filter: quadraster_lab::reference::PixelFilter,
 ) -> Result<(), Error> {
-    use quadraster::lab::camera_path::CameraPath;
-    use quadraster::lab::study::{self, StudyOptions};
+    use quadraster_lab::camera_path::CameraPath;
+    use quadraster_lab::study::{self, StudyOptions};
     let frames = count_in("--frames", frames, 2, 10_000)?;
     refuse_ignored(
         &[
@@ -996,7 +998,7 @@ fn run_stability(
         "--reference-spp",
         reference_spp,
         1,
-        quadraster::lab::reference::MAX_SPP as i64,
+        quadraster_lab::reference::MAX_SPP as i64,
     )?;
     if !CameraPath::NAMES.contains(&path) {
         return Err(parameter(
@@ -1092,8 +1094,8 @@ fn run_stability(
 }
 
 /// `--pixel-filter`, parsed.
-fn pixel_filter_arg(text: &str) -> Result<quadraster::lab::reference::PixelFilter, Error> {
-    quadraster::lab::reference::PixelFilter::parse(text).map_err(|e| match e {
+fn pixel_filter_arg(text: &str) -> Result<quadraster_lab::reference::PixelFilter, Error> {
+    quadraster_lab::reference::PixelFilter::parse(text).map_err(|e| match e {
         Error::Parameter { message, .. } => parameter("--pixel-filter", message),
         e => e,
     })

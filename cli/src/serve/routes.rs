@@ -10,11 +10,11 @@ use glam::Vec3;
 use serde::Serialize;
 
 use super::{Methods, Png, State, GLINT_METHODS};
-use crate::error::{parameter, Error};
-use crate::render::RenderOptions;
-use crate::scene::Camera;
-use crate::shading::specular_aa::SpecularAa;
-use crate::views::{Quantity, View};
+use quadraster::error::{parameter, Error};
+use quadraster::render::RenderOptions;
+use quadraster::scene::Camera;
+use quadraster::shading::specular_aa::SpecularAa;
+use quadraster::views::{Quantity, View};
 
 const INDEX_HTML: &str = include_str!("page/index.html");
 const APP_JS: &str = include_str!("page/app.js");
@@ -303,7 +303,7 @@ fn parse_frame<'a>(state: &State, p: &mut Params<'a>) -> Result<Frame, Error> {
     if let Some(s) = p.get("fov") {
         camera.fov_y_degrees = parse_f32("fov", s)?;
     }
-    crate::scene::check_camera(&camera, None)
+    quadraster::scene::check_camera(&camera, None)
         .map_err(|m| parameter("camera (eye, target, fov)", m))?;
     let exposure = match p.get("exposure") {
         None => 1.0,
@@ -367,7 +367,7 @@ fn info(state: &State, params: &[(String, String)]) -> Result<Reply, Error> {
             .unwrap_or_default(),
         width: s.width,
         height: s.height,
-        tile_size: crate::target::TILE_SIZE,
+        tile_size: quadraster::target::TILE_SIZE,
         camera: CameraInfo {
             eye: c.eye.to_array(),
             target: c.target.to_array(),
@@ -476,7 +476,7 @@ fn render_png(state: &State, frame: &Frame, key: String) -> Result<Arc<Png>, Err
             jitter: [0.0, 0.0],
             footprint_scale: 1.0,
         })?;
-        let rgb = crate::resolve::to_rgb8(rendered.display(), rendered.encoding);
+        let rgb = quadraster::resolve::to_rgb8(rendered.display(), rendered.encoding);
         let render_ms = start.elapsed().as_secs_f64() * 1e3;
         let mut bytes = Vec::new();
         // Fast compression: the PNG goes over loopback, so time matters more than size.
@@ -526,7 +526,7 @@ fn pixel(state: &State, params: &[(String, String)]) -> Result<Reply, Error> {
     let report = state.with_renderer(frame.methods, |r| {
         let _busy = Busy::new(state);
         r.set_camera(frame.camera);
-        crate::inspect::inspect_prepared(r.prepared(), x, y, frame.quantity, state.opts.cull)
+        quadraster::inspect::inspect_prepared(r.prepared(), x, y, frame.quantity, state.opts.cull)
     })?;
     Ok(Reply::json(&report))
 }

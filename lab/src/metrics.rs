@@ -10,7 +10,7 @@
 //!   `eps =` [`RELATIVE_EPSILON`] `= 0.01` (linear radiance; keeps black reference
 //!   pixels from dominating).
 //! * [`flip`]: NVIDIA's FLIP (LDR), through the `nv-flip` crate, on the 8-bit sRGB
-//!   images of [`crate::resolve::to_rgb8`] (exposure, clamp, sRGB), at
+//!   images of [`quadraster::resolve::to_rgb8`] (exposure, clamp, sRGB), at
 //!   [`nv_flip::DEFAULT_PIXELS_PER_DEGREE`] (67); the mean of the error map.
 //! * [`energy`]: the sum of radiance over all pixels (total radiance, diffuse and
 //!   specular together, background included), per channel and as Rec. 709 luminance;
@@ -20,7 +20,7 @@
 //!   between frames that the reference does not have. [`mean_temporal_difference`] is
 //!   the same of one sequence against a constant reference, `mean |I_t - I_{t-1}|`.
 //! * [`tone_mapped`]: what a person sees, the PNG output's 8-bit tone map
-//!   ([`crate::resolve::tone_map_8bit`]: exposure, clamp, sRGB, round) over 255, so in
+//!   ([`quadraster::resolve::tone_map_8bit`]: exposure, clamp, sRGB, round) over 255, so in
 //!   `[0, 1]`. Linear flicker and error are dominated by a few bright highlights (a
 //!   highlight of radiance 40 that moves counts 40 times a clamped white); on the
 //!   tone-mapped image each pixel counts at most 1. [`flicker`] and [`rmse`] of
@@ -31,9 +31,9 @@
 //!
 //! Sums are in `f64`.
 
-use crate::error::{parameter, Error};
-use crate::resolve::{to_rgb8, Encoding};
-use crate::target::Image;
+use quadraster::error::{parameter, Error};
+use quadraster::resolve::{to_rgb8, Encoding};
+use quadraster::target::Image;
 
 /// The `eps` of [`mean_relative_error`], in linear radiance.
 pub const RELATIVE_EPSILON: f64 = 0.01;
@@ -193,7 +193,7 @@ pub fn tone_mapped(img: &Image, exposure: f32) -> Image {
     let mut out = img.clone();
     for p in &mut out.pixels {
         for c in &mut p[..3] {
-            *c = crate::resolve::tone_map_8bit(*c, exposure) as f32 / 255.0;
+            *c = quadraster::resolve::tone_map_8bit(*c, exposure) as f32 / 255.0;
         }
     }
     out
@@ -305,11 +305,11 @@ mod tests {
         assert_eq!(t.get(0, 0)[0], 1.0);
         assert_eq!(
             t.get(1, 0)[0],
-            crate::resolve::tone_map_8bit(0.5, 1.0) as f32 / 255.0
+            quadraster::resolve::tone_map_8bit(0.5, 1.0) as f32 / 255.0
         );
         assert_eq!(
             tone_mapped(&hot, 0.01).get(0, 0)[0],
-            crate::resolve::tone_map_8bit(0.4, 1.0) as f32 / 255.0
+            quadraster::resolve::tone_map_8bit(0.4, 1.0) as f32 / 255.0
         );
         // A constant bias has no temporal deviation; an error alternating +-d has d.
         let r: Vec<Image> = (0..4)

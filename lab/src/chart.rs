@@ -31,7 +31,7 @@
 //! axis edge, with a note.
 //!
 //! ```
-//! use quadraster::lab::chart::{Chart, ChartPoint};
+//! use quadraster_lab::chart::{Chart, ChartPoint};
 //! let mut chart = Chart::new("Sponza, 1920x1080");
 //! chart.log_x = true;
 //! chart.points.push(ChartPoint::new("1 spp", "unfiltered N spp", 2.0, 0.12));
@@ -138,15 +138,15 @@ impl Chart {
 
     /// Ok when the chart can be drawn as given: at least one point, and every time and
     /// error finite. The error names the chart and the first bad point.
-    pub fn check(&self) -> Result<(), crate::Error> {
+    pub fn check(&self) -> Result<(), quadraster::Error> {
         let name = format!("chart {:?}", self.title);
         if self.points.is_empty() {
-            return Err(crate::error::parameter(&name, "no points to draw"));
+            return Err(quadraster::error::parameter(&name, "no points to draw"));
         }
         for (i, p) in self.points.iter().enumerate() {
             for (field, v) in [("time_ms", p.time_ms), ("error", p.error)] {
                 if !v.is_finite() {
-                    return Err(crate::error::parameter(
+                    return Err(quadraster::error::parameter(
                         &format!("{name} point {i} ({:?}) {field}", p.label),
                         format!("{v} is not a finite number"),
                     ));
@@ -158,28 +158,28 @@ impl Chart {
 
     /// The chart as an SVG document of [`DEFAULT_WIDTH`] x [`DEFAULT_HEIGHT`], after
     /// [`Chart::check`].
-    pub fn svg(&self) -> Result<String, crate::Error> {
+    pub fn svg(&self) -> Result<String, quadraster::Error> {
         self.check()?;
         draw::svg(self, DEFAULT_WIDTH, DEFAULT_HEIGHT)
             .map(|(svg, _)| svg)
-            .map_err(|m| crate::error::parameter("chart svg", m))
+            .map_err(|m| quadraster::error::parameter("chart svg", m))
     }
 
     /// The chart as a PNG file's bytes, `width` x `height` (each 1..=[`MAX_SIZE`]),
     /// after [`Chart::check`].
-    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, crate::Error> {
+    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, quadraster::Error> {
         self.check()?;
         for (name, v) in [("chart png width", width), ("chart png height", height)] {
             if !(1..=MAX_SIZE).contains(&v) {
-                return Err(crate::error::parameter(
+                return Err(quadraster::error::parameter(
                     name,
                     format!("{v} is outside 1..={MAX_SIZE}"),
                 ));
             }
         }
         let rgb =
-            draw::rgb(self, width, height).map_err(|m| crate::error::parameter("chart png", m))?;
-        encode_png(&rgb, width, height).map_err(|m| crate::error::parameter("chart png", m))
+            draw::rgb(self, width, height).map_err(|m| quadraster::error::parameter("chart png", m))?;
+        encode_png(&rgb, width, height).map_err(|m| quadraster::error::parameter("chart png", m))
     }
 
     /// The chart as an SVG document of [`DEFAULT_WIDTH`] x [`DEFAULT_HEIGHT`], drawn
@@ -218,7 +218,7 @@ impl Chart {
     /// existing directory (or ends with a path separator) the stem is `chart` inside
     /// it. Missing parent directories are created. Returns the three paths. A chart
     /// that fails [`Chart::check`] writes nothing.
-    pub fn write(&self, dir_or_stem: impl AsRef<Path>) -> Result<Vec<PathBuf>, crate::Error> {
+    pub fn write(&self, dir_or_stem: impl AsRef<Path>) -> Result<Vec<PathBuf>, quadraster::Error> {
         let given = dir_or_stem.as_ref();
         let as_text = given.to_string_lossy();
         let is_dir = given.is_dir() || as_text.ends_with('/') || as_text.ends_with('\\');
@@ -274,15 +274,15 @@ fn fallback_svg(message: &str) -> String {
     )
 }
 
-fn write_error(path: &Path, e: &dyn std::fmt::Display) -> crate::Error {
-    crate::Error::Write {
+fn write_error(path: &Path, e: &dyn std::fmt::Display) -> quadraster::Error {
+    quadraster::Error::Write {
         path: path.to_path_buf(),
         message: e.to_string(),
     }
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), crate::Error> {
-    crate::atomic_write::write_bytes(path, bytes).map_err(|e| write_error(path, &e))
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), quadraster::Error> {
+    quadraster::atomic_write::write_bytes(path, bytes).map_err(|e| write_error(path, &e))
 }
 
 #[cfg(test)]

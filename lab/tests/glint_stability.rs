@@ -9,9 +9,9 @@
 use std::path::Path;
 
 use glam::Vec2;
-use quadraster::lab::camera_path::CameraPath;
-use quadraster::lab::metrics;
-use quadraster::lab::reference::sample_offsets;
+use quadraster_lab::camera_path::CameraPath;
+use quadraster_lab::metrics;
+use quadraster_lab::reference::sample_offsets;
 use quadraster::quad::{Derivatives, Quad, F4, V2, V3, V4};
 use quadraster::raster::PipelineState;
 use quadraster::render::{draw_scene, jitter_matrix, render, PreparedScene, RenderOptions};
@@ -26,7 +26,7 @@ const METHODS: [GlintMethod; 2] = [GlintMethod::ZirrKaplanyan16, GlintMethod::De
 
 /// The snow field of `scenes/glints/snow_plane.toml` at 64x48 with `method`.
 fn snow_plane(method: GlintMethod) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints/snow_plane.toml");
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/glints/snow_plane.toml");
     let mut s = quadraster::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     s.width = 64;
     s.height = 48;
@@ -234,7 +234,7 @@ fn sparkles_stay_put_under_a_sub_pixel_pan() {
 /// The uv extent of one pixel at the target's distance (for the screen-space
 /// variant): the plane is 200 m, uv 0..1 across it, times `uv_scale`.
 fn screen_uv_scale(scene: &Scene) -> f32 {
-    let fp = quadraster::lab::camera_path::pixel_footprint(&scene.camera, scene.height);
+    let fp = quadraster_lab::camera_path::pixel_footprint(&scene.camera, scene.height);
     let m = &scene.materials[0];
     let plane_size = 200.0;
     fp / plane_size * m.uv_scale.x

@@ -41,7 +41,7 @@
 //! else `target/quadraster-cache` relative to the working directory), named by a
 //! 64-bit FNV-1a key ([`cache_key`]) of:
 //! * a format tag ([`CACHE_FORMAT`]) and the crate version;
-//! * the bytes of every file the scene was built from ([`crate::render::scene_files`]:
+//! * the bytes of every file the scene was built from ([`quadraster::render::scene_files`]:
 //!   the scene file, its meshes, their MTL libraries, the materials' textures and
 //!   normal maps; missing files hash as "missing");
 //! * the resolved [`Scene`] itself, field by field: size, background, ambient, camera,
@@ -61,11 +61,11 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::{parameter, Error};
-use crate::render::{RenderOptions, Renderer};
-use crate::scene::{Camera, Light, Material, Mesh, Object, Scene};
-use crate::target::Image;
-use crate::views::View;
+use quadraster::error::{parameter, Error};
+use quadraster::render::{RenderOptions, Renderer};
+use quadraster::scene::{Camera, Light, Material, Mesh, Object, Scene};
+use quadraster::target::Image;
+use quadraster::views::View;
 
 /// Most samples per pixel a reference takes.
 pub const MAX_SPP: u32 = 1024;
@@ -85,9 +85,9 @@ pub enum PixelFilter {
 
 impl PixelFilter {
     /// The Gaussian the Tokuyoshi 2021 and normal-variance kernels assume,
-    /// `sigma2 = 1 / (2 pi)` ([`crate::shading::specular_aa::TOKUYOSHI21_SIGMA2`]).
+    /// `sigma2 = 1 / (2 pi)` ([`quadraster::shading::specular_aa::TOKUYOSHI21_SIGMA2`]).
     pub const GAUSSIAN: PixelFilter = PixelFilter::Gaussian {
-        sigma2: crate::shading::specular_aa::TOKUYOSHI21_SIGMA2,
+        sigma2: quadraster::shading::specular_aa::TOKUYOSHI21_SIGMA2,
     };
     /// Largest Gaussian variance: 3 sigma fits the 3x3-pixel support.
     pub const MAX_SIGMA2: f32 = 0.25;
@@ -358,7 +358,7 @@ pub fn unfiltered_pass<'a>(scene: &Scene, opts: &RenderOptions<'a>) -> (Scene, R
     opts.progress = None;
     // The reference shades every sample with the unfiltered BRDF: supersampling, not
     // NDF filtering, is what integrates the pixel footprint here.
-    scene.set_specular_aa(crate::shading::specular_aa::SpecularAa::None);
+    scene.set_specular_aa(quadraster::shading::specular_aa::SpecularAa::None);
     (scene, opts)
 }
 
@@ -408,7 +408,7 @@ fn hash_file(h: &mut Fnv1a64, path: &Path) {
 
 fn hash_files(h: &mut Fnv1a64, scene: &Scene) {
     // The same list the prepared scene keeps (`PreparedScene::files`).
-    let files = crate::render::scene_files(scene);
+    let files = quadraster::render::scene_files(scene);
     h.u64(files.len() as u64);
     for f in &files {
         hash_file(h, f);
@@ -602,7 +602,7 @@ fn store(path: &Path, img: &Image) -> Result<(), Error> {
     let data: Vec<f32> = img.pixels.iter().flatten().copied().collect();
     let buf = image::Rgba32FImage::from_raw(img.width, img.height, data)
         .expect("pixel count matches the size");
-    crate::atomic_write::write_with(path, |tmp| {
+    quadraster::atomic_write::write_with(path, |tmp| {
         buf.save_with_format(tmp, image::ImageFormat::OpenExr)
     })
     .map_err(write_err)

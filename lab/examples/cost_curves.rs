@@ -33,7 +33,7 @@
 //! lane), and `--bandwidth` times a 256 MiB copy on 1 and 2 threads (GB/s).
 //!
 //! Writes `DIR/cost_curves.csv` (every stage and count of every point) and one chart
-//! per sweep with `quadraster::lab::chart` (`cost_triangles`, `cost_resolution`,
+//! per sweep with `quadraster_lab::chart` (`cost_triangles`, `cost_resolution`,
 //! `cost_threads`: `.csv`, `.svg`, `.png`), default DIR `scenes/perf/charts`. The
 //! charts put the work on the x axis and milliseconds on the y axis (the chart
 //! module's time and error fields); its Pareto ring marks the cheapest point and means
@@ -42,8 +42,8 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use quadraster::lab::chart::{Chart, ChartPoint};
-use quadraster::lab::study::{core_count, load_average};
+use quadraster_lab::chart::{Chart, ChartPoint};
+use quadraster_lab::study::{core_count, load_average};
 use quadraster::quad::{Quad, F4, V4};
 use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
 use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
@@ -97,7 +97,7 @@ material = "standard"
 }
 
 fn grid(segments: u32, width: u32, height: u32) -> Result<Scene, quadraster::Error> {
-    let here = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/perf/cost_curves.toml");
+    let here = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/cost_curves.toml");
     Ok(Scene::from_toml_str(
         &scene_text(segments, width, height),
         &here,
@@ -401,7 +401,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return one_frame(Path::new(get("--frame")?), get("--size")?, get("--shader")?);
     }
     let mut frames = 3usize;
-    let mut out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/perf/charts");
+    let mut out = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/charts");
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
         let mut val = || it.next().ok_or(format!("{k} needs a value"));

@@ -22,10 +22,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use quadraster::lab::chart::{Chart, ChartPoint};
-use quadraster::lab::metrics;
-use quadraster::lab::reference::{self, CacheDir, ReferenceOptions};
-use quadraster::lab::study::{core_count, load_average, non_finite};
+use quadraster_lab::chart::{Chart, ChartPoint};
+use quadraster_lab::metrics;
+use quadraster_lab::reference::{self, CacheDir, ReferenceOptions};
+use quadraster_lab::study::{core_count, load_average, non_finite};
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
@@ -142,7 +142,7 @@ fn parse_args() -> Args {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = parse_args();
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints");
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/glints");
     let opts = RenderOptions {
         threads: args.threads,
         ..RenderOptions::default()

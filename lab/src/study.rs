@@ -17,8 +17,8 @@
 //!
 //! ## What is measured
 //! * **Time per frame**: the wall time of producing one frame of the colour view: for
-//!   1 spp one full [`crate::render::render`] call (scene setup, vertex stage, binning, raster, shading,
-//!   resolve); for N spp the N jittered [`crate::render::render`] calls and the averaging. Every
+//!   1 spp one full [`quadraster::render::render`] call (scene setup, vertex stage, binning, raster, shading,
+//!   resolve); for N spp the N jittered [`quadraster::render::render`] calls and the averaging. Every
 //!   configuration is rendered once untimed first (the warm-up, and the image that is
 //!   measured), then timed in [`StudyOptions::frames_timed`] (K) rounds, each round
 //!   timing every configuration once in turn, each round starting one configuration
@@ -58,11 +58,11 @@ use super::camera_path::CameraPath;
 use super::chart::{Chart, ChartPoint};
 use super::metrics;
 use super::reference::{self, CacheDir, PixelFilter, ReferenceOptions, MAX_SPP};
-use crate::error::{parameter, Error};
-use crate::render::RenderOptions;
-use crate::scene::Scene;
-use crate::shading::specular_aa::SpecularAa;
-use crate::target::Image;
+use quadraster::error::{parameter, Error};
+use quadraster::render::RenderOptions;
+use quadraster::scene::Scene;
+use quadraster::shading::specular_aa::SpecularAa;
+use quadraster::target::Image;
 
 /// Samples a pixel of the specular-only reference (at most; never more than
 /// [`StudyOptions::reference_spp`]).
@@ -90,7 +90,7 @@ impl Method {
 /// `kappa = 0.18`), Tokuyoshi 2019, Tokuyoshi 2021 full and axis-aligned, and the
 /// normal-variance filter with the author's factor 1 and the ports' factor 2.
 pub fn default_methods() -> Vec<Method> {
-    use crate::shading::specular_aa::{NORMAL_VARIANCE_SIGMA2, TOKUYOSHI21_SIGMA2};
+    use quadraster::shading::specular_aa::{NORMAL_VARIANCE_SIGMA2, TOKUYOSHI21_SIGMA2};
     debug_assert_eq!(NORMAL_VARIANCE_SIGMA2, TOKUYOSHI21_SIGMA2);
     vec![
         Method::new("kaplanyan16 c=0.7", SpecularAa::KAPLANYAN16),
@@ -414,7 +414,7 @@ pub fn scene_name(scene: &Scene) -> String {
 /// per frame and error against the reference (see the module doc).
 pub fn speed_accuracy(scene: &Scene, opts: &StudyOptions) -> Result<SpeedAccuracy, Error> {
     opts.validate()?;
-    crate::target::Target::check_size(scene.width, scene.height)?;
+    quadraster::target::Target::check_size(scene.width, scene.height)?;
     let mut configs: Vec<(String, SpecularAa, Group, u32)> = opts
         .unfiltered_spp
         .iter()
@@ -619,7 +619,7 @@ pub fn stability(
     opts: &StudyOptions,
 ) -> Result<Stability, Error> {
     opts.validate()?;
-    crate::target::Target::check_size(scene.width, scene.height)?;
+    quadraster::target::Target::check_size(scene.width, scene.height)?;
     if frames < 2 {
         return Err(parameter(
             "frames",

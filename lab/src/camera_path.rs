@@ -9,7 +9,7 @@
 
 use glam::{Quat, Vec2, Vec3};
 
-use crate::scene::Camera;
+use quadraster::scene::Camera;
 
 /// World size of one pixel at the target's distance, for an image `height` pixels tall.
 pub fn pixel_footprint(camera: &Camera, height: u32) -> f32 {

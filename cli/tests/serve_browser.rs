@@ -10,8 +10,9 @@
 //! `cargo test --test serve_browser -- --include-ignored`. Run so without them, it
 //! fails, saying what to install.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
-#[path = "common/serve.rs"]
+#[path = "../../tests/common/serve.rs"]
 mod serve;
 
 use std::net::TcpListener;
