@@ -6,7 +6,7 @@
 //! cargo bench --bench setup -- grid_1m     # one scene (criterion's name filter)
 //! ```
 //!
-//! * `grid_1m`: the 1M-triangle point of `examples/cost_curves.rs` (a 724 x 724
+//! * `grid_1m`: the 1M-triangle point of `lab/examples/cost_curves.rs` (a 724 x 724
 //!   segment plane, 1,048,352 triangles of about 0.6 pixels, nothing clipped);
 //! * `car_grooves`: `scenes/perf/car_grooves.toml` (570k triangles in 18 draws, the
 //!   committed wheel mesh), every object set up in draw order.

@@ -13,7 +13,8 @@ cd "$(dirname "$0")/.."
 steps=("$@")
 [ ${#steps[@]} -eq 0 ] && steps=(perf cost glints specular stability reference)
 
-cargo build --release --bin quadraster --example cost_curves --example glint_table \
+cargo build --release --bin quadraster
+cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
   --example reference_truth
 cargo build --release -p crosscheck
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
@@ -60,12 +61,12 @@ for step in "${steps[@]}"; do
         cargo run --release -p crosscheck -- bench --table --iterations 5 --out scenes/perf/charts ;;
     cost)
       run_step cost "scenes/perf/charts/cost_*" \
-        cargo run --release --example cost_curves -- --frames 5 ;;
+        cargo run --release -p quadraster-lab --example cost_curves -- --frames 5 ;;
     glints)
       # The printed table is the committed glint_table.md (after a short header).
       run_step glints scenes/glints/charts/ \
-        bash -c '{ printf "# Glint table results\n\nOutput of \`cargo run --release --example glint_table\` (the default 5 frames), as\n\`bash scenes/regenerate.sh glints\` writes it; machine, commit and load in\n\`scenes/regenerated.md\`. Chart: snow_terrain_glints.png / .csv / .svg.\n\n"; \
-          cargo run --release --example glint_table | grep -v "^wrote "; } > scenes/glints/charts/glint_table.md.tmp \
+        bash -c '{ printf "# Glint table results\n\nOutput of \`cargo run --release -p quadraster-lab --example glint_table\` (the default 5 frames), as\n\`bash scenes/regenerate.sh glints\` writes it; machine, commit and load in\n\`scenes/regenerated.md\`. Chart: snow_terrain_glints.png / .csv / .svg.\n\n"; \
+          cargo run --release -p quadraster-lab --example glint_table | grep -v "^wrote "; } > scenes/glints/charts/glint_table.md.tmp \
           && mv scenes/glints/charts/glint_table.md.tmp scenes/glints/charts/glint_table.md' ;;
     specular)
       # Each printed table goes beside its chart as SCENE-chart.md.
@@ -91,7 +92,7 @@ for step in "${steps[@]}"; do
         --out "$1" > "$1/far_spheres-stability-orbit.md"' "$q" "$st" ;;
     reference)
       run_step reference scenes/specular/charts/reference_truth.md \
-        cargo run --release --example reference_truth -- \
+        cargo run --release -p quadraster-lab --example reference_truth -- \
         --out scenes/specular/charts/reference_truth.md ;;
     *)
       echo "unknown step '$step' (perf, cost, glints, specular, stability, reference)" >&2

@@ -26,7 +26,7 @@
 //! not (it is a plain method in another codegen unit), and neither are the glint
 //! kernels, so their `floorf`, `expf` and `logf` stay calls.
 //!
-//! Measured with quad pairs (`cargo run --release --example cost_curves -- --frame
+//! Measured with quad pairs (`cargo run --release -p quadraster-lab --example cost_curves -- --frame
 //! scenes/perf/fullscreen.toml --size 1920x1080 --shader standard`, raster+shade on
 //! one thread, best of 5 interleaved runs): portable 215.8 ms (no pairs: `F8` needs
 //! AVX), AVX2 99.6 ms, AVX-512 105.0 ms (the pair path is 8 lanes wide there too);

@@ -1,4 +1,4 @@
-//! The glint table's scenes (`scenes/glints/`, see `examples/glint_table.rs`): each
+//! The glint table's scenes (`scenes/glints/`, see `lab/examples/glint_table.rs`): each
 //! loads and renders at 64x36 with both glint methods and no NaN or infinite value, a glint scene renders bit-identically on 1, 2 and 16 threads
 //! (with and without NDF filtering), and the talk's scenes at 192x108 match their
 //! goldens (`golden/glints-*.png`, compared exactly; `QUADRASTER_UPDATE_GOLDEN=1`

@@ -136,7 +136,7 @@ fn debug_views_match_their_goldens() {
 /// The study scenes that illustrate README's glint and specular sections, each a
 /// golden so the pictures there are what the code renders: glint scenes as they are;
 /// the specular failure cases unfiltered and with Tokuyoshi & Kaplanyan 2021.
-/// (sponza_glossy, 76k triangles for the charts, is covered by `tests/specular_study.rs`.)
+/// (sponza_glossy, 76k triangles for the charts, is covered by `cli/tests/specular_study.rs`.)
 fn study_goldens() -> Vec<(String, PathBuf, Option<SpecularAa>)> {
     let root = common::root();
     let mut out = Vec::new();

@@ -7,7 +7,7 @@
 //! Needs Debian's chromium and chromedriver, so it is `#[ignore]`d: a plain `cargo test`
 //! lists it as ignored (never passed without running), and `.ci/run` installs the
 //! browser and runs it with
-//! `cargo test --test serve_browser -- --include-ignored`. Run so without them, it
+//! `cargo test -p quadraster-cli --test serve_browser -- --include-ignored`. Run so without them, it
 //! fails, saying what to install.
 
 #[path = "../../tests/common/mod.rs"]
@@ -192,7 +192,7 @@ fn base64_decode(s: &str) -> Vec<u8> {
 }
 
 #[test]
-#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test --test serve_browser -- --include-ignored"]
+#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test -p quadraster-cli --test serve_browser -- --include-ignored"]
 fn the_page_shows_a_helper_lane_and_switches_views() {
     Driver::require();
     let path = common::scenes_dir().join("default.toml");

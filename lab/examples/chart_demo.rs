@@ -5,7 +5,7 @@
 //! and filters on four samples.
 //!
 //! ```text
-//! cargo run --example chart_demo
+//! cargo run -p quadraster-lab --example chart_demo
 //! ```
 
 use quadraster_lab::chart::{Chart, ChartPoint};

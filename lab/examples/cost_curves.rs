@@ -2,7 +2,7 @@
 //! stage, so it shows where the cost grows faster than the work.
 //!
 //! ```text
-//! cargo run --release --example cost_curves [-- --frames K --out DIR]
+//! cargo run --release -p quadraster-lab --example cost_curves [-- --frames K --out DIR]
 //! ```
 //!
 //! The scene is a square grid of `2 s^2` triangles (the plane shape, `s` segments a

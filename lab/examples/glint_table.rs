@@ -8,7 +8,7 @@
 //! reference of the same method, written to `scenes/glints/charts/`.
 //!
 //! ```text
-//! cargo run --release --example glint_table [-- --frames K --size WxH --ref-spp N
+//! cargo run --release -p quadraster-lab --example glint_table [-- --frames K --size WxH --ref-spp N
 //!     --threads T --only NAME --no-chart]
 //! ```
 //!

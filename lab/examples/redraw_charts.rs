@@ -1,12 +1,12 @@
 //! Redraws the committed charts from their committed CSV, measuring nothing.
 //!
 //! ```text
-//! cargo run --example redraw_charts [-- STEM...]
+//! cargo run -p quadraster-lab --example redraw_charts [-- STEM...]
 //! ```
 //!
 //! The CSV holds the points only; each chart's title, axis labels, log axes and
-//! footnote are in [`CHARTS`] below, as the measuring run (`examples/cost_curves.rs`,
-//! `examples/glint_table.rs`, `quadraster chart`) wrote them. Writes `STEM.png` and,
+//! footnote are in [`CHARTS`] below, as the measuring run (`lab/examples/cost_curves.rs`,
+//! `lab/examples/glint_table.rs`, `quadraster chart`) wrote them. Writes `STEM.png` and,
 //! where one is committed, `STEM.svg`; the CSV is read, not rewritten (it must read
 //! back to the same text, which checks that nothing was lost). With STEMs, only the
 //! charts whose stem ends with one of them. A measuring run that rewrites a CSV

@@ -2,12 +2,12 @@
 //! times the resolution (unfiltered BRDF, one sample a pixel), filtered down by the
 //! same pixel filter. For each scene, the RMSE (linear radiance) to that truth of:
 //! the `k x k`-sample reference (each sample with its stratum's footprint,
-//! `src/lab/reference.rs`), the same samples each with the whole pixel's footprint
+//! `lab/src/reference.rs`), the same samples each with the whole pixel's footprint
 //! (the reference before `CACHE_FORMAT` v2), and one plain sample at the pixel
 //! centre; with the box filter and with the Gaussian of variance `1 / (2 pi)`.
 //!
 //! ```text
-//! cargo run --example reference_truth [-- --size WxH --k K --out FILE.md]
+//! cargo run -p quadraster-lab --example reference_truth [-- --size WxH --k K --out FILE.md]
 //! ```
 //!
 //! Defaults: 160x120, k = 16 (256 spp against a 2560x1920 render). The committed
@@ -122,7 +122,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut md = format!(
         "RMSE (linear radiance) to the truth: a {}x{} render, unfiltered BRDF, filtered \
          down to {w}x{h} by the pixel filter. References: {spp} spp ({k}x{k} strata).\n\
-         `cargo run --example reference_truth -- --size {w}x{h} --k {k}`\n\n\
+         `cargo run -p quadraster-lab --example reference_truth -- --size {w}x{h} --k {k}`\n\n\
          | scene | filter | reference, sample footprint | reference, pixel footprint (v1) | 1 spp | reference / 1 spp |\n\
          | --- | --- | ---: | ---: | ---: | ---: |\n",
         w * k,

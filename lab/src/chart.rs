@@ -4,17 +4,17 @@
 //! reference on y. The Pareto front (the points no other point beats in both time and
 //! error) is ringed and connected, so the chart answers "what is the cheapest way to a
 //! given quality" on its own. Either axis can be logarithmic, since spp sweeps span
-//! orders of magnitude. The cost curves (`examples/cost_curves.rs`) use the same chart
+//! orders of magnitude. The cost curves (`lab/examples/cost_curves.rs`) use the same chart
 //! with work on x and milliseconds on y.
 //!
 //! A [`Chart`] is written three ways, by [`Chart::write`]:
 //! - CSV (`label,group,time_ms,error,pareto`), to re-plot elsewhere ([`parse_csv`]
-//!   reads it back; `examples/redraw_charts.rs` redraws the committed charts from it);
+//!   reads it back; `lab/examples/redraw_charts.rs` redraws the committed charts from it);
 //! - SVG and PNG, both drawn by [plotters](https://docs.rs/plotters) with the same
 //!   calls, so they agree: the same ticks, the same label positions. The PNG is drawn
 //!   at twice its size and averaged down, for smooth lines.
 //!
-//! The text is DejaVu Sans, bundled in `src/lab/chart/fonts/` (Bitstream Vera licence,
+//! The text is DejaVu Sans, bundled in `lab/src/chart/fonts/` (Bitstream Vera licence,
 //! `fonts/LICENSE`) and registered with plotters' `ab_glyph` font table, so the PNG is
 //! the same byte for byte on every machine and no system font is looked up. The SVG
 //! names the font with fallbacks; its viewer draws the text.

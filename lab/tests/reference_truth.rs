@@ -3,7 +3,7 @@
 //! `1/k`-pixel stratum (texture LOD, normal-map variance, glint footprints), not the
 //! whole pixel's footprint; with the pixel's footprint a reference of a textured or
 //! normal-mapped scene was further from the truth than one plain sample
-//! (`src/lab/reference.rs`).
+//! (`lab/src/reference.rs`).
 
 use quadraster_lab::metrics;
 use quadraster_lab::reference::{

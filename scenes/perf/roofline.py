@@ -3,7 +3,7 @@
 arithmetic a pixel against this machine's peak, and its memory traffic against the
 measured bandwidth. Standard library, valgrind and objdump only.
 
-    cargo build --release --example cost_curves
+    cargo build --release -p quadraster-lab --example cost_curves
     python3 scenes/perf/roofline.py [--size 160x90] [--timing-size 1920x1080]
 
 How:
@@ -168,7 +168,7 @@ def main():
     ap.add_argument("--timing-size", default="1920x1080")
     a = ap.parse_args()
     if not os.path.exists(EXE):
-        sys.exit("build first: cargo build --release --example cost_curves")
+        sys.exit("build first: cargo build --release -p quadraster-lab --example cost_curves")
     table = mnemonics(EXE)
     res = {}
     # callgrind's profiles go to a private scratch folder, removed afterwards.

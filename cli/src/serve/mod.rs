@@ -22,8 +22,8 @@
 //! Why these crates: `tiny_http` is a small synchronous HTTP/1.1 server with few
 //! dependencies and no async runtime, which is all a loopback tool with a handful of
 //! requests a second needs; `serde_json` is the standard JSON encoder for the `serde`
-//! derives the library already uses. Both are optional, under the `cli` feature, so
-//! the library stays lean.
+//! derives the library already uses. Both are the CLI crate's own, so the library
+//! stays lean.
 //!
 //! Safety: the server reads only the scene it was started with (and the files that
 //! scene references, when a renderer is prepared). No request names a file: any
