@@ -52,6 +52,7 @@ pub mod error;
 pub mod frame;
 pub mod golden;
 pub mod inspect;
+pub mod name;
 pub mod quad;
 pub mod raster;
 pub mod render;

@@ -78,14 +78,6 @@ impl SimdLevel {
         }
     }
 
-    /// Parses a level name (`portable`, `avx2`, `avx512`).
-    pub fn parse(s: &str) -> Result<SimdLevel, String> {
-        LEVELS
-            .into_iter()
-            .find(|l| l.name() == s.trim())
-            .ok_or_else(|| format!("{ENV_VAR}: unknown level {s:?} (use portable, avx2 or avx512)"))
-    }
-
     /// Whether this CPU can run the level.
     pub fn is_supported(self) -> bool {
         match self {
@@ -170,7 +162,7 @@ fn requested_level() -> (SimdLevel, Option<String>) {
     let Ok(s) = std::env::var(ENV_VAR) else {
         return (SimdLevel::preferred(), None);
     };
-    match SimdLevel::parse(&s) {
+    match s.parse::<SimdLevel>() {
         Ok(l) if l.is_supported() => (l, None),
         Ok(l) => {
             let best = SimdLevel::preferred();
@@ -183,7 +175,7 @@ fn requested_level() -> (SimdLevel, Option<String>) {
         }
         Err(e) => {
             let best = SimdLevel::preferred();
-            (best, Some(format!("{e}; using {}", best.name())))
+            (best, Some(format!("{ENV_VAR}: {e}; using {}", best.name())))
         }
     }
 }
@@ -252,6 +244,16 @@ unsafe fn run_avx512<K: Kernel>(k: K) -> K::Output {
     k.run()
 }
 
+impl crate::name::Named for SimdLevel {
+    const WHAT: &'static str = "SIMD level";
+    const NAMES: &'static [(&'static str, SimdLevel)] = &[
+        ("portable", SimdLevel::Portable),
+        ("avx2", SimdLevel::Avx2),
+        ("avx512", SimdLevel::Avx512),
+    ];
+}
+crate::name::from_str_by_name!(SimdLevel);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,10 +261,10 @@ mod tests {
     #[test]
     fn names_round_trip_and_bad_names_are_named() {
         for l in LEVELS {
-            assert_eq!(SimdLevel::parse(l.name()), Ok(l));
+            assert_eq!(l.name().parse::<SimdLevel>(), Ok(l));
         }
-        let e = SimdLevel::parse("sse9").unwrap_err();
-        assert!(e.contains("QUADRASTER_SIMD") && e.contains("sse9"), "{e}");
+        let e = "sse9".parse::<SimdLevel>().unwrap_err().to_string();
+        assert!(e.contains("sse9") && e.contains("avx512"), "{e}");
         assert!(SimdLevel::Portable.is_supported());
         assert!(SimdLevel::detect().is_supported());
     }
@@ -273,7 +275,7 @@ mod tests {
         match std::env::var(ENV_VAR) {
             Err(_) => assert_eq!(level_request_warning(), None),
             Ok(s) => {
-                let ok = SimdLevel::parse(&s).is_ok_and(|l| l.is_supported());
+                let ok = s.parse::<SimdLevel>().is_ok_and(|l| l.is_supported());
                 let w = level_request_warning();
                 assert_eq!(w.is_none(), ok, "{s:?}: {w:?}");
                 if let Some(w) = w {

@@ -13,7 +13,7 @@ use quadraster::views::Quantity;
 #[test]
 fn the_filter_record_is_the_input_unfiltered_and_wider_filtered() {
     let mut scene = common::load_scene("default.toml");
-    scene.set_specular_aa(SpecularAa::from_name("tokuyoshi21").unwrap());
+    scene.set_specular_aa("tokuyoshi21".parse::<SpecularAa>().unwrap());
     // The floor, near the bottom of the image.
     let (x, y) = (scene.width / 2, scene.height - 20);
     let filtered = inspect(&scene, x, y, Quantity::UvX, CullMode::None).unwrap();

@@ -409,7 +409,11 @@ fn unknown_specular_aa_method() {
             "-o",
             s(&out),
         ],
-        &["--specular-aa", "unknown method \"nope\"", "tokuyoshi21"],
+        &[
+            "--specular-aa",
+            "unknown specular antialiasing method \"nope\"",
+            "tokuyoshi21",
+        ],
     );
 }
 

@@ -49,7 +49,7 @@ fn pixel_json_is_inspects_report() {
     let mut moved = scene.clone();
     moved.camera.eye += glam::Vec3::new(0.25, 0.1, 0.0);
     moved.camera.fov_y_degrees = 40.0;
-    moved.set_specular_aa(SpecularAa::from_name("tokuyoshi21").unwrap());
+    moved.set_specular_aa("tokuyoshi21".parse::<SpecularAa>().unwrap());
     let e = moved.camera.eye;
     let t = moved.camera.target;
     let q = format!(
@@ -75,7 +75,7 @@ fn images_are_the_librarys_renders() {
         let png = image::load_from_memory(&reply.body).unwrap().to_rgb8();
         let rendered = r
             .render(&RenderOptions {
-                view: View::parse(view, Quantity::UvX).unwrap(),
+                view: view.parse::<View>().unwrap(),
                 ..RenderOptions::default()
             })
             .unwrap();

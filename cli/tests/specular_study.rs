@@ -13,12 +13,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use common::{root, TempDir};
-use quadraster_lab::camera_path::CameraPath;
-use quadraster_lab::reference::CacheDir;
-use quadraster_lab::study::{self, default_methods, StudyOptions};
 use quadraster::render::RenderOptions;
 use quadraster::scene::{self, Scene};
 use quadraster::shading::specular_aa::SpecularAa;
+use quadraster_lab::camera_path::CameraPath;
+use quadraster_lab::reference::CacheDir;
+use quadraster_lab::study::{self, default_methods, StudyOptions};
 
 fn specular_dir() -> PathBuf {
     root().join("scenes").join("specular")

@@ -42,14 +42,14 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use quadraster_lab::chart::{Chart, ChartPoint};
-use quadraster_lab::study::{core_count, load_average};
 use quadraster::quad::{Quad, F4, V4};
 use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
 use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
 use quadraster::resolve;
 use quadraster::scene::Scene;
 use quadraster::target::Target;
+use quadraster_lab::chart::{Chart, ChartPoint};
+use quadraster_lab::study::{core_count, load_average};
 
 /// Grid segments a side for ~1k, 4k, 16k, 64k, 256k and 1M triangles (2 s^2).
 const SEGMENTS: [u32; 6] = [23, 45, 91, 181, 362, 724];
@@ -97,7 +97,8 @@ material = "standard"
 }
 
 fn grid(segments: u32, width: u32, height: u32) -> Result<Scene, quadraster::Error> {
-    let here = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/cost_curves.toml");
+    let here =
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/cost_curves.toml");
     Ok(Scene::from_toml_str(
         &scene_text(segments, width, height),
         &here,
@@ -401,7 +402,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return one_frame(Path::new(get("--frame")?), get("--size")?, get("--shader")?);
     }
     let mut frames = 3usize;
-    let mut out = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/charts");
+    let mut out =
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/perf/charts");
     let mut it = std::env::args().skip(1);
     while let Some(k) = it.next() {
         let mut val = || it.next().ok_or(format!("{k} needs a value"));

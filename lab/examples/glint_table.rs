@@ -22,14 +22,14 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use quadraster_lab::chart::{Chart, ChartPoint};
-use quadraster_lab::metrics;
-use quadraster_lab::reference::{self, CacheDir, ReferenceOptions};
-use quadraster_lab::study::{core_count, load_average, non_finite};
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
 use quadraster::views::View;
+use quadraster_lab::chart::{Chart, ChartPoint};
+use quadraster_lab::metrics;
+use quadraster_lab::reference::{self, CacheDir, ReferenceOptions};
+use quadraster_lab::study::{core_count, load_average, non_finite};
 
 /// (table name, view name, scene file stem).
 const SCENES: [(&str, &str, &str); 8] = [

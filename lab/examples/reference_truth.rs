@@ -13,12 +13,12 @@
 //! Defaults: 160x120, k = 16 (256 spp against a 2560x1920 render). The committed
 //! output is `scenes/specular/charts/reference_truth.md`.
 
-use quadraster_lab::metrics;
-use quadraster_lab::reference::{render_samples, sample_offsets, PixelFilter};
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::target::Image;
+use quadraster_lab::metrics;
+use quadraster_lab::reference::{render_samples, sample_offsets, PixelFilter};
 
 const SCENES: [(&str, &str); 3] = [
     (

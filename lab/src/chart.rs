@@ -177,8 +177,8 @@ impl Chart {
                 ));
             }
         }
-        let rgb =
-            draw::rgb(self, width, height).map_err(|m| quadraster::error::parameter("chart png", m))?;
+        let rgb = draw::rgb(self, width, height)
+            .map_err(|m| quadraster::error::parameter("chart png", m))?;
         encode_png(&rgb, width, height).map_err(|m| quadraster::error::parameter("chart png", m))
     }
 

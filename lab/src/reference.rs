@@ -83,6 +83,13 @@ pub enum PixelFilter {
     Gaussian { sigma2: f32 },
 }
 
+impl std::str::FromStr for PixelFilter {
+    type Err = Error;
+    fn from_str(text: &str) -> Result<PixelFilter, Error> {
+        PixelFilter::parse(text)
+    }
+}
+
 impl PixelFilter {
     /// The Gaussian the Tokuyoshi 2021 and normal-variance kernels assume,
     /// `sigma2 = 1 / (2 pi)` ([`quadraster::shading::specular_aa::TOKUYOSHI21_SIGMA2`]).
@@ -92,7 +99,8 @@ impl PixelFilter {
     /// Largest Gaussian variance: 3 sigma fits the 3x3-pixel support.
     pub const MAX_SIGMA2: f32 = 0.25;
 
-    /// `box`, `gaussian` ([`Self::GAUSSIAN`]) or `gaussian:SIGMA2`.
+    /// `box`, `gaussian` ([`Self::GAUSSIAN`]) or `gaussian:SIGMA2` (also as
+    /// [`std::str::FromStr`]).
     pub fn parse(text: &str) -> Result<PixelFilter, Error> {
         let f = match text.split_once(':') {
             None if text == "box" => PixelFilter::Box,

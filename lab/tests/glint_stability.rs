@@ -9,9 +9,6 @@
 use std::path::Path;
 
 use glam::Vec2;
-use quadraster_lab::camera_path::CameraPath;
-use quadraster_lab::metrics;
-use quadraster_lab::reference::sample_offsets;
 use quadraster::quad::{Derivatives, Quad, F4, V2, V3, V4};
 use quadraster::raster::PipelineState;
 use quadraster::render::{draw_scene, jitter_matrix, render, PreparedScene, RenderOptions};
@@ -21,12 +18,16 @@ use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
 use quadraster::shading::specular_aa::quad_tangent_frame;
 use quadraster::shading::standard::Surface;
 use quadraster::target::{Image, Target};
+use quadraster_lab::camera_path::CameraPath;
+use quadraster_lab::metrics;
+use quadraster_lab::reference::sample_offsets;
 
 const METHODS: [GlintMethod; 2] = [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
 
 /// The snow field of `scenes/glints/snow_plane.toml` at 64x48 with `method`.
 fn snow_plane(method: GlintMethod) -> Scene {
-    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/glints/snow_plane.toml");
+    let path =
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/glints/snow_plane.toml");
     let mut s = quadraster::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
     s.width = 64;
     s.height = 48;

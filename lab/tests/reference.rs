@@ -7,14 +7,14 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
+use quadraster::render::{render, RenderOptions};
+use quadraster::scene::{primitives, Camera, Light, Material, Object, Scene};
+use quadraster::target::Image;
 use quadraster_lab::camera_path::{project, CameraPath};
 use quadraster_lab::metrics;
 use quadraster_lab::reference::{
     cache_key, reference, render_supersampled, CacheDir, ReferenceOptions, ReferenceProgress,
 };
-use quadraster::render::{render, RenderOptions};
-use quadraster::scene::{primitives, Camera, Light, Material, Object, Scene};
-use quadraster::target::Image;
 
 use common::TempDir;
 

@@ -5,15 +5,15 @@
 //! normal-mapped scene was further from the truth than one plain sample
 //! (`lab/src/reference.rs`).
 
+use quadraster::render::{render, RenderOptions};
+use quadraster::scene::Scene;
+use quadraster::shading::specular_aa::SpecularAa;
+use quadraster::target::Image;
 use quadraster_lab::metrics;
 use quadraster_lab::reference::{
     render_samples, render_supersampled, sample_footprint_scale, CacheDir, PixelFilter,
     ReferenceOptions,
 };
-use quadraster::render::{render, RenderOptions};
-use quadraster::scene::Scene;
-use quadraster::shading::specular_aa::SpecularAa;
-use quadraster::target::Image;
 
 /// Reference size (small enough for a debug `cargo test`) and supersampling factor.
 const W: u32 = 40;

@@ -10,10 +10,10 @@
 #[path = "../../tests/common/mod.rs"]
 mod common;
 
-use quadraster_lab::metrics::rmse;
-use quadraster_lab::reference::{render_supersampled, CacheDir, ReferenceOptions};
 use quadraster::render::{render, RenderOptions};
 use quadraster::shading::specular_aa::SpecularAa;
+use quadraster_lab::metrics::rmse;
+use quadraster_lab::reference::{render_supersampled, CacheDir, ReferenceOptions};
 
 #[test]
 fn kaplanyan_clamp_of_0_7_over_filters_curved_metal() {

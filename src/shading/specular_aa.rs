@@ -119,11 +119,6 @@ impl SpecularAa {
         SpecularAa::NORMAL_VARIANCE,
     ];
 
-    /// The method named `name` ([`SpecularAa::name`]) with its default parameters.
-    pub fn from_name(name: &str) -> Option<SpecularAa> {
-        SpecularAa::ALL.into_iter().find(|m| m.name() == name)
-    }
-
     /// The scene-file name of the method (`specular_aa = "..."`).
     pub fn name(&self) -> &'static str {
         match self {
@@ -422,6 +417,20 @@ pub fn frame_from_tangent(n: V3, tangent: V3, sign: F4, fallback: (V3, V3)) -> (
     (t, b)
 }
 
+impl crate::name::Named for SpecularAa {
+    const WHAT: &'static str = "specular antialiasing method";
+    /// Every method by [`SpecularAa::name`], with its default parameters.
+    const NAMES: &'static [(&'static str, SpecularAa)] = &[
+        ("none", SpecularAa::ALL[0]),
+        ("kaplanyan16", SpecularAa::ALL[1]),
+        ("tokuyoshi19", SpecularAa::ALL[2]),
+        ("tokuyoshi21", SpecularAa::ALL[3]),
+        ("tokuyoshi21-axis-aligned", SpecularAa::ALL[4]),
+        ("normal-variance", SpecularAa::ALL[5]),
+    ];
+}
+crate::name::from_str_by_name!(SpecularAa);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -435,9 +444,9 @@ mod tests {
         unique.dedup();
         assert_eq!(unique.len(), names.len(), "{names:?}");
         for m in SpecularAa::ALL {
-            assert_eq!(SpecularAa::from_name(m.name()), Some(m));
+            assert_eq!(m.name().parse::<SpecularAa>(), Ok(m));
         }
-        assert_eq!(SpecularAa::from_name("tokuyoshi"), None);
+        assert!("tokuyoshi".parse::<SpecularAa>().is_err());
         // The scene file's names are the same ones.
         for m in SpecularAa::ALL {
             let text = format!(

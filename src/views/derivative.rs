@@ -89,10 +89,6 @@ impl Quantity {
         ("ndoth", Quantity::NDotH),
     ];
 
-    /// Parses a name such as `uv.x`.
-    pub fn parse(s: &str) -> Option<Quantity> {
-        Self::ALL.iter().find(|(n, _)| *n == s).map(|(_, q)| *q)
-    }
     /// The name.
     pub fn name(self) -> &'static str {
         Self::ALL
@@ -168,3 +164,9 @@ pub(crate) fn render(
         stats,
     ))
 }
+
+impl crate::name::Named for Quantity {
+    const WHAT: &'static str = "quantity";
+    const NAMES: &'static [(&'static str, Quantity)] = &Quantity::ALL;
+}
+crate::name::from_str_by_name!(Quantity);

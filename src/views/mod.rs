@@ -104,49 +104,13 @@ pub enum View {
 }
 
 impl View {
-    /// Parses a CLI view name; derivative views take `quantity`.
-    pub fn parse(name: &str, quantity: Quantity) -> Option<View> {
-        Some(match name {
-            "color" | "colour" => View::Color,
-            "depth" => View::Depth,
-            "normal" => View::Normal,
-            "uv" => View::Uv,
-            "coverage" => View::Coverage,
-            "overdraw" => View::Overdraw,
-            "helpers" => View::Helpers,
-            "quad-grid" => View::QuadGrid,
-            "ddx-fine" => View::Derivative(DerivativeKind::DdxFine, quantity),
-            "ddy-fine" => View::Derivative(DerivativeKind::DdyFine, quantity),
-            "ddx-coarse" => View::Derivative(DerivativeKind::DdxCoarse, quantity),
-            "ddy-coarse" => View::Derivative(DerivativeKind::DdyCoarse, quantity),
-            "fwidth" => View::Derivative(DerivativeKind::Fwidth, quantity),
-            "glint-cells" => View::GlintCells,
-            "glint-level" => View::GlintLevel,
-            "glint-footprint" => View::GlintFootprint,
-            "glint-count" => View::GlintCount,
-            _ => return None,
-        })
+    /// The view with its derivative's quantity set to `quantity` (other views have none).
+    pub fn with_quantity(self, quantity: Quantity) -> View {
+        match self {
+            View::Derivative(kind, _) => View::Derivative(kind, quantity),
+            v => v,
+        }
     }
-    /// Every view name the CLI accepts.
-    pub const NAMES: [&'static str; 17] = [
-        "color",
-        "depth",
-        "normal",
-        "uv",
-        "coverage",
-        "overdraw",
-        "helpers",
-        "quad-grid",
-        "ddx-fine",
-        "ddy-fine",
-        "ddx-coarse",
-        "ddy-coarse",
-        "fwidth",
-        "glint-cells",
-        "glint-level",
-        "glint-footprint",
-        "glint-count",
-    ];
     /// A short name for file names and reports.
     pub fn slug(self) -> String {
         match self {
@@ -277,3 +241,43 @@ pub fn heat_map(data: &Image) -> (Image, f32) {
     }
     (out, max)
 }
+
+impl crate::name::Named for View {
+    const WHAT: &'static str = "view";
+    /// The derivative views by the quantity `uv.x`; [`View::with_quantity`] picks another.
+    const NAMES: &'static [(&'static str, View)] = &[
+        ("color", View::Color),
+        ("depth", View::Depth),
+        ("normal", View::Normal),
+        ("uv", View::Uv),
+        ("coverage", View::Coverage),
+        ("overdraw", View::Overdraw),
+        ("helpers", View::Helpers),
+        ("quad-grid", View::QuadGrid),
+        (
+            "ddx-fine",
+            View::Derivative(DerivativeKind::DdxFine, Quantity::UvX),
+        ),
+        (
+            "ddy-fine",
+            View::Derivative(DerivativeKind::DdyFine, Quantity::UvX),
+        ),
+        (
+            "ddx-coarse",
+            View::Derivative(DerivativeKind::DdxCoarse, Quantity::UvX),
+        ),
+        (
+            "ddy-coarse",
+            View::Derivative(DerivativeKind::DdyCoarse, Quantity::UvX),
+        ),
+        (
+            "fwidth",
+            View::Derivative(DerivativeKind::Fwidth, Quantity::UvX),
+        ),
+        ("glint-cells", View::GlintCells),
+        ("glint-level", View::GlintLevel),
+        ("glint-footprint", View::GlintFootprint),
+        ("glint-count", View::GlintCount),
+    ];
+}
+crate::name::from_str_by_name!(View);

@@ -62,10 +62,6 @@ pub struct ServeOptions {
     pub quantity: Quantity,
 }
 
-/// Glint methods the page offers (a material without glints keeps none).
-pub const GLINT_METHODS: [GlintMethod; 2] =
-    [GlintMethod::ZirrKaplanyan16, GlintMethod::DeliotBelcour23];
-
 /// Request handler threads: enough that the page, the progress and cached images are
 /// answered while renders wait for the render lock.
 const HANDLER_THREADS: usize = 6;
@@ -126,16 +122,13 @@ impl State {
             Entry::Occupied(e) => e.into_mut(),
             Entry::Vacant(e) => {
                 let mut scene = self.scene.clone();
-                if let Some(aa) = methods.aa.and_then(SpecularAa::from_name) {
+                if let Some(aa) = methods.aa.and_then(|n| n.parse::<SpecularAa>().ok()) {
                     scene.set_specular_aa(aa);
                 }
-                if let Some(g) = methods
-                    .glint
-                    .and_then(|n| GLINT_METHODS.iter().find(|m| m.name() == n))
-                {
+                if let Some(g) = methods.glint.and_then(|n| n.parse::<GlintMethod>().ok()) {
                     for m in &mut scene.materials {
                         if let Some(gm) = &mut m.glints {
-                            gm.method = *g;
+                            gm.method = g;
                         }
                     }
                 }
@@ -220,4 +213,32 @@ impl Server {
             let _ = t.join();
         }
     }
+}
+
+/// `quadraster serve`: binds, says where and to whom it listens, and serves until killed.
+pub(crate) fn run(
+    args: &crate::args::SceneArgs,
+    host: std::net::IpAddr,
+    port: u16,
+) -> Result<(), Error> {
+    let opts = ServeOptions {
+        host,
+        port,
+        threads: args.threads,
+        cull: args.cull(),
+        quantity: args.quantity,
+    };
+    let server = Server::bind(args.load()?, opts)?;
+    let reach = if server.addr().ip().is_loopback() {
+        "loopback only: other machines cannot connect"
+    } else {
+        "NOT loopback: other machines can connect"
+    };
+    println!(
+        "serving {} at http://{}/ ({reach}; Ctrl-C stops)",
+        args.input.display(),
+        server.addr()
+    );
+    server.run();
+    Ok(())
 }

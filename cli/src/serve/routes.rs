@@ -6,13 +6,15 @@ use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::Vec3;
 use serde::Serialize;
 
-use super::{Methods, Png, State, GLINT_METHODS};
+use super::{Methods, Png, State};
+use crate::args::{parse_vec3, positive, CameraOverrides};
 use quadraster::error::{parameter, Error};
+use quadraster::name::{Named, UnknownName};
 use quadraster::render::RenderOptions;
 use quadraster::scene::Camera;
+use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::views::{Quantity, View};
 
@@ -217,17 +219,6 @@ struct Frame {
     exposure: f32,
 }
 
-fn parse_vec3(name: &str, s: &str) -> Result<Vec3, Error> {
-    let v: Result<Vec<f32>, _> = s.split(',').map(|p| p.trim().parse::<f32>()).collect();
-    match v {
-        Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => Ok(Vec3::new(v[0], v[1], v[2])),
-        _ => Err(parameter(
-            name,
-            format!("expected three finite numbers X,Y,Z, got \"{s}\""),
-        )),
-    }
-}
-
 fn parse_f32(name: &str, s: &str) -> Result<f32, Error> {
     s.trim()
         .parse::<f32>()
@@ -236,84 +227,47 @@ fn parse_f32(name: &str, s: &str) -> Result<f32, Error> {
         .ok_or_else(|| parameter(name, format!("expected a finite number, got \"{s}\"")))
 }
 
+/// A named choice of the query, or `scene` (the scene's own): `None`.
+fn scene_or<T: Named + PartialEq>(name: &str, value: Option<&str>) -> Result<Option<T>, Error> {
+    match value {
+        None | Some("scene") => Ok(None),
+        Some(v) => quadraster::name::parse::<T>(v).map(Some).map_err(|mut e| {
+            e.names.insert(0, "scene");
+            parameter(name, e.to_string())
+        }),
+    }
+}
+
 fn parse_frame<'a>(state: &State, p: &mut Params<'a>) -> Result<Frame, Error> {
     let quantity = match p.get("quantity") {
         None => state.opts.quantity,
-        Some(q) => Quantity::parse(q).ok_or_else(|| {
-            let names: Vec<&str> = Quantity::ALL.iter().map(|(n, _)| *n).collect();
-            parameter(
-                "quantity",
-                format!("unknown quantity \"{q}\" (one of: {})", names.join(", ")),
-            )
-        })?,
+        Some(q) => q
+            .parse()
+            .map_err(|e: UnknownName| parameter("quantity", e.to_string()))?,
     };
-    let view_name = p.get("view").unwrap_or("color");
-    let view = View::parse(view_name, quantity).ok_or_else(|| {
-        parameter(
-            "view",
-            format!(
-                "unknown view \"{view_name}\" (one of: {})",
-                View::NAMES.join(", ")
-            ),
-        )
-    })?;
-    let aa = match p.get("aa") {
-        None | Some("scene") => None,
-        Some(name) => Some(
-            SpecularAa::from_name(name)
-                .map(|m| m.name())
-                .ok_or_else(|| {
-                    let names: Vec<&str> = SpecularAa::ALL.iter().map(|m| m.name()).collect();
-                    parameter(
-                        "aa",
-                        format!(
-                            "unknown specular antialiasing method \"{name}\" (one of: scene, {})",
-                            names.join(", ")
-                        ),
-                    )
-                })?,
-        ),
+    let view = p
+        .get("view")
+        .unwrap_or("color")
+        .parse::<View>()
+        .map_err(|e| parameter("view", e.to_string()))?
+        .with_quantity(quantity);
+    let aa = scene_or::<SpecularAa>("aa", p.get("aa"))?.map(|m| m.name());
+    let glint = scene_or::<GlintMethod>("glint", p.get("glint"))?.map(|m| m.name());
+    let mut vec3 = |name| p.get(name).map(|s| parse_vec3(name, s)).transpose();
+    let overrides = CameraOverrides {
+        eye: vec3("eye")?,
+        target: vec3("target")?,
+        fov: p.get("fov").map(|s| parse_f32("fov", s)).transpose()?,
+        ..CameraOverrides::default()
     };
-    let glint = match p.get("glint") {
-        None | Some("scene") => None,
-        Some(name) => Some(
-            GLINT_METHODS
-                .iter()
-                .find(|m| m.name() == name)
-                .map(|m| m.name())
-                .ok_or_else(|| {
-                    let names: Vec<&str> = GLINT_METHODS.iter().map(|m| m.name()).collect();
-                    parameter(
-                        "glint",
-                        format!(
-                            "unknown glint method \"{name}\" (one of: scene, {})",
-                            names.join(", ")
-                        ),
-                    )
-                })?,
-        ),
-    };
-    let mut camera = state.scene.camera;
-    if let Some(s) = p.get("eye") {
-        camera.eye = parse_vec3("eye", s)?;
-    }
-    if let Some(s) = p.get("target") {
-        camera.target = parse_vec3("target", s)?;
-    }
-    if let Some(s) = p.get("fov") {
-        camera.fov_y_degrees = parse_f32("fov", s)?;
-    }
-    quadraster::scene::check_camera(&camera, None)
-        .map_err(|m| parameter("camera (eye, target, fov)", m))?;
+    let camera = overrides.apply(
+        state.scene.camera,
+        ["eye", "target", "up", "fov", "near", "far"],
+        "scene",
+    )?;
     let exposure = match p.get("exposure") {
         None => 1.0,
-        Some(s) => {
-            let e = parse_f32("exposure", s)?;
-            if e <= 0.0 {
-                return Err(parameter("exposure", format!("must be positive, got {e}")));
-            }
-            e
-        }
+        Some(s) => positive("exposure", parse_f32("exposure", s)?)?,
     };
     Ok(Frame {
         view,
@@ -332,7 +286,7 @@ struct Info {
     tile_size: u32,
     camera: CameraInfo,
     quantity: &'static str,
-    views: &'static [&'static str],
+    views: Vec<&'static str>,
     quantities: Vec<&'static str>,
     specular_aa: Vec<&'static str>,
     glint_methods: Vec<&'static str>,
@@ -375,10 +329,10 @@ fn info(state: &State, params: &[(String, String)]) -> Result<Reply, Error> {
             fov: c.fov_y_degrees,
         },
         quantity: state.opts.quantity.name(),
-        views: &View::NAMES,
+        views: View::NAMES.iter().map(|(n, _)| *n).collect(),
         quantities: Quantity::ALL.iter().map(|(n, _)| *n).collect(),
         specular_aa: SpecularAa::ALL.iter().map(|m| m.name()).collect(),
-        glint_methods: GLINT_METHODS.iter().map(|m| m.name()).collect(),
+        glint_methods: GlintMethod::NAMES.iter().map(|(n, _)| *n).collect(),
         materials: s
             .materials
             .iter()

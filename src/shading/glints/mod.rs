@@ -148,6 +148,15 @@ impl GlintMethod {
     }
 }
 
+impl crate::name::Named for GlintMethod {
+    const WHAT: &'static str = "glint method";
+    const NAMES: &'static [(&'static str, GlintMethod)] = &[
+        ("zirr-kaplanyan16", GlintMethod::ZirrKaplanyan16),
+        ("deliot-belcour23", GlintMethod::DeliotBelcour23),
+    ];
+}
+crate::name::from_str_by_name!(GlintMethod);
+
 /// A material's glints: the method and its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintMaterial {
