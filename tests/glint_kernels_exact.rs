@@ -26,7 +26,7 @@ use quadraster::shading::glints::deliot_belcour23::{DeliotBelcour23, DeliotBelco
 use quadraster::shading::glints::footprint::Footprint;
 use quadraster::shading::glints::random::{pcg, unit};
 use quadraster::shading::glints::zirr_kaplanyan16::{
-    cell_draw, Biscale, ZirrKaplanyan16Stable, BRUSHED_METAL, GLITTER, SAND, SNOW,
+    cell_draw, Biscale, ZirrKaplanyan16, ZirrKaplanyan16Stable, BRUSHED_METAL, GLITTER, SAND, SNOW,
 };
 use quadraster::shading::glints::{GlintInput, GlintNdf, GlintParams};
 

@@ -439,6 +439,7 @@ fn compare(fault: Fault) -> (usize, usize, usize, f64) {
                 duv_dx: V2::new(f(&|k| c[k].1[0]), f(&|k| c[k].1[1])),
                 duv_dy: V2::new(f(&|k| c[k].2[0]), f(&|k| c[k].2[1])),
                 h: V3::new(f(&|k| c[k].3[0]), f(&|k| c[k].3[1]), f(&|k| c[k].3[2])),
+                l_dot_h: None,
             };
             let out = DeliotBelcour23.evaluate(&p, &input);
             for (k, l) in c.iter().enumerate() {

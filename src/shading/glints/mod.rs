@@ -185,6 +185,23 @@ impl GlintMethod {
     }
 }
 
+impl crate::name::Named for GlintMethod {
+    const WHAT: &'static str = "glint method";
+    const NAMES: &'static [(&'static str, GlintMethod)] = &[
+        ("zirr-kaplanyan16", GlintMethod::ZirrKaplanyan16),
+        (
+            "zirr-kaplanyan16-stable",
+            GlintMethod::ZirrKaplanyan16Stable,
+        ),
+        ("deliot-belcour23", GlintMethod::DeliotBelcour23),
+        (
+            "deliot-belcour23-stable",
+            GlintMethod::DeliotBelcour23Stable,
+        ),
+    ];
+}
+crate::name::from_str_by_name!(GlintMethod);
+
 /// A material's glints: the method and its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintMaterial {
@@ -272,5 +289,21 @@ impl GlintMaterial {
             ..*input
         };
         Some((params, input))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::name::Named;
+
+    #[test]
+    fn every_method_is_named_once_and_parses_by_its_name() {
+        assert_eq!(GlintMethod::NAMES.len(), GlintMethod::ALL.len());
+        for m in GlintMethod::ALL {
+            assert_eq!(m.name().parse::<GlintMethod>(), Ok(m));
+        }
+        let e = "zk16".parse::<GlintMethod>().unwrap_err().to_string();
+        assert!(e.contains("deliot-belcour23-stable"), "{e}");
     }
 }

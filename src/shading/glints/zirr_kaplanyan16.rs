@@ -37,7 +37,7 @@
 //!
 //! # The stable variant's changes, measured against the published kernel
 //!
-//! `tests/glint_stability.rs` on the snow plane (64x48, `--nocapture`): RMS change per
+//! `lab/tests/glint_stability.rs` on the snow plane (64x48, `--nocapture`): RMS change per
 //! 1 degree orbit step 0.01245 published, 0.00261 stable (4.8x less); under a
 //! sub-pixel pan the footprint-filtered flicker is 0.78x the reference's own change
 //! published and below 0.75x stable. The stable kernel differs in: `p = D_g h.z Omega`
