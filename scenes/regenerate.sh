@@ -23,20 +23,12 @@ q=target/release/quadraster
 
 stamp=scenes/regenerated.md
 tmp="$stamp.tmp.$$"
-{
-  echo "# Last regeneration"
-  echo
-  echo "Written by \`bash scenes/regenerate.sh ${*:-}\`; every table and chart in docs/ comes from"
-  echo "one of its steps."
-  echo
-  echo "- date: $(date -u +%Y-%m-%dT%H:%MZ)"
-  echo "- commit: $(git rev-parse --short HEAD)$(git diff --quiet || echo ' (with local changes)')"
-  echo "- CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'), $(nproc) cores"
-  echo "- SIMD: $(grep -o -m1 -w 'avx512f' /proc/cpuinfo || grep -o -m1 -w 'avx2' /proc/cpuinfo || echo portable)"
-  echo
-  echo "| step | outputs | seconds | load before | load after | exit |"
-  echo "| --- | --- | ---: | --- | --- | ---: |"
-} > "$tmp"
+rows="$tmp.rows"
+commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo ' + local changes')"
+cpu="$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'), $(nproc) cores"
+simd="$(grep -o -m1 -w 'avx512f' /proc/cpuinfo || grep -o -m1 -w 'avx2' /proc/cpuinfo || echo portable)"
+: > "$rows"
+ran=()
 
 run_step() {
   local name=$1 outputs=$2
@@ -49,7 +41,8 @@ run_step() {
   # leanness check fails, after writing its table.
   "$@" || rc=$?
   t1=$(date +%s)
-  echo "| $name | $outputs | $((t1 - t0)) | $load0 | $(cut -d' ' -f1-3 /proc/loadavg) | $rc |" >> "$tmp"
+  echo "| $name | $outputs | $commit | $(date -u +%Y-%m-%dT%H:%MZ) | $cpu | $simd | $((t1 - t0)) | $load0 | $(cut -d' ' -f1-3 /proc/loadavg) | $rc |" >> "$rows"
+  ran+=("$name")
   [ "$rc" = 0 ] || failed=1
 }
 failed=0
@@ -96,10 +89,32 @@ for step in "${steps[@]}"; do
         --out scenes/specular/charts/reference_truth.md ;;
     *)
       echo "unknown step '$step' (perf, cost, glints, specular, stability, reference)" >&2
-      rm -f "$tmp"
+      rm -f "$rows"
       exit 2 ;;
   esac
 done
+# The stamp: this run's rows, then the rows of the steps it did not run, as they were.
+{
+  echo "# Regeneration stamp"
+  echo
+  echo "Every table and chart in docs/ comes from a step of \`bash scenes/regenerate.sh\`. Each row"
+  echo "is the last run of its step: the commit it ran on (\"+ local changes\" where the tree"
+  echo "differed from it), the date, the machine, its seconds, the load average before and"
+  echo "after, and its exit status."
+  echo
+  echo "| step | outputs | commit | date | CPU | SIMD | seconds | load before | load after | exit |"
+  echo "| --- | --- | --- | --- | --- | --- | ---: | --- | --- | ---: |"
+  cat "$rows"
+  if [ -f "$stamp" ]; then
+    grep '^| ' "$stamp" | grep -v '^| step |' | while IFS= read -r row; do
+      name=$(echo "$row" | cut -d'|' -f2 | sed 's/^ *//; s/ *$//')
+      keep=1
+      for r in "${ran[@]}"; do [ "$r" = "$name" ] && keep=0; done
+      [ "$keep" = 1 ] && echo "$row"
+    done
+  fi
+} > "$tmp"
+rm -f "$rows"
 mv "$tmp" "$stamp"
 echo "stamped $stamp" >&2
 exit "$failed"
