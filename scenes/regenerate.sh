@@ -3,7 +3,8 @@
 # machine, the commit and the date into scenes/regenerated.md (with each step's time).
 #
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
-#   bash scenes/regenerate.sh glints     # one step: perf, cost, glints, specular, stability, reference
+#   bash scenes/regenerate.sh glints     # one step: perf, cost, glints, glint-stability, specular,
+#                                        # stability, reference
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -11,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints specular stability reference)
+[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints glint-stability specular stability reference)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -61,6 +62,14 @@ for step in "${steps[@]}"; do
       run_step glints scenes/glints/charts/ \
         bash -c 'cargo run --release -p quadraster-lab --example glint_table > scenes/glints/charts/glint_table.md.tmp \
           && mv scenes/glints/charts/glint_table.md.tmp scenes/glints/charts/glint_table.md' ;;
+    glint-stability)
+      # The orbit and pan measurements of every glint method and variant (the test's
+      # stderr; the test asserts the bounds).
+      run_step glint-stability scenes/glints/charts/glint_stability.txt \
+        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster-lab --test glint_stability -- --nocapture"; \
+          cargo test --release -q -p quadraster-lab --test glint_stability -- --nocapture 2>&1 \
+          | grep -E "orbit step|smaller step| pan: "; } > scenes/glints/charts/glint_stability.txt.tmp \
+          && mv scenes/glints/charts/glint_stability.txt.tmp scenes/glints/charts/glint_stability.txt' ;;
     specular)
       # Each printed table goes beside its chart as SCENE-chart.md.
       for s in glossy_teapot far_spheres sponza_glossy; do
@@ -88,7 +97,7 @@ for step in "${steps[@]}"; do
         cargo run --release -p quadraster-lab --example reference_truth -- \
         --out scenes/specular/charts/reference_truth.md ;;
     *)
-      echo "unknown step '$step' (perf, cost, glints, specular, stability, reference)" >&2
+      echo "unknown step '$step' (perf, cost, glints, glint-stability, specular, stability, reference)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac
