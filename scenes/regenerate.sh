@@ -115,11 +115,11 @@ done
   echo "| --- | --- | --- | --- | --- | --- | ---: | --- | --- | ---: |"
   cat "$rows"
   if [ -f "$stamp" ]; then
-    grep '^| ' "$stamp" | grep -v -e '^| step |' -e '^| --- |' | while IFS= read -r row; do
+    { grep '^| ' "$stamp" | grep -v -e '^| step |' -e '^| --- |' || true; } | while IFS= read -r row; do
       name=$(echo "$row" | cut -d'|' -f2 | sed 's/^ *//; s/ *$//')
       keep=1
       for r in "${ran[@]}"; do [ "$r" = "$name" ] && keep=0; done
-      [ "$keep" = 1 ] && echo "$row"
+      if [ "$keep" = 1 ]; then echo "$row"; fi
     done
   fi
 } > "$tmp"
