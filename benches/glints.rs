@@ -23,7 +23,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, Criterion, SamplingMode, Throughput};
 use quadraster::quad::{Quad, V4};
-use quadraster::raster::PipelineState;
+use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{self, ObjectShader};
 use quadraster::scene;
 use quadraster::shading::glints::{GlintInput, GlintMethod, GlintParams};
@@ -66,8 +66,14 @@ fn capture(stem: &str) -> Vec<(GlintParams, GlintInput)> {
         })
     };
     let mut target = Target::new(s.width, s.height, [0.0; 4]);
-    render::draw_scene(&ctx, &mut target, &PipelineState::default(), None, shader)
-        .expect("bench scene draws");
+    render::draw_scene(
+        &ctx,
+        &mut target,
+        &PipelineState::default(),
+        shader,
+        DrawOptions::default(),
+    )
+    .expect("bench scene draws");
     let mut v = found.into_inner().unwrap();
     v.sort_by_key(|x| x.0);
     v.into_iter().map(|(_, p, i)| (p, i)).collect()

@@ -41,7 +41,9 @@ use glam::Vec4;
 use quadraster::quad::{FragmentShader, Quad, V4};
 use quadraster::raster::bin::bin_triangles;
 use quadraster::raster::vertex::run_vertex_stage;
-use quadraster::raster::{self, CullMode, DrawStats, PipelineState, SetupTriangle, VertexBuffer};
+use quadraster::raster::{
+    self, CullMode, DrawOptions, DrawStats, PipelineState, SetupTriangle, VertexBuffer,
+};
 use quadraster::render::{
     self, ObjectVertexShader, PixelLayout, PreparedScene, RenderOptions, Renderer,
 };
@@ -104,8 +106,14 @@ fn draw_all<S: FragmentShader>(
     target: &mut Target,
     shader: impl Fn(usize) -> S,
 ) -> DrawStats {
-    render::draw_scene_with(ctx, target, &PipelineState::default(), None, shader)
-        .expect("benchmark scenes are valid")
+    render::draw_scene(
+        ctx,
+        target,
+        &PipelineState::default(),
+        shader,
+        DrawOptions::default(),
+    )
+    .expect("benchmark scenes are valid")
 }
 
 fn trivial(_: usize) -> impl FragmentShader {

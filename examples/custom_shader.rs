@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 use glam::Vec3;
 use quadraster::quad::{Derivatives, FragmentShader, Quad, F4, V2, V3, V4};
-use quadraster::raster::{self, DrawStats, PipelineState};
+use quadraster::raster::{self, DrawOptions, DrawStats, PipelineState};
 use quadraster::render::ObjectVertexShader;
 use quadraster::resolve::{self, Encoding};
 use quadraster::scene;
@@ -128,6 +128,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             obj.mesh.positions.len() as u32,
             &obj.mesh.indices,
             &shader,
+            DrawOptions::default(),
         )?;
     }
 

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::error::Error;
 use crate::quad::{FragmentShader, Quad, LANE_OFFSETS};
-use crate::raster::{CullMode, PipelineState};
+use crate::raster::{CullMode, DrawOptions, PipelineState};
 use crate::render::{draw_scene, PreparedScene};
 use crate::scene::Scene;
 use crate::shading::standard::{StandardShader, Surface};
@@ -157,83 +157,89 @@ pub fn inspect_prepared(
     let light = ctx.lights.first();
     let ctx_ref = ctx;
     let records_ref = &records;
-    draw_scene(ctx, &mut target, &state, None, |object| {
-        let material = ctx_ref.scene.objects[object].material;
-        let shader = ctx_ref.standard_shader(material);
-        Box::new(move |q: &Quad| {
-            let color = shader.shade(q);
-            if q.x == qx && q.y == qy {
-                let v = quantity.evaluate(q, eye, light);
-                let s = Surface::from_quad(q);
-                // The shader skips work whose result no lane writes (glints on helper
-                // lanes): the inspector shows every lane's colour as a GPU computes
-                // it, the same bits on live lanes.
-                let (t, b) = StandardShader::tangent_frame(q, &s);
-                let color_all = shader.radiance_in_frame(&s, t, b);
-                // The texture's LOD from the same scaled uv the shader samples with.
-                let lod = shader.base_color_texture.map(|(tex, sampler)| {
-                    let k = shader.material.uv_scale;
-                    let uv = V2::new(s.uv.x * k.x, s.uv.y * k.y);
-                    tex.lod_info(&sampler, uv.ddx_fine(), uv.ddy_fine())
-                });
-                let glint = shader.glint_probe(q);
-                let spec = shader.specular_filter_probe(q);
-                let glint_cells = |l: usize| -> Vec<GlintCellRecord> {
-                    shader
-                        .glint_cell_draws(q, l)
-                        .into_iter()
-                        .map(|(c, d)| GlintCellRecord {
-                            level: c.level,
-                            ix: c.ix,
-                            iy: c.iy,
-                            weight: c.weight,
-                            expected: d.expected,
-                            p: d.p,
-                            count: d.count,
-                            d: d.d,
-                        })
-                        .collect()
-                };
-                let (dxf, dyf, dxc, dyc) =
-                    (v.ddx_fine(), v.ddy_fine(), v.ddx_coarse(), v.ddy_coarse());
-                let lanes = std::array::from_fn(|l| LaneRecord {
-                    pixel: (q.x + LANE_OFFSETS[l].0, q.y + LANE_OFFSETS[l].1),
-                    covered: q.coverage.contains(l),
-                    live: q.live.contains(l),
-                    bary: q.bary.map(|b| b.0[l]),
-                    bary_linear: q.bary_linear.map(|b| b.0[l]),
-                    depth: q.depth.0[l],
-                    position: s.position.lane(l).to_array(),
-                    normal: s.raw_normal.lane(l).to_array(),
-                    uv: s.uv.lane(l).to_array(),
-                    quantity: v.0[l],
-                    ddx_fine: dxf.0[l],
-                    ddy_fine: dyf.0[l],
-                    ddx_coarse: dxc.0[l],
-                    ddy_coarse: dyc.0[l],
-                    color: [color_all.x.0[l], color_all.y.0[l], color_all.z.0[l]],
-                    texture_lod: lod.map(|info| info[l]),
-                    glint_cells: glint_cells(l),
-                    glint_d: glint.map(|(_, o)| o.d.0[l]),
-                    specular: spec.map(|p| SpecularRecord {
-                        h: p.h.lane(l).to_array(),
-                        alpha2: [p.alpha2.xx.0[l], p.alpha2.xy.0[l], p.alpha2.yy.0[l]],
-                        filtered: [p.filtered.xx.0[l], p.filtered.xy.0[l], p.filtered.yy.0[l]],
-                    }),
-                });
-                records_ref.lock().unwrap().push(QuadRecord {
-                    object,
-                    material,
-                    specular_aa: shader.material.specular_aa.name(),
-                    glint_method: shader.material.glints.map(|g| g.method.name()),
-                    primitive_id: q.primitive_id,
-                    front_facing: q.front_facing,
-                    lanes,
-                });
-            }
-            color
-        })
-    })?;
+    draw_scene(
+        ctx,
+        &mut target,
+        &state,
+        |object| {
+            let material = ctx_ref.scene.objects[object].material;
+            let shader = ctx_ref.standard_shader(material);
+            Box::new(move |q: &Quad| {
+                let color = shader.shade(q);
+                if q.x == qx && q.y == qy {
+                    let v = quantity.evaluate(q, eye, light);
+                    let s = Surface::from_quad(q);
+                    // The shader skips work whose result no lane writes (glints on helper
+                    // lanes): the inspector shows every lane's colour as a GPU computes
+                    // it, the same bits on live lanes.
+                    let (t, b) = StandardShader::tangent_frame(q, &s);
+                    let color_all = shader.radiance_in_frame(&s, t, b);
+                    // The texture's LOD from the same scaled uv the shader samples with.
+                    let lod = shader.base_color_texture.map(|(tex, sampler)| {
+                        let k = shader.material.uv_scale;
+                        let uv = V2::new(s.uv.x * k.x, s.uv.y * k.y);
+                        tex.lod_info(&sampler, uv.ddx_fine(), uv.ddy_fine())
+                    });
+                    let glint = shader.glint_probe(q);
+                    let spec = shader.specular_filter_probe(q);
+                    let glint_cells = |l: usize| -> Vec<GlintCellRecord> {
+                        shader
+                            .glint_cell_draws(q, l)
+                            .into_iter()
+                            .map(|(c, d)| GlintCellRecord {
+                                level: c.level,
+                                ix: c.ix,
+                                iy: c.iy,
+                                weight: c.weight,
+                                expected: d.expected,
+                                p: d.p,
+                                count: d.count,
+                                d: d.d,
+                            })
+                            .collect()
+                    };
+                    let (dxf, dyf, dxc, dyc) =
+                        (v.ddx_fine(), v.ddy_fine(), v.ddx_coarse(), v.ddy_coarse());
+                    let lanes = std::array::from_fn(|l| LaneRecord {
+                        pixel: (q.x + LANE_OFFSETS[l].0, q.y + LANE_OFFSETS[l].1),
+                        covered: q.coverage.contains(l),
+                        live: q.live.contains(l),
+                        bary: q.bary.map(|b| b.0[l]),
+                        bary_linear: q.bary_linear.map(|b| b.0[l]),
+                        depth: q.depth.0[l],
+                        position: s.position.lane(l).to_array(),
+                        normal: s.raw_normal.lane(l).to_array(),
+                        uv: s.uv.lane(l).to_array(),
+                        quantity: v.0[l],
+                        ddx_fine: dxf.0[l],
+                        ddy_fine: dyf.0[l],
+                        ddx_coarse: dxc.0[l],
+                        ddy_coarse: dyc.0[l],
+                        color: [color_all.x.0[l], color_all.y.0[l], color_all.z.0[l]],
+                        texture_lod: lod.map(|info| info[l]),
+                        glint_cells: glint_cells(l),
+                        glint_d: glint.map(|(_, o)| o.d.0[l]),
+                        specular: spec.map(|p| SpecularRecord {
+                            h: p.h.lane(l).to_array(),
+                            alpha2: [p.alpha2.xx.0[l], p.alpha2.xy.0[l], p.alpha2.yy.0[l]],
+                            filtered: [p.filtered.xx.0[l], p.filtered.xy.0[l], p.filtered.yy.0[l]],
+                        }),
+                    });
+                    records_ref.lock().unwrap().push(QuadRecord {
+                        object,
+                        material,
+                        specular_aa: shader.material.specular_aa.name(),
+                        glint_method: shader.material.glints.map(|g| g.method.name()),
+                        primitive_id: q.primitive_id,
+                        front_facing: q.front_facing,
+                        lanes,
+                    });
+                }
+                color
+            })
+        },
+        DrawOptions::default(),
+    )?;
     Ok(Report {
         pixel: (x, y),
         quad: (qx, qy),

@@ -25,7 +25,7 @@
 //! ```
 //! use glam::Vec4;
 //! use quadraster::quad::{Derivatives, Quad, F4, V4};
-//! use quadraster::raster::{draw, ClipSpaceVertices, PipelineState};
+//! use quadraster::raster::{draw, ClipSpaceVertices, DrawOptions, PipelineState};
 //! use quadraster::target::Target;
 //!
 //! // One triangle in clip space with one varying (u = 0, 1, 0 at the vertices).
@@ -40,7 +40,7 @@
 //!     V4::new(u, u.fwidth(), F4::splat(q.helper_mask().count() as f32), F4::ONE)
 //! };
 //! let mut target = Target::new(64, 64, [0.0; 4]);
-//! draw(&mut target, &PipelineState::default(), &vs, 3, &[0, 1, 2], &shader).unwrap();
+//! draw(&mut target, &PipelineState::default(), &vs, 3, &[0, 1, 2], &shader, DrawOptions::default()).unwrap();
 //! let [u, fw, _, _] = target.color_at(10, 50);
 //! assert!((fw - 1.0 / 64.0).abs() < 1e-5 && u > 0.0); // u goes 0 to 1 over 64 pixels
 //! ```

@@ -11,9 +11,9 @@
 mod renderer;
 
 pub use crate::frame::{
-    display_of_radiance, draw_scene, draw_scene_into, draw_scene_with, jitter_matrix,
-    load_normal_maps, load_textures, material_sampler, scene_files, shader_lights, FrameOptions,
-    ObjectShader, ObjectVertexShader, PreparedScene, Rendered,
+    display_of_radiance, draw_scene, jitter_matrix, load_normal_maps, load_textures,
+    material_sampler, scene_files, shader_lights, FrameOptions, ObjectShader, ObjectVertexShader,
+    PreparedScene, Rendered,
 };
 pub use crate::resolve::PixelLayout;
 pub use renderer::Renderer;

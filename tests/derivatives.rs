@@ -7,7 +7,7 @@ use std::sync::Mutex;
 
 use glam::{Mat4, Vec3, Vec4};
 use quadraster::quad::{Derivatives, LaneMask, Quad, F4, V4};
-use quadraster::raster::{draw, ClipSpaceVertices, PipelineState};
+use quadraster::raster::{draw, ClipSpaceVertices, DrawOptions, PipelineState};
 use quadraster::target::Target;
 
 const W: u32 = 32;
@@ -49,6 +49,7 @@ fn record(vs: &ClipSpaceVertices, f: impl Fn(&Quad) -> Vec<F4> + Sync) -> Vec<Re
         idx.len() as u32,
         &idx,
         &shader,
+        DrawOptions::default(),
     )
     .unwrap();
     let mut v = out.into_inner().unwrap();
@@ -285,6 +286,7 @@ fn perspective_correct_interpolation_matches_the_analytic_value() {
         6,
         &[0, 1, 2, 3, 4, 5],
         &shader,
+        DrawOptions::default(),
     )
     .unwrap();
     let tan = (fov as f64 / 2.0).tan();
@@ -359,6 +361,7 @@ fn depth_test_turns_failed_lanes_into_helpers() {
         6,
         &[0, 1, 2, 3, 4, 5],
         &shader,
+        DrawOptions::default(),
     )
     .unwrap();
     let recs = out.into_inner().unwrap();

@@ -5,7 +5,7 @@
 
 use glam::{Vec2, Vec4};
 use quadraster::quad::{Quad, F4, V4};
-use quadraster::raster::{draw, Blend, ClipSpaceVertices, CullMode, PipelineState};
+use quadraster::raster::{draw, Blend, ClipSpaceVertices, CullMode, DrawOptions, PipelineState};
 use quadraster::target::{CompareFunction, Target};
 
 const W: u32 = 96;
@@ -52,6 +52,7 @@ fn counts(tris: &[[Vec2; 3]], w_of: impl Fn(usize) -> f32) -> Vec<u32> {
         idx.len() as u32,
         &idx,
         &count_shader,
+        DrawOptions::default(),
     )
     .unwrap();
     let img = target.resolve_color();
@@ -184,6 +185,7 @@ fn grid_partly_clipped_by_near_plane_is_watertight() {
         idx.len() as u32,
         &idx,
         &count_shader,
+        DrawOptions::default(),
     )
     .unwrap();
     let img = target.resolve_color();
@@ -235,7 +237,16 @@ fn fully_clipped_triangles_draw_nothing() {
     };
     let idx: Vec<u32> = (0..9).collect();
     let mut target = Target::new(W, H, [0.0; 4]);
-    let stats = draw(&mut target, &additive(), &vs, 9, &idx, &count_shader).unwrap();
+    let stats = draw(
+        &mut target,
+        &additive(),
+        &vs,
+        9,
+        &idx,
+        &count_shader,
+        DrawOptions::default(),
+    )
+    .unwrap();
     assert_eq!(stats.quads.quads_shaded, 0);
     assert!(target.resolve_color().pixels.iter().all(|p| p[0] == 0.0));
 }
@@ -254,7 +265,16 @@ fn huge_triangle_covers_the_screen_once() {
         stride: 0,
     };
     let mut target = Target::new(W, H, [0.0; 4]);
-    draw(&mut target, &additive(), &vs, 3, &[0, 1, 2], &count_shader).unwrap();
+    draw(
+        &mut target,
+        &additive(),
+        &vs,
+        3,
+        &[0, 1, 2],
+        &count_shader,
+        DrawOptions::default(),
+    )
+    .unwrap();
     assert!(target.resolve_color().pixels.iter().all(|p| p[0] == 1.0));
 }
 

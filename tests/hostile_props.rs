@@ -9,7 +9,7 @@ use std::path::Path;
 use glam::{Vec2, Vec4};
 use proptest::prelude::*;
 use quadraster::quad::{Quad, F4, V4};
-use quadraster::raster::{draw, Blend, ClipSpaceVertices, CullMode, PipelineState};
+use quadraster::raster::{draw, Blend, ClipSpaceVertices, CullMode, DrawOptions, PipelineState};
 use quadraster::scene::{load_obj_from_str, Scene};
 use quadraster::target::{CompareFunction, Target};
 
@@ -45,6 +45,7 @@ fn counts(clip: Vec<Vec4>) -> Vec<f32> {
         idx.len() as u32,
         &idx,
         &count_shader,
+        DrawOptions::default(),
     )
     .unwrap();
     target.resolve_color().pixels.iter().map(|p| p[0]).collect()

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use glam::Vec3;
 use quadraster::quad::{FragmentShader, Quad, F4, V2};
-use quadraster::raster::PipelineState;
+use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{draw_scene, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::normal_map::{
@@ -70,10 +70,16 @@ fn draw(ctx: &PreparedScene<'_>) -> Image {
     let shaders: Vec<_> = (0..scene.materials.len())
         .map(|m| ctx.standard_shader(m))
         .collect();
-    draw_scene(ctx, &mut target, &PipelineState::default(), None, |i| {
-        let s = &shaders[scene.objects[i].material];
-        Box::new(move |q: &Quad| s.shade(q))
-    })
+    draw_scene(
+        ctx,
+        &mut target,
+        &PipelineState::default(),
+        |i| {
+            let s = &shaders[scene.objects[i].material];
+            Box::new(move |q: &Quad| s.shade(q))
+        },
+        DrawOptions::default(),
+    )
     .unwrap();
     target.resolve_color()
 }

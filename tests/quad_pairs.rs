@@ -31,8 +31,10 @@ use std::sync::Mutex;
 
 use glam::{Vec2, Vec4};
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
-use quadraster::raster::{self, Blend, ClipSpaceVertices, CullMode, PipelineState, QuadStats};
-use quadraster::render::{draw_scene_with, ObjectVertexShader, PreparedScene};
+use quadraster::raster::{
+    self, Blend, ClipSpaceVertices, CullMode, DrawOptions, PipelineState, QuadStats,
+};
+use quadraster::render::{draw_scene, ObjectVertexShader, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::brdf::Ndf;
 use quadraster::shading::glints::GlintMethod;
@@ -320,6 +322,7 @@ fn draw_object<FS: FragmentShader>(
         obj.mesh.positions.len() as u32,
         &obj.mesh.indices,
         fs,
+        DrawOptions::default(),
     )
     .unwrap()
 }
@@ -680,9 +683,13 @@ fn draw_mix<S: FragmentShader>(
 ) -> (Vec<u32>, Vec<u32>, QuadStats) {
     let scene = ctx.scene;
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
-    let stats = draw_scene_with(ctx, &mut target, state, None, |i| {
-        shader(scene.objects[i].material)
-    })
+    let stats = draw_scene(
+        ctx,
+        &mut target,
+        state,
+        |i| shader(scene.objects[i].material),
+        DrawOptions::default(),
+    )
     .unwrap();
     let color = common::bits(&target.resolve_color());
     let depth = common::bits(&target.resolve_depth());
@@ -883,7 +890,16 @@ fn draw_tris<FS: FragmentShader>(
     fs: &FS,
 ) -> raster::DrawStats {
     let (vs, indices) = tri_vertices(tris);
-    raster::draw(target, state, &vs, indices.len() as u32, &indices, fs).unwrap()
+    raster::draw(
+        target,
+        state,
+        &vs,
+        indices.len() as u32,
+        &indices,
+        fs,
+        DrawOptions::default(),
+    )
+    .unwrap()
 }
 
 /// Which pixels each triangle covers, drawn alone.

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V3, V4};
-use quadraster::raster::PipelineState;
+use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{draw_scene, PreparedScene};
 use quadraster::scene::Scene;
 use quadraster::shading::brdf::{d_ggx, f_schlick, lambert, v_smith_ggx_correlated, Ndf};
@@ -108,10 +108,16 @@ fn methods() -> Vec<SpecularAa> {
 fn draw(scene: &Scene, shader: &(dyn Fn(usize, &Quad) -> V4 + Sync)) -> Image {
     let ctx = PreparedScene::new(scene).unwrap();
     let mut target = Target::new(scene.width, scene.height, [0.0; 4]);
-    draw_scene(&ctx, &mut target, &PipelineState::default(), None, |i| {
-        let m = scene.objects[i].material;
-        Box::new(move |q: &Quad| shader(m, q))
-    })
+    draw_scene(
+        &ctx,
+        &mut target,
+        &PipelineState::default(),
+        |i| {
+            let m = scene.objects[i].material;
+            Box::new(move |q: &Quad| shader(m, q))
+        },
+        DrawOptions::default(),
+    )
     .unwrap();
     target.resolve_color()
 }

@@ -5,7 +5,7 @@
 //! draw has them) and keep the material's glints.
 
 use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
-use quadraster::raster::PipelineState;
+use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{self, PreparedScene};
 use quadraster::shading::brdf::f_schlick;
 use quadraster::shading::frame::normalize_or;
@@ -155,24 +155,30 @@ pub fn render_glint_inputs(
     let mut passes = Vec::new();
     for pass in 0..3 {
         let mut target = Target::new(w, h, [-1.0; 4]);
-        render::draw_scene(ctx, &mut target, &state, None, |i| {
-            let shader = ctx.standard_shader(ctx.scene.objects[i].material);
-            Box::new(move |q: &Quad| {
-                let none = V4::new(F4::splat(-1.0), F4::ZERO, F4::ZERO, F4::ZERO);
-                let zk = shader
-                    .material
-                    .glints
-                    .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16Stable);
-                let Some((g, _)) = shader.glint_probe(q).filter(|_| zk) else {
-                    return none;
-                };
-                match pass {
-                    0 => V4::new(g.uv.x, g.uv.y, g.duv_dx.x, g.duv_dx.y),
-                    1 => V4::new(g.duv_dy.x, g.duv_dy.y, g.h.x, g.h.y),
-                    _ => V4::new(F4::splat(i as f32), g.h.z, F4::ZERO, F4::ZERO),
-                }
-            })
-        })?;
+        render::draw_scene(
+            ctx,
+            &mut target,
+            &state,
+            |i| {
+                let shader = ctx.standard_shader(ctx.scene.objects[i].material);
+                Box::new(move |q: &Quad| {
+                    let none = V4::new(F4::splat(-1.0), F4::ZERO, F4::ZERO, F4::ZERO);
+                    let zk = shader
+                        .material
+                        .glints
+                        .is_some_and(|g| g.method == GlintMethod::ZirrKaplanyan16Stable);
+                    let Some((g, _)) = shader.glint_probe(q).filter(|_| zk) else {
+                        return none;
+                    };
+                    match pass {
+                        0 => V4::new(g.uv.x, g.uv.y, g.duv_dx.x, g.duv_dx.y),
+                        1 => V4::new(g.duv_dy.x, g.duv_dy.y, g.h.x, g.h.y),
+                        _ => V4::new(F4::splat(i as f32), g.h.z, F4::ZERO, F4::ZERO),
+                    }
+                })
+            },
+            DrawOptions::default(),
+        )?;
         passes.push(target.resolve_color().pixels);
     }
     Ok((0..(w * h) as usize)
@@ -199,18 +205,24 @@ pub fn render_glint_inputs(
 pub fn render_geometry(ctx: &PreparedScene<'_>) -> Result<Vec<[f32; 4]>, quadraster::Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let mut target = Target::new(w, h, [-1.0; 4]);
-    render::draw_scene(ctx, &mut target, &PipelineState::default(), None, |i| {
-        Box::new(move |q: &Quad| {
-            let sum = q.bary_linear[0].abs() + q.bary_linear[1].abs() + q.bary_linear[2].abs();
-            let s = sum.0;
-            V4::new(
-                F4::splat(i as f32),
-                F4::splat(q.primitive_id as f32),
-                F4::new(s[0] + s[1], s[1] + s[0], s[2] + s[3], s[3] + s[2]),
-                F4::new(s[0] + s[2], s[1] + s[3], s[2] + s[0], s[3] + s[1]),
-            )
-        })
-    })?;
+    render::draw_scene(
+        ctx,
+        &mut target,
+        &PipelineState::default(),
+        |i| {
+            Box::new(move |q: &Quad| {
+                let sum = q.bary_linear[0].abs() + q.bary_linear[1].abs() + q.bary_linear[2].abs();
+                let s = sum.0;
+                V4::new(
+                    F4::splat(i as f32),
+                    F4::splat(q.primitive_id as f32),
+                    F4::new(s[0] + s[1], s[1] + s[0], s[2] + s[3], s[3] + s[2]),
+                    F4::new(s[0] + s[2], s[1] + s[3], s[2] + s[0], s[3] + s[1]),
+                )
+            })
+        },
+        DrawOptions::default(),
+    )?;
     Ok(target.resolve_color().pixels)
 }
 
@@ -235,63 +247,70 @@ pub fn render_filter_bound(ctx: &PreparedScene<'_>) -> Result<Vec<[f32; 4]>, qua
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let mut target = Target::new(w, h, [0.0; 4]);
     let eps = FILTER_INPUT_ULPS * f32::EPSILON;
-    render::draw_scene(ctx, &mut target, &PipelineState::default(), None, |i| {
-        let shader = ctx.standard_shader(ctx.scene.objects[i].material);
-        Box::new(move |q: &Quad| {
-            let m = &shader.material;
-            if m.is_original() || m.specular_aa.is_none() {
-                return V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
-            }
-            let s = Surface::from_quad(q);
-            let n = s.normal;
-            let (t, b) = quad_tangent_frame(n);
-            let v = normalize_or(V3::splat(shader.eye) - s.position, n);
-            let base = V3::splat(m.base_color);
-            let metallic = F4::splat(m.metallic);
-            let f0 = V3::splat(glam::Vec3::splat(m.specular)) * (1.0 - metallic) + base * metallic;
-            let (at2, ab2) = m.alpha2();
-            let (at2, ab2) = (F4::splat(at2), F4::splat(ab2));
-            let ndv = n.dot(v).max(F4::splat(1e-4));
-            let v_local = (v.dot(t), v.dot(b), ndv);
-            let normal_input = matches!(
-                m.specular_aa,
-                quadraster::shading::specular_aa::SpecularAa::NormalVariance { .. }
-            );
-            let mut bound = V3::splat(glam::Vec3::ZERO);
-            for light in shader.lights {
-                let (l, e) = light.incident(s.position);
-                let hv = normalize_or(l + v, n);
-                let ndl = n.dot(l).max(F4::ZERO);
-                let ndh = n.dot(hv).max(F4::ZERO);
-                let vdh = v.dot(hv).max(F4::ZERO);
-                let h_local = (hv.dot(t), hv.dot(b), ndh);
-                let l_local = (l.dot(t), l.dot(b), ndl);
-                let spec = |a| m.ndf.d(h_local, &a) * m.ndf.visibility(l_local, v_local, &a);
-                let spec0 = spec(m.specular_aa.filter(at2, ab2, hv, n, t, b));
-                let mut sum = F4::ZERO;
-                for lane in 0..4 {
-                    for dir in [t, b] {
-                        let mut k = [0.0f32; 4];
-                        k[lane] = eps;
-                        let d = dir * F4(k);
-                        let a = if normal_input {
-                            m.specular_aa.filter(at2, ab2, hv, n + d, t, b)
-                        } else {
-                            m.specular_aa.filter(at2, ab2, hv + d, n, t, b)
-                        };
-                        sum += (spec(a) - spec0).abs();
-                    }
+    render::draw_scene(
+        ctx,
+        &mut target,
+        &PipelineState::default(),
+        |i| {
+            let shader = ctx.standard_shader(ctx.scene.objects[i].material);
+            Box::new(move |q: &Quad| {
+                let m = &shader.material;
+                if m.is_original() || m.specular_aa.is_none() {
+                    return V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
                 }
-                let f = V3::new(
-                    f_schlick(f0.x, vdh),
-                    f_schlick(f0.y, vdh),
-                    f_schlick(f0.z, vdh),
+                let s = Surface::from_quad(q);
+                let n = s.normal;
+                let (t, b) = quad_tangent_frame(n);
+                let v = normalize_or(V3::splat(shader.eye) - s.position, n);
+                let base = V3::splat(m.base_color);
+                let metallic = F4::splat(m.metallic);
+                let f0 =
+                    V3::splat(glam::Vec3::splat(m.specular)) * (1.0 - metallic) + base * metallic;
+                let (at2, ab2) = m.alpha2();
+                let (at2, ab2) = (F4::splat(at2), F4::splat(ab2));
+                let ndv = n.dot(v).max(F4::splat(1e-4));
+                let v_local = (v.dot(t), v.dot(b), ndv);
+                let normal_input = matches!(
+                    m.specular_aa,
+                    quadraster::shading::specular_aa::SpecularAa::NormalVariance { .. }
                 );
-                bound = bound + f * sum * e * ndl;
-            }
-            bound.extend(F4::ZERO)
-        })
-    })?;
+                let mut bound = V3::splat(glam::Vec3::ZERO);
+                for light in shader.lights {
+                    let (l, e) = light.incident(s.position);
+                    let hv = normalize_or(l + v, n);
+                    let ndl = n.dot(l).max(F4::ZERO);
+                    let ndh = n.dot(hv).max(F4::ZERO);
+                    let vdh = v.dot(hv).max(F4::ZERO);
+                    let h_local = (hv.dot(t), hv.dot(b), ndh);
+                    let l_local = (l.dot(t), l.dot(b), ndl);
+                    let spec = |a| m.ndf.d(h_local, &a) * m.ndf.visibility(l_local, v_local, &a);
+                    let spec0 = spec(m.specular_aa.filter(at2, ab2, hv, n, t, b));
+                    let mut sum = F4::ZERO;
+                    for lane in 0..4 {
+                        for dir in [t, b] {
+                            let mut k = [0.0f32; 4];
+                            k[lane] = eps;
+                            let d = dir * F4(k);
+                            let a = if normal_input {
+                                m.specular_aa.filter(at2, ab2, hv, n + d, t, b)
+                            } else {
+                                m.specular_aa.filter(at2, ab2, hv + d, n, t, b)
+                            };
+                            sum += (spec(a) - spec0).abs();
+                        }
+                    }
+                    let f = V3::new(
+                        f_schlick(f0.x, vdh),
+                        f_schlick(f0.y, vdh),
+                        f_schlick(f0.z, vdh),
+                    );
+                    bound = bound + f * sum * e * ndl;
+                }
+                bound.extend(F4::ZERO)
+            })
+        },
+        DrawOptions::default(),
+    )?;
     Ok(target.resolve_color().pixels)
 }
 
@@ -308,13 +327,19 @@ pub fn render_modes(
         .map(|&mode| {
             assert!(mode < MODE_COUNT, "mode {mode} out of range");
             let mut target = Target::new(w, h, [0.0; 4]);
-            render::draw_scene(ctx, &mut target, &state, None, |i| {
-                let shader = StandardShader {
-                    base_color_texture: None,
-                    ..ctx.standard_shader(ctx.scene.objects[i].material)
-                };
-                Box::new(move |q: &Quad| pack(mode, q, ctx, &shader))
-            })?;
+            render::draw_scene(
+                ctx,
+                &mut target,
+                &state,
+                |i| {
+                    let shader = StandardShader {
+                        base_color_texture: None,
+                        ..ctx.standard_shader(ctx.scene.objects[i].material)
+                    };
+                    Box::new(move |q: &Quad| pack(mode, q, ctx, &shader))
+                },
+                DrawOptions::default(),
+            )?;
             Ok(target.resolve_color().pixels)
         })
         .collect()

@@ -11,7 +11,7 @@
 //! - **quadraster float**: `Renderer::render_into`, linear radiance into the caller's
 //!   float image (EXR, references);
 //! - **raster only**: the same draws with a constant fragment shader (through
-//!   `render::draw_scene_into` with kept buffers), so `raster+shade - raster only` is
+//!   `render::draw_scene` with kept buffers), so `raster+shade - raster only` is
 //!   what shading costs;
 //! - **the peer** ([`crosscheck::peer`]): `fs_peer` specialised per material, into an
 //!   `rgba8unorm-srgb` target (tone map in the shader) and into `rgba32float`, draw
@@ -43,7 +43,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use quadraster::quad::{Quad, F4, V4};
-use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
+use quadraster::raster::{DrawBuffers, DrawOptions, DrawStats, PipelineState};
 use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
 use quadraster::resolve::{self, Encoding};
 use quadraster::scene::Scene;
@@ -245,13 +245,15 @@ pub fn constant_frame(
         }
         None => target.insert(Target::new(s.width, s.height, clear)),
     };
-    render::draw_scene_into(
-        buffers,
+    render::draw_scene(
         ctx,
         target,
         &PipelineState::default(),
-        None,
         |_| |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE),
+        DrawOptions {
+            buffers: Some(buffers),
+            progress: None,
+        },
     )
     .map_err(|e| e.to_string())
 }

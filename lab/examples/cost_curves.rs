@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use quadraster::quad::{Quad, F4, V4};
-use quadraster::raster::{DrawBuffers, DrawStats, PipelineState};
+use quadraster::raster::{DrawBuffers, DrawOptions, DrawStats, PipelineState};
 use quadraster::render::{self, PixelLayout, PreparedScene, RenderOptions, Renderer};
 use quadraster::resolve;
 use quadraster::scene::Scene;
@@ -114,13 +114,15 @@ fn constant_frame(
     let bg = ctx.scene.background;
     target.clear([bg.x, bg.y, bg.z, 1.0]);
     let flat = |_: &Quad| V4::new(F4::ONE, F4::ONE, F4::ONE, F4::ONE);
-    render::draw_scene_into(
-        buffers,
+    render::draw_scene(
         ctx,
         target,
         &PipelineState::default(),
-        None,
         |_| flat,
+        DrawOptions {
+            buffers: Some(buffers),
+            progress: None,
+        },
     )
 }
 

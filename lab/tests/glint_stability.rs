@@ -10,7 +10,7 @@ use std::path::Path;
 
 use glam::Vec2;
 use quadraster::quad::{Derivatives, Quad, F4, V2, V3, V4};
-use quadraster::raster::PipelineState;
+use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{draw_scene, jitter_matrix, render, PreparedScene, RenderOptions};
 use quadraster::scene::{Camera, Scene};
 use quadraster::shading::frame::normalize_or;
@@ -111,9 +111,13 @@ fn draw(scene: &Scene, jitter: [f32; 2], shader: &(dyn Fn(&Quad) -> V4 + Sync)) 
     let mut ctx = PreparedScene::new(scene).unwrap_or_else(|e| panic!("{e}"));
     ctx.view_proj = jitter_matrix(jitter, scene.width, scene.height) * ctx.view_proj;
     let mut target = Target::new(scene.width, scene.height, [0.0, 0.0, 0.0, 1.0]);
-    draw_scene(&ctx, &mut target, &PipelineState::default(), None, |_| {
-        Box::new(move |q: &Quad| shader(q))
-    })
+    draw_scene(
+        &ctx,
+        &mut target,
+        &PipelineState::default(),
+        |_| Box::new(move |q: &Quad| shader(q)),
+        DrawOptions::default(),
+    )
     .unwrap_or_else(|e| panic!("{e}"));
     target.resolve_color()
 }

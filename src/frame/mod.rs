@@ -5,11 +5,11 @@
 //! varyings (world position, world normal, uv); the fragment shader is the material's
 //! or a debug view's. The rasterizer never sees the scene. The [`PreparedScene`]
 //! (textures and normal maps decoded once) is what every frame draws from; the views
-//! ([`crate::views`]) draw through [`draw_scene_with`] with [`FrameOptions`], and
+//! ([`crate::views`]) draw through [`draw_scene`] with [`FrameOptions`], and
 //! [`crate::render`] above them picks the view.
 //!
 //! Speed: the colour views hand the rasterizer the concrete [`StandardShader`]
-//! ([`draw_scene_with`]), not a boxed `dyn Fn`, so the per-tile loop is monomorphized
+//! ([`draw_scene`]), not a boxed `dyn Fn`, so the per-tile loop is monomorphized
 //! for it and an inlinable shader is compiled into each [`crate::simd`] copy of the
 //! loop.
 //!
@@ -26,7 +26,9 @@ use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 
 use crate::error::Error;
 use crate::quad::{FragmentShader, Quad};
-use crate::raster::{self, CullMode, DrawBuffers, DrawStats, PipelineState, VertexShader};
+use crate::raster::{
+    self, CullMode, DrawBuffers, DrawOptions, DrawStats, PipelineState, VertexShader,
+};
 use crate::resolve::{linear_to_srgb, Encoding};
 use crate::scene::{Light, Mesh, Scene, TextureFilter};
 use crate::shading::normal_map::{NormalMap, NormalMapFiltering};
@@ -208,60 +210,32 @@ pub fn jitter_matrix(jitter: [f32; 2], width: u32, height: u32) -> Mat4 {
 }
 
 /// Draws every object of the scene into `target`, object `i` with the shader
-/// `shader(i)`.
-pub fn draw_scene<'s>(
+/// `shader(i)`; `opts.progress` sees the tiles of all the draws. The shader's type is
+/// a parameter, so the per-tile loop is monomorphized for it and its code can be
+/// inlined there (and compiled for the active [`crate::simd`] level).
+pub fn draw_scene<S: FragmentShader>(
     ctx: &PreparedScene<'_>,
     target: &mut Target,
     state: &PipelineState,
-    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
-    shader: impl Fn(usize) -> ObjectShader<'s>,
-) -> Result<DrawStats, Error> {
-    draw_scene_with(ctx, target, state, progress, shader)
-}
-
-/// [`draw_scene`] with a shader of a concrete type: the per-tile loop is monomorphized
-/// for it, so its code can be inlined into the loop (and compiled for the active
-/// [`crate::simd`] level there) instead of called through a `dyn Fn`.
-pub fn draw_scene_with<S: FragmentShader>(
-    ctx: &PreparedScene<'_>,
-    target: &mut Target,
-    state: &PipelineState,
-    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> S,
+    opts: DrawOptions<'_>,
 ) -> Result<DrawStats, Error> {
-    draw_scene_into(
-        &mut DrawBuffers::default(),
-        ctx,
-        target,
-        state,
-        progress,
-        shader,
-    )
+    draw_scene_then(ctx, target, state, shader, opts, None)
 }
 
-/// [`draw_scene_with`] with the draws' working buffers kept in `buffers`.
-pub fn draw_scene_into<S: FragmentShader>(
-    buffers: &mut DrawBuffers,
-    ctx: &PreparedScene<'_>,
-    target: &mut Target,
-    state: &PipelineState,
-    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
-    shader: impl Fn(usize) -> S,
-) -> Result<DrawStats, Error> {
-    draw_scene_into_then(buffers, ctx, target, state, progress, shader, None)
-}
-
-/// [`draw_scene_into`], the last draw finishing each tile with `finish` (a scene with
+/// [`draw_scene`], the last draw finishing each tile with `finish` (a scene with
 /// nothing to draw has its clear written and every tile finished here).
-pub(crate) fn draw_scene_into_then<S: FragmentShader>(
-    buffers: &mut DrawBuffers,
+pub(crate) fn draw_scene_then<S: FragmentShader>(
     ctx: &PreparedScene<'_>,
     target: &mut Target,
     state: &PipelineState,
-    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> S,
+    opts: DrawOptions<'_>,
     finish: Option<raster::TileFinish<'_>>,
 ) -> Result<DrawStats, Error> {
+    let mut own = DrawBuffers::default();
+    let buffers = opts.buffers.unwrap_or(&mut own);
+    let progress = opts.progress;
     let mut stats = DrawStats::default();
     let objects = &ctx.scene.objects;
     let (tx, ty) = target.tiles();
@@ -277,15 +251,17 @@ pub(crate) fn draw_scene_into_then<S: FragmentShader>(
             }
         };
         let last = i + 1 == objects.len();
-        stats += raster::draw_into_then(
-            buffers,
+        stats += raster::draw_then(
             target,
             state,
             &vs,
             obj.mesh.positions.len() as u32,
             &obj.mesh.indices,
             &shader,
-            &report,
+            DrawOptions {
+                buffers: Some(&mut *buffers),
+                progress: Some(&report),
+            },
             finish.filter(|_| last),
         )?;
     }

@@ -100,7 +100,19 @@ pub struct DrawBuffers {
     bins: bin::Bins,
 }
 
-/// Draws an indexed triangle list into `target`.
+/// How a draw runs, besides its inputs: the working buffers to reuse and the progress
+/// callback. `DrawOptions::default()` is a draw with fresh buffers and no progress.
+#[derive(Default)]
+pub struct DrawOptions<'a> {
+    /// Buffers kept between draws (the prepared [`crate::render::Renderer`] keeps
+    /// them); `None` makes a fresh set for this draw.
+    pub buffers: Option<&'a mut DrawBuffers>,
+    /// Called with (tiles done, tiles total) as tiles finish, from worker threads, in
+    /// no particular order.
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+}
+
+/// Draws an indexed triangle list into `target`: the pipeline's one entry.
 pub fn draw<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
     target: &mut Target,
     state: &PipelineState,
@@ -108,76 +120,31 @@ pub fn draw<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
     vertex_count: u32,
     indices: &[u32],
     fs: &FS,
+    opts: DrawOptions<'_>,
 ) -> Result<DrawStats, DrawError> {
-    draw_with_progress(target, state, vs, vertex_count, indices, fs, &|_, _| {})
-}
-
-/// [`draw`], calling `progress(tiles_done, tiles_total)` as tiles finish (from worker
-/// threads, in no particular order).
-pub fn draw_with_progress<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
-    target: &mut Target,
-    state: &PipelineState,
-    vs: &VS,
-    vertex_count: u32,
-    indices: &[u32],
-    fs: &FS,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<DrawStats, DrawError> {
-    draw_into(
-        &mut DrawBuffers::default(),
-        target,
-        state,
-        vs,
-        vertex_count,
-        indices,
-        fs,
-        progress,
-    )
-}
-
-/// [`draw_with_progress`] with its working buffers taken from `buffers` and left
-/// there for the next draw.
-#[allow(clippy::too_many_arguments)]
-pub fn draw_into<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
-    buffers: &mut DrawBuffers,
-    target: &mut Target,
-    state: &PipelineState,
-    vs: &VS,
-    vertex_count: u32,
-    indices: &[u32],
-    fs: &FS,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<DrawStats, DrawError> {
-    draw_into_then(
-        buffers,
-        target,
-        state,
-        vs,
-        vertex_count,
-        indices,
-        fs,
-        progress,
-        None,
-    )
+    draw_then(target, state, vs, vertex_count, indices, fs, opts, None)
 }
 
 /// What a frame's last draw does with each tile once it is drawn, on the worker that
 /// drew it while the tile is in its cache (the prepared renderer's fused tone map).
 pub(crate) type TileFinish<'a> = &'a (dyn Fn(&TileTarget<'_>) + Sync);
 
-/// [`draw_into`], then `finish` on every tile (drawn or not).
+/// [`draw`], then `finish` on every tile (drawn or not).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn draw_into_then<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
-    buffers: &mut DrawBuffers,
+pub(crate) fn draw_then<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
     target: &mut Target,
     state: &PipelineState,
     vs: &VS,
     vertex_count: u32,
     indices: &[u32],
     fs: &FS,
-    progress: &(dyn Fn(usize, usize) + Sync),
+    opts: DrawOptions<'_>,
     finish: Option<TileFinish<'_>>,
 ) -> Result<DrawStats, DrawError> {
+    let mut own = DrawBuffers::default();
+    let buffers = opts.buffers.unwrap_or(&mut own);
+    let silent = |_: usize, _: usize| {};
+    let progress = opts.progress.unwrap_or(&silent);
     if indices.len() % 3 != 0 {
         return Err(DrawError::IndexCount(indices.len()));
     }

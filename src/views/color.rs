@@ -12,10 +12,8 @@
 
 use super::{display_only, View};
 use crate::error::Error;
-use crate::frame::{
-    display_of_radiance, draw_scene_into_then, FrameOptions, PreparedScene, Rendered,
-};
-use crate::raster::{DrawBuffers, DrawStats};
+use crate::frame::{display_of_radiance, draw_scene_then, FrameOptions, PreparedScene, Rendered};
+use crate::raster::{DrawBuffers, DrawOptions, DrawStats};
 use crate::resolve::Encoding;
 use crate::target::{Image, Invocations, Target, TILE_SIZE};
 
@@ -47,13 +45,15 @@ pub(crate) fn draw(
     if count_invocations {
         target.count_invocations();
     }
-    let stats = draw_scene_into_then(
-        buffers,
+    let stats = draw_scene_then(
         ctx,
         target,
         &super::pipeline(opts),
-        opts.progress,
         |i| ctx.standard_shader(ctx.scene.objects[i].material),
+        DrawOptions {
+            buffers: Some(buffers),
+            progress: opts.progress,
+        },
         finish,
     );
     target.flush_clear();

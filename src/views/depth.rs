@@ -9,6 +9,7 @@ use super::display_only;
 use crate::error::Error;
 use crate::frame::{draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered};
 use crate::quad::Quad;
+use crate::raster::DrawOptions;
 use crate::target::{Image, Target};
 use crate::wide::{F4, V4};
 
@@ -24,8 +25,11 @@ pub(crate) fn render(ctx: &PreparedScene<'_>, opts: &FrameOptions) -> Result<Ren
         ctx,
         &mut target,
         &super::pipeline(opts),
-        opts.progress,
         shader,
+        DrawOptions {
+            progress: opts.progress,
+            ..Default::default()
+        },
     )?;
     let data = target.resolve_depth();
     // Display: linear view distance between the nearest and farthest surface,

@@ -22,6 +22,7 @@ use crate::frame::{
     display_of_radiance, draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered,
 };
 use crate::quad::Quad;
+use crate::raster::DrawOptions;
 use crate::shading::glints::{GlintInput, GlintOutput};
 use crate::target::{Image, Target};
 use crate::views::View;
@@ -197,7 +198,7 @@ pub(crate) fn render_probe(
                 let shader = ctx.standard_shader(ctx.scene.objects[i].material);
                 Box::new(move |q: &Quad| crate::quad::FragmentShader::shade(&shader, q))
             };
-            draw_scene(ctx, &mut target, &state, None, standard)?;
+            draw_scene(ctx, &mut target, &state, standard, DrawOptions::default())?;
             let shaded = display_of_radiance(&target.resolve_color(), opts.exposure);
             let levels = Image {
                 pixels: cells_level

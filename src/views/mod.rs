@@ -32,7 +32,7 @@ pub use glint::{footprint_overlay, FOOTPRINT_SPACING};
 
 use crate::error::Error;
 use crate::frame::{draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered};
-use crate::raster::{DrawStats, PipelineState};
+use crate::raster::{DrawOptions, DrawStats, PipelineState};
 use crate::resolve::Encoding;
 use crate::target::{Image, Target};
 
@@ -54,7 +54,16 @@ fn draw_data<'s>(
     shader: impl Fn(usize) -> ObjectShader<'s>,
 ) -> Result<(Image, DrawStats), Error> {
     let mut target = Target::new(ctx.scene.width, ctx.scene.height, [0.0; 4]);
-    let stats = draw_scene(ctx, &mut target, state, progress, shader)?;
+    let stats = draw_scene(
+        ctx,
+        &mut target,
+        state,
+        shader,
+        DrawOptions {
+            progress,
+            ..Default::default()
+        },
+    )?;
     Ok((target.resolve_color(), stats))
 }
 
