@@ -24,7 +24,7 @@
 //!   path;
 //! * without a filter ([`SpecularAa::None`]) and without a normal map's variance
 //!   nothing here runs: the methods evaluate their own `D_g`, operation for operation
-//!   as before.
+//!   as without this module.
 //!
 //! A normal map enters the same way: its slope covariance `Sigma` (Toksvig or LEAN,
 //! [`crate::shading::normal_map`]) widens the lobe to `A + 2 Sigma` before the filter,

@@ -121,12 +121,9 @@
 //!   the `sigma_k` of the last count is reused;
 //! * `floor` (a libm call on baseline x86-64) is an exact truncation-based form.
 //!
-//! `tests/glint_kernels_exact.rs` pins every output bit (re-recorded when the level,
-//! the sheared footprint, the quantised `p` and the bin crossfade came in). The
-//! callgrind counts of the speed work (`benches/glints.rs`, `GLINT_BENCH_ONCE=SCENE/zk16`)
-//! predate them: the finer level visits about twice the cells, and a cell near a bin
-//! edge draws two or four bins. The WGSL port in `crosscheck/` follows the kernel as it
-//! was before.
+//! `tests/glint_kernels_exact.rs` pins every output bit. The WGSL port in `crosscheck/`
+//! mirrors this kernel, and the cross-check renders Zirr & Kaplanyan 2016 materials
+//! with it.
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
