@@ -722,4 +722,44 @@ mod published {
             assert_eq!(l.to_bits(), a.level.0[i].to_bits());
         }
     }
+
+    /// The published kernel's size variation (`mls = 1 + variation erfinv(..)`, its
+    /// remap of negative sizes and the `min(1, eN)` trials) biases the mean upward,
+    /// and more as the cells hold fewer microdetails: the expectation depends on the
+    /// footprint, so a supersampled reference (whose samples each count a sixteenth
+    /// of the footprint) is brighter than the pixel's own image (the snow row of
+    /// `scenes/glints/charts/glint_table.md`: reference 1.23x the Beckmann energy).
+    /// Measured here on snow's size variation 100 with the test material's density:
+    /// 1.57x the pushed expectation at the footprint, 53.2x at a sixteenth of it
+    /// (both heavy-tailed; the draws are fixed, so the figures are too). The bound,
+    /// 10x, is a third of the measured 34x; without the bias (the stable variant's
+    /// lognormal sizes of mean 1) the ratio would be about 1.
+    #[test]
+    fn published_size_variation_mean_grows_as_the_footprint_shrinks() {
+        let want = mean_d(&params(1.0, 0));
+        let mean_at = |w: f32| {
+            let mut xs = Vec::new();
+            for seed in 0..6u32 {
+                let p = GlintParams {
+                    size_variation: SNOW.size_variation,
+                    ..params(3.0e6, seed * 7919 + 1)
+                };
+                for i in 0..60 {
+                    for j in 0..60 {
+                        let uv = Vec2::new(0.1 * i as f32 + 0.031, 0.1 * j as f32 - 2.717);
+                        xs.push(d(&p, uv, w) as f64);
+                    }
+                }
+            }
+            let (m, v) = mean_var(&xs);
+            (m / want, (v / xs.len() as f64).sqrt() / want)
+        };
+        let (big, big_se) = mean_at(0.021);
+        let (small, small_se) = mean_at(0.021 / 16.0);
+        eprintln!(
+            "published, size variation 100: mean / pushed expectation {big:.4} (SE {big_se:.4}) \
+             at the footprint, {small:.4} (SE {small_se:.4}) at 1/16 of it"
+        );
+        assert!(small > 10.0 * big, "{small} vs {big}");
+    }
 }
