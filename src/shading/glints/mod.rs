@@ -99,7 +99,11 @@ pub struct GlintOutput {
 
 /// A glint method: a discrete, footprint-aware replacement for the smooth NDF.
 pub trait GlintNdf: Sync {
-    fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput;
+    /// The four lanes with the material's own smooth `D_g`: [`GlintNdf::evaluate_lanes`]
+    /// on every lane, unless a method has a faster whole-quad form.
+    fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
+        self.evaluate_lanes(params, input, None, LaneMask::ALL)
+    }
 
     /// [`GlintNdf::evaluate`] with the smooth `D_g(h)` of each lane given, in place of
     /// the one of `params`' roughness: the draws are made so that their expectation is
@@ -110,7 +114,9 @@ pub trait GlintNdf: Sync {
         params: &GlintParams,
         input: &GlintInput,
         smooth: F4,
-    ) -> GlintOutput;
+    ) -> GlintOutput {
+        self.evaluate_lanes(params, input, Some(smooth), LaneMask::ALL)
+    }
 
     /// [`GlintNdf::evaluate`] (`smooth: None`) or [`GlintNdf::evaluate_with_smooth`]
     /// on the `lanes` only; the others return `D = 0`, no cells, level 0. Each lane's

@@ -633,19 +633,6 @@ fn lane(
 }
 
 impl GlintNdf for ZirrKaplanyan16Stable {
-    fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        evaluate_quad(params, input, None, LaneMask::ALL)
-    }
-
-    fn evaluate_with_smooth(
-        &self,
-        params: &GlintParams,
-        input: &GlintInput,
-        smooth: F4,
-    ) -> GlintOutput {
-        evaluate_quad(params, input, Some(smooth), LaneMask::ALL)
-    }
-
     fn evaluate_lanes(
         &self,
         params: &GlintParams,

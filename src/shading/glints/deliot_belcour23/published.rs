@@ -444,21 +444,8 @@ impl DeliotBelcour23 {
 }
 
 impl GlintNdf for DeliotBelcour23 {
-    fn evaluate(&self, params: &GlintParams, input: &GlintInput) -> GlintOutput {
-        self.evaluate_lanes(params, input, None, LaneMask::ALL)
-    }
-
-    /// `D(0)` stays the material's, so `p = R D / D(0)` and the draws' expectation
-    /// follows `smooth`.
-    fn evaluate_with_smooth(
-        &self,
-        params: &GlintParams,
-        input: &GlintInput,
-        smooth: F4,
-    ) -> GlintOutput {
-        self.evaluate_lanes(params, input, Some(smooth), LaneMask::ALL)
-    }
-
+    /// With `smooth` given, `D(0)` stays the material's, so `p = R D / D(0)` and the
+    /// draws' expectation follows `smooth`.
     fn evaluate_lanes(
         &self,
         params: &GlintParams,
