@@ -11,12 +11,12 @@
 //!
 //! Stages, per scene (every object of the scene, in draw order):
 //!
-//! * `vertex`: `raster::vertex::run_vertex_stage` with `render::ObjectVertexShader`;
+//! * `vertex`: `raster::run_vertex_stage` with `render::ObjectVertexShader`;
 //! * `setup`: `raster::clip_and_setup` (frustum rejection, clipping where needed and
 //!   setup), as `raster::draw` runs it, on copies of the vertex buffers made outside
 //!   the timing (clipping appends to them); `benches/setup.rs` times it on larger
 //!   scenes;
-//! * `binning`: `raster::bin::bin_triangles` on the set-up triangles;
+//! * `binning`: `raster::bin_triangles` on the set-up triangles;
 //! * `raster_trivial`: a full draw with a constant-colour shader: vertex + setup +
 //!   binning + rasterization + the cheapest possible shading;
 //! * `shade_standard`: a full draw with the standard material shader
@@ -39,8 +39,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, SamplingMode, Throughput};
 use glam::Vec4;
 use quadraster::quad::{FragmentShader, Quad, V4};
-use quadraster::raster::bin::bin_triangles;
-use quadraster::raster::vertex::run_vertex_stage;
+use quadraster::raster::bin_triangles;
+use quadraster::raster::run_vertex_stage;
 use quadraster::raster::{
     self, CullMode, DrawOptions, DrawStats, PipelineState, SetupTriangle, VertexBuffer,
 };

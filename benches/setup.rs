@@ -19,7 +19,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use quadraster::raster::vertex::run_vertex_stage;
+use quadraster::raster::run_vertex_stage;
 use quadraster::raster::{self, CullMode, VertexBuffer};
 use quadraster::render::{self, ObjectVertexShader};
 use quadraster::scene::{self, Scene};

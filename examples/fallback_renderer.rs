@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use quadraster::raster::CullMode;
+use quadraster::render::FrameOptions;
 use quadraster::render::{self, RenderOptions};
 use quadraster::resolve;
 use quadraster::scene;
@@ -48,11 +49,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let opts = RenderOptions {
         view: View::Color,
-        threads: Some(2),
-        exposure: 1.0,
-        cull: CullMode::None,
-        progress: Some(&progress),
-        ..RenderOptions::default()
+        frame: FrameOptions {
+            threads: Some(2),
+            exposure: 1.0,
+            cull: CullMode::None,
+            progress: Some(&progress),
+            ..Default::default()
+        },
     };
     let t = Instant::now();
     let rendered = render::render(&scene, &opts)?;

@@ -40,6 +40,7 @@
 use std::path::{Path, PathBuf};
 
 use quadraster::golden::{self, GoldenError, GOLDEN_UPDATE_VAR};
+use quadraster::render::FrameOptions;
 use quadraster::render::{self, RenderOptions};
 use quadraster::resolve;
 use quadraster::scene;
@@ -53,7 +54,10 @@ fn check_scene(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let scene = scene::load(scene_path)?;
     let opts = RenderOptions {
-        exposure,
+        frame: FrameOptions {
+            exposure,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let out = render::render(&scene, &opts)?;

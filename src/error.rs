@@ -11,11 +11,21 @@ pub enum Error {
     /// A texture could not be loaded.
     Texture(crate::texture::TextureError),
     /// A parameter (CLI option or API argument) is out of range or malformed.
-    Parameter { name: String, message: String },
+    Parameter {
+        /// The option, field or argument at fault.
+        name: String,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A draw call was malformed.
     Draw(crate::raster::DrawError),
     /// An output file could not be written.
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The file that could not be written.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
 }
 
 impl std::fmt::Display for Error {
@@ -56,8 +66,21 @@ impl From<crate::raster::DrawError> for Error {
     }
 }
 
+impl Error {
+    /// A parameter error: `name` (the option, field or argument at fault) and what is
+    /// wrong with it.
+    ///
+    /// ```
+    /// let e = quadraster::Error::parameter("exposure", "must be positive");
+    /// assert_eq!(e.to_string(), "exposure: must be positive");
+    /// ```
+    pub fn parameter(name: &str, message: impl Into<String>) -> Error {
+        parameter(name, message)
+    }
+}
+
 /// Shorthand for a parameter error.
-pub fn parameter(name: &str, message: impl Into<String>) -> Error {
+pub(crate) fn parameter(name: &str, message: impl Into<String>) -> Error {
     Error::Parameter {
         name: name.to_string(),
         message: message.into(),

@@ -27,23 +27,41 @@ pub const GOLDEN_UPDATE_VAR: &str = "QUADRASTER_UPDATE_GOLDEN";
 #[derive(Debug)]
 pub enum GoldenError {
     /// No golden exists yet; the actual image was written beside where it should be.
-    Missing { golden: PathBuf, actual: PathBuf },
+    Missing {
+        /// Where the golden should be.
+        golden: PathBuf,
+        /// Where the rendered image was written.
+        actual: PathBuf,
+    },
     /// The sizes differ.
     Size {
+        /// The golden image's path.
         golden: PathBuf,
+        /// The golden's size.
         expected: (u32, u32),
+        /// The rendered image's size.
         actual: (u32, u32),
     },
     /// Pixels differ.
     Mismatch {
+        /// The golden image's path.
         golden: PathBuf,
+        /// Where the rendered image was written.
         actual: PathBuf,
+        /// Where the difference image was written.
         diff: PathBuf,
+        /// How many pixels differ.
         pixels: usize,
+        /// The largest difference of one channel, in 8-bit steps.
         max_channel_difference: u8,
     },
     /// A file could not be read or written.
-    Io { path: PathBuf, message: String },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 impl std::fmt::Display for GoldenError {

@@ -26,20 +26,33 @@ use crate::wide::{Derivatives, LaneMask, F4, V2};
 /// One lane of an inspected quad.
 #[derive(Clone, Debug, Serialize)]
 pub struct LaneRecord {
+    /// The lane's pixel (x, y).
     pub pixel: (u32, u32),
+    /// Inside the triangle (a helper lane is not).
     pub covered: bool,
     /// Covered and passed the depth test: its colour was written.
     pub live: bool,
+    /// Perspective-correct barycentrics.
     pub bary: [f32; 3],
+    /// Screen-space (linear) barycentrics.
     pub bary_linear: [f32; 3],
+    /// `z / w`, as the depth test sees it.
     pub depth: f32,
+    /// World-space position.
     pub position: [f32; 3],
+    /// Interpolated world normal.
     pub normal: [f32; 3],
+    /// Texture coordinates.
     pub uv: [f32; 2],
+    /// The inspected quantity at this lane.
     pub quantity: f32,
+    /// `ddx_fine` of the quantity.
     pub ddx_fine: f32,
+    /// `ddy_fine` of the quantity.
     pub ddy_fine: f32,
+    /// `ddx_coarse` of the quantity.
     pub ddx_coarse: f32,
+    /// `ddy_coarse` of the quantity.
     pub ddy_coarse: f32,
     /// The shaded colour (linear).
     pub color: [f32; 3],
@@ -70,13 +83,17 @@ pub struct SpecularRecord {
 /// One glint cell a lane visited.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct GlintCellRecord {
+    /// Grid level (cells `2^level` uv units wide).
     pub level: i32,
+    /// Cell column at that level.
     pub ix: i64,
+    /// Cell row at that level.
     pub iy: i64,
     /// Level blend weight times the cell's overlap with the footprint.
     pub weight: f32,
     /// Expected microdetails in the cell and the probability one reflects toward h.
     pub expected: f32,
+    /// The probability that a microdetail reflects toward h.
     pub p: f32,
     /// Microdetails drawn as reflecting (the binomial draw).
     pub count: f32,
@@ -87,27 +104,37 @@ pub struct GlintCellRecord {
 /// One shaded quad at the inspected position.
 #[derive(Clone, Debug, Serialize)]
 pub struct QuadRecord {
+    /// Index of the object in the scene.
     pub object: usize,
+    /// Index of the object's material in the scene.
     pub material: usize,
     /// The material's specular antialiasing method and glint method, by name.
     pub specular_aa: &'static str,
+    /// The glint method's name, if the material has glints.
     pub glint_method: Option<&'static str>,
+    /// Index of the triangle in its draw.
     pub primitive_id: u32,
+    /// Counter-clockwise in NDC.
     pub front_facing: bool,
+    /// The four lanes, in quad order (TL, TR, BL, BR).
     pub lanes: [LaneRecord; 4],
 }
 
 /// Everything the inspector found.
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
+    /// The pixel asked about (x, y).
     pub pixel: (u32, u32),
+    /// The top-left pixel of its quad.
     pub quad: (u32, u32),
+    /// The quantity whose derivatives the lanes report.
     #[serde(serialize_with = "quantity_name")]
     pub quantity: Quantity,
     /// In the order the quads were shaded (submission order).
     pub quads: Vec<QuadRecord>,
     /// The pixel's final colour and depth.
     pub final_color: [f32; 4],
+    /// The pixel's final depth.
     pub final_depth: f32,
 }
 

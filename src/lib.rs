@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # quadraster
 //!
 //! A deterministic CPU tile rasterizer that shades 2x2 pixel quads exactly as GPUs do,
@@ -48,8 +49,8 @@
 //! Rendering a scene file is `scene::load` then `render::render`; see `examples/`.
 
 pub mod atomic_write;
-pub mod error;
-pub mod frame;
+mod error;
+mod frame;
 pub mod golden;
 pub mod inspect;
 pub mod name;
@@ -63,6 +64,6 @@ pub mod simd;
 pub mod target;
 pub mod texture;
 pub mod views;
-pub mod wide;
+mod wide;
 
 pub use error::Error;

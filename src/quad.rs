@@ -26,7 +26,7 @@
 //! return. A shader can read which lanes are helpers from [`Quad::helper_mask`].
 //!
 //! The lane types themselves ([`F4`], [`LaneMask`], the vectors and the
-//! [`Derivatives`] trait) live in [`crate::wide`], below everything else; they are
+//! [`Derivatives`] trait) live in `crate::wide`, below everything else; they are
 //! re-exported here because a fragment shader computes with them.
 
 pub use crate::wide::{Derivatives, LaneMask, F4, V2, V3, V4};
@@ -140,7 +140,7 @@ pub trait FragmentShader: Sync {
     fn shade(&self, quad: &Quad) -> V4;
 
     /// Two quads at once, for a shader that can run both in one wide register (8 lanes
-    /// of AVX2; see [`crate::wide`]). It must return exactly
+    /// of AVX2; see `crate::wide`). It must return exactly
     /// `[self.shade(a), self.shade(b)]`, bit for bit: the rasterizer pairs quads as it
     /// meets them, and the image must not depend on the pairing. The two quads belong to
     /// the same draw (possibly to different triangles) and never share a pixel.

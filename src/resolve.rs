@@ -154,7 +154,10 @@ pub fn srgb8_table() -> &'static Srgb8Table {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Encoding {
     /// Linear radiance: exposure, clamp, sRGB transfer.
-    Radiance { exposure: f32 },
+    Radiance {
+        /// Multiplies the radiance before the clamp.
+        exposure: f32,
+    },
     /// Values already meant for display in [0, 1] (false colours of debug views):
     /// clamp and quantise, no transfer function.
     Display,
@@ -163,7 +166,9 @@ pub enum Encoding {
 /// An image file format, chosen from the extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// PNG: 8-bit sRGB, tone mapped.
     Png,
+    /// OpenEXR: linear float, raw data.
     Exr,
 }
 

@@ -3,7 +3,7 @@
 //!
 //! Rust builds for baseline x86-64 (SSE2), where `f32::floor` and `ceil` are calls
 //! into libm (`roundps` is SSE4.1) and every lane type stays in 128-bit registers.
-//! [`dispatch`] runs a [`Kernel`] inside a `#[target_feature]` function; whatever is
+//! `dispatch` runs a `Kernel` inside a `#[target_feature]` function; whatever is
 //! *inlined* into it (the per-tile loop, the texture filter: both are marked
 //! `#[inline(always)]` down to the leaves) is compiled for that level, and code behind
 //! a call that is not inlined is not. So a user's shader gets the features only where
@@ -17,11 +17,11 @@
 //! every level writes the same bytes (`tests/simd_paths.rs` renders the goldens on every
 //! level this machine supports and compares them).
 //!
-//! What is dispatched: the per-tile loop ([`crate::raster::tile`]), setup chunks
-//! ([`crate::raster`]), the texture filter ([`crate::texture::sampler`], which
+//! What is dispatched: the per-tile loop (`crate::raster::tile`), setup chunks
+//! ([`crate::raster`]), the texture filter (`crate::texture::sampler`, which
 //! shaders reach through a call) and the standard shader on a pair of quads
 //! (`StandardShader::shade_pair`, which at `Avx2` and above runs two quads in one
-//! 256-bit register, [`crate::wide`]). A shader's own code gets the features only
+//! 256-bit register, `crate::wide`). A shader's own code gets the features only
 //! where it is inlined into one of these; `StandardShader::shade` on a single quad is
 //! not (it is a plain method in another codegen unit), and neither are the glint
 //! kernels, so their `floorf`, `expf` and `logf` stay calls.
@@ -211,14 +211,14 @@ pub fn set_level(level: SimdLevel) -> Result<(), String> {
 /// what it calls, down to the leaves, and avoid `std::array::from_fn`, whose closures
 /// are not inlined), since only inlined code gets the features. A closure would not do:
 /// it is called from three copies, so LLVM does not inline a big one into any.
-pub trait Kernel {
+pub(crate) trait Kernel {
     type Output;
     fn run(self) -> Self::Output;
 }
 
 /// Runs `k` compiled for `level`. `level` must be supported; [`level`] always is.
 #[inline(always)]
-pub fn dispatch<K: Kernel>(level: SimdLevel, k: K) -> K::Output {
+pub(crate) fn dispatch<K: Kernel>(level: SimdLevel, k: K) -> K::Output {
     match level {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: level() and set_level only give supported levels.

@@ -11,7 +11,7 @@ use crate::wide::LaneMask;
 
 /// Width and height of a screen tile in pixels. llvmpipe uses 64 as well; quads
 /// (2x2, even-aligned) never straddle a tile because 64 is even. 32 and 128 measured
-/// no faster (the table is in [`crate::raster::tile`]).
+/// no faster (the table is in `crate::raster::tile`).
 pub const TILE_SIZE: u32 = 64;
 /// Pixels in a tile.
 pub const TILE_PIXELS: usize = (TILE_SIZE * TILE_SIZE) as usize;
@@ -85,14 +85,22 @@ pub fn check_memory(bytes: u64) -> Result<(), String> {
 /// `fragment_depth OP stored_depth`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum CompareFunction {
+    /// Never passes.
     Never,
+    /// Passes when nearer (the default).
     #[default]
     Less,
+    /// Passes when nearer or equal.
     LessEqual,
+    /// Passes when equal.
     Equal,
+    /// Passes when farther.
     Greater,
+    /// Passes when farther or equal.
     GreaterEqual,
+    /// Passes when different.
     NotEqual,
+    /// Always passes.
     Always,
 }
 
@@ -149,14 +157,16 @@ pub struct Invocations {
 }
 
 /// Largest width or height a target may have. Window coordinates, guard band
-/// included ([`crate::raster::clip::GUARD_BAND_PIXELS`]), must fit 24.8 fixed point.
+/// included (`crate::raster::clip::GUARD_BAND_PIXELS`), must fit 24.8 fixed point.
 pub const MAX_TARGET_SIZE: u32 = 16384;
 
 /// A frame size [`Target::check_size`] refused: the parameter (`width`, `height` or
 /// `width x height`) and why. Converts into [`crate::Error::Parameter`].
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SizeError {
+    /// The parameter at fault.
     pub name: &'static str,
+    /// Why it was refused.
     pub message: String,
 }
 
@@ -267,9 +277,11 @@ impl Target {
         self.invocations = Some(vec![Invocations::default(); self.color.len()]);
     }
 
+    /// Width in pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Height in pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
@@ -447,8 +459,11 @@ impl TileTarget<'_> {
 /// A row-major image of linear RGBA floats.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width in pixels.
     pub width: u32,
+    /// Height in pixels.
     pub height: u32,
+    /// Row-major pixels, `width * height` of them.
     pub pixels: Vec<[f32; 4]>,
 }
 

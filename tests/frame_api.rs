@@ -3,6 +3,7 @@
 
 mod common;
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, PixelLayout, RenderOptions, Renderer};
 use quadraster::resolve::{to_rgb8, Encoding};
 use quadraster::scene::Scene;
@@ -32,7 +33,10 @@ fn srgb8_frames_are_the_tone_map_of_render_bit_for_bit() {
     for (name, scene) in scenes() {
         for exposure in [1.0f32, 2.5] {
             let opts = RenderOptions {
-                exposure,
+                frame: FrameOptions {
+                    exposure,
+                    ..Default::default()
+                },
                 ..RenderOptions::default()
             };
             let want = to_rgb8(
@@ -100,7 +104,10 @@ fn jitter_and_camera_changes_do_not_stick() {
     let (_, scene) = scenes().remove(0);
     let plain = render(&scene, &RenderOptions::default()).unwrap().data;
     let jittered = RenderOptions {
-        jitter: [0.25, -0.125],
+        frame: FrameOptions {
+            jitter: [0.25, -0.125],
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let want_jittered = render(&scene, &jittered).unwrap().data;
@@ -137,7 +144,10 @@ fn frames_are_identical_on_one_two_and_five_threads() {
     for threads in [1, 2, 5] {
         let mut rgb = vec![0u8; n];
         let opts = RenderOptions {
-            threads: Some(threads),
+            frame: FrameOptions {
+                threads: Some(threads),
+                ..Default::default()
+            },
             ..RenderOptions::default()
         };
         r.render_srgb8_into(&opts, PixelLayout::Rgb8, &mut rgb)
@@ -170,14 +180,20 @@ fn bad_frame_calls_are_errors_naming_the_parameter() {
         .to_string();
     assert!(e.contains("view") && e.contains("depth"), "{e}");
     let zero = RenderOptions {
-        threads: Some(0),
+        frame: FrameOptions {
+            threads: Some(0),
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let e = r.render(&zero).unwrap_err().to_string();
     assert!(e.contains("threads"), "{e}");
     let mut rgb = vec![0u8; 150 * 97 * 3];
     let dark = RenderOptions {
-        exposure: f32::NAN,
+        frame: FrameOptions {
+            exposure: f32::NAN,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let e = r

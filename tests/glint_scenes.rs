@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions};
 use quadraster::resolve::to_rgb8;
 use quadraster::scene::Scene;
@@ -104,7 +105,10 @@ fn glint_scene_is_deterministic_across_thread_counts() {
             let r = render(
                 &scene,
                 &RenderOptions {
-                    threads: Some(threads),
+                    frame: FrameOptions {
+                        threads: Some(threads),
+                        ..Default::default()
+                    },
                     ..RenderOptions::default()
                 },
             )

@@ -701,7 +701,7 @@ mod published {
             duv_dx: V2::splat(Vec2::new(3e-4, 0.0)),
             duv_dy: V2::splat(Vec2::new(0.0, 4e-4)),
             h: V3::splat(half()),
-            l_dot_h: Some(quadraster::wide::F4::splat(LDH)),
+            l_dot_h: Some(quadraster::quad::F4::splat(LDH)),
         };
         let a = ZirrKaplanyan16.evaluate(&p, &input);
         let b = GlintMethod::ZirrKaplanyan16.ndf().evaluate(&p, &input);

@@ -403,7 +403,7 @@ fn mismatches(fault: Fault) -> (usize, usize, String) {
             duv_dx: V2::splat(dx),
             duv_dy: V2::splat(dy),
             h: V3::splat(h),
-            l_dot_h: Some(quadraster::wide::F4::splat(ldh)),
+            l_dot_h: Some(quadraster::quad::F4::splat(ldh)),
         };
         let kc = lane_cells(&m, &input, None, 0);
         let (kd, kn, _) = lane_visit(&m, uv, dx, dy, h, Some(ldh), None, |_| {});

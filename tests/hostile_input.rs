@@ -291,7 +291,7 @@ fn mesh_that_is_not_a_mesh_is_an_error() {
 #[test]
 fn malformed_obj_lines_name_file_and_line() {
     let big_face = {
-        let n = quadraster::scene::obj::MAX_FACE_CORNERS + 1;
+        let n = quadraster::scene::MAX_FACE_CORNERS + 1;
         let mut t = String::new();
         for i in 0..n {
             let a = i as f32 / n as f32 * std::f32::consts::TAU;

@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
-use quadraster::error::parameter;
+
 use quadraster::raster::CullMode;
 use quadraster::scene::{self, Scene};
 use quadraster::shading::specular_aa::SpecularAa;
@@ -65,7 +65,7 @@ impl SceneArgs {
         for (name, v) in [("--width", self.width), ("--height", self.height)] {
             if let Some(v) = v {
                 if v == 0 || v > max {
-                    return Err(parameter(
+                    return Err(Error::parameter(
                         name,
                         format!("must be between 1 and {max}, got {v}"),
                     ));
@@ -76,9 +76,9 @@ impl SceneArgs {
             quadraster::target::Target::check_size(w, h)?;
         }
         match self.threads {
-            Some(0) => return Err(parameter("--threads", "must be at least 1")),
+            Some(0) => return Err(Error::parameter("--threads", "must be at least 1")),
             Some(n) if n > MAX_THREADS => {
-                return Err(parameter(
+                return Err(Error::parameter(
                     "--threads",
                     format!("must be at most {MAX_THREADS}, got {n}"),
                 ))
@@ -125,7 +125,7 @@ impl SceneArgs {
 /// ignore: an option that does nothing must not look as if it had done something.
 pub(crate) fn refuse_ignored(given: &[(&str, bool)], why: &str) -> Result<(), Error> {
     match given.iter().find(|(_, g)| *g) {
-        Some((name, _)) => Err(parameter(name, format!("has no effect {why}"))),
+        Some((name, _)) => Err(Error::parameter(name, format!("has no effect {why}"))),
         None => Ok(()),
     }
 }
@@ -146,7 +146,7 @@ pub(crate) fn check_output_is_not_an_input(scene: &Scene, output: &Path) -> Resu
         .iter()
         .find(|p| p.canonicalize().is_ok_and(|p| p == out))
     {
-        Some(p) => Err(parameter(
+        Some(p) => Err(Error::parameter(
             "--output",
             format!(
                 "{} is {}, an input of the scene; it would be overwritten",
@@ -219,7 +219,7 @@ impl std::str::FromStr for Vec3Arg {
 pub(crate) fn parse_vec3(name: &str, s: &str) -> Result<Vec3, Error> {
     s.parse::<Vec3Arg>()
         .map(|v| v.0)
-        .map_err(|m| parameter(name, m))
+        .map_err(|m| Error::parameter(name, m))
 }
 
 /// A finite number above 0 (an exposure, a scale).
@@ -227,7 +227,7 @@ pub(crate) fn positive(name: &str, x: f32) -> Result<f32, Error> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(parameter(
+        Err(Error::parameter(
             name,
             format!("must be a positive number, got {x}"),
         ))
@@ -282,7 +282,7 @@ impl CameraOverrides {
             } else {
                 format!("camera (with {})", overridden.join(", "))
             };
-            parameter(&name, m.to_string())
+            Error::parameter(&name, m.to_string())
         })?;
         Ok(camera)
     }
@@ -311,7 +311,7 @@ pub(crate) fn count_in(name: &str, v: i64, lo: i64, hi: i64) -> Result<u32, Erro
     if (lo..=hi).contains(&v) {
         Ok(v as u32)
     } else {
-        Err(parameter(
+        Err(Error::parameter(
             name,
             format!("must be between {lo} and {hi}, got {v}"),
         ))

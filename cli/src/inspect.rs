@@ -1,6 +1,5 @@
 //! `quadraster inspect`: the quad holding a pixel, printed lane by lane.
 
-use quadraster::error::parameter;
 use quadraster::Error;
 
 use crate::args::{refuse_ignored, SceneArgs};
@@ -13,7 +12,7 @@ pub(crate) fn run_inspect(args: &SceneArgs, pixel: &str) -> Result<(), Error> {
     let quantity = args.quantity;
     let scene = args.load()?;
     let bad = || {
-        parameter(
+        Error::parameter(
             "--pixel",
             format!(
                 "expected X,Y inside the {}x{} image, got \"{pixel}\"",

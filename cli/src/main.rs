@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use quadraster::error::parameter;
 use quadraster::views::View;
+use quadraster::Error;
 use quadraster_lab::reference::PixelFilter;
 
 use args::SceneArgs;
@@ -168,11 +168,11 @@ fn main() -> ExitCode {
             spp,
             pixel_filter,
         } => match spp {
-            None if *pixel_filter != PixelFilter::Box => Err(parameter(
+            None if *pixel_filter != PixelFilter::Box => Err(Error::parameter(
                 "--pixel-filter",
                 "only with --spp (it is how a reference's samples become pixels)",
             )),
-            Some(_) if crop.is_some() || *zoom != 1 => Err(parameter(
+            Some(_) if crop.is_some() || *zoom != 1 => Err(Error::parameter(
                 if crop.is_some() { "--crop" } else { "--zoom" },
                 "not available with --spp (a reference is written whole, at its size)",
             )),

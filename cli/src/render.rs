@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use quadraster::error::parameter;
+use quadraster::render::FrameOptions;
 use quadraster::render::RenderOptions;
 use quadraster::views::{Quantity, View};
 use quadraster::Error;
@@ -25,7 +25,7 @@ pub(crate) fn parse_crop(s: &str) -> Result<[u32; 4], Error> {
     let v: Result<Vec<u32>, _> = s.split(',').map(|p| p.trim().parse::<u32>()).collect();
     match v {
         Ok(v) if v.len() == 4 && v[2] > 0 && v[3] > 0 => Ok([v[0], v[1], v[2], v[3]]),
-        _ => Err(parameter(
+        _ => Err(Error::parameter(
             "--crop",
             format!("expected X,Y,W,H with W and H at least 1, got \"{s}\""),
         )),
@@ -47,14 +47,14 @@ pub(crate) fn check_zoomed_size(
     let (zw, zh) = (w * zoom as u64, h * zoom as u64);
     let name = if zoom > 1 { "--zoom" } else { "--crop" };
     if zw * zh > u32::MAX as u64 || zw > u32::MAX as u64 || zh > u32::MAX as u64 {
-        return Err(parameter(
+        return Err(Error::parameter(
             name,
             format!("the {w}x{h} region zoomed {zoom} times is {zw}x{zh} pixels, more than an image can hold (2^32 pixels)"),
         ));
     }
     // The magnified float image (16 bytes a pixel) and its 8-bit copy (3).
     quadraster::target::check_memory(zw * zh * 19).map_err(|m| {
-        parameter(
+        Error::parameter(
             name,
             format!("the {w}x{h} region zoomed {zoom} times ({zw}x{zh} pixels) {m}"),
         )
@@ -69,7 +69,7 @@ pub(crate) fn run_render(
 ) -> Result<(), Error> {
     let (exposure, stats) = (p.exposure, p.stats);
     if !(1..=64).contains(&p.zoom) {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--zoom",
             format!("must be between 1 and 64, got {}", p.zoom),
         ));
@@ -77,7 +77,7 @@ pub(crate) fn run_render(
     let crop = p.crop.map(parse_crop).transpose()?;
     let view = view.with_quantity(args.quantity);
     if quadraster::resolve::Format::from_path(output).is_none() {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--output",
             format!(
                 "{}: unknown image format (use .png or .exr)",
@@ -90,7 +90,7 @@ pub(crate) fn run_render(
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--output",
             format!(
                 "{}: directory {} does not exist",
@@ -115,7 +115,7 @@ pub(crate) fn run_render(
         "on an .exr output (it holds the raw values; exposure is for the PNG tone map)",
     )?;
     if is_exr && (crop.is_some() || p.zoom > 1) {
-        return Err(parameter(
+        return Err(Error::parameter(
             if crop.is_some() { "--crop" } else { "--zoom" },
             "only for .png output (an .exr holds the raw data of the whole image)",
         ));
@@ -123,7 +123,7 @@ pub(crate) fn run_render(
     let scene = args.load()?;
     if let Some([x, y, _, _]) = crop {
         if x >= scene.width || y >= scene.height {
-            return Err(parameter(
+            return Err(Error::parameter(
                 "--crop",
                 format!(
                     "origin {x},{y} is outside the {}x{} image",
@@ -145,12 +145,14 @@ pub(crate) fn run_render(
     };
     let opts = RenderOptions {
         view,
-        threads: args.threads,
-        exposure,
-        cull: args.cull(),
-        progress: Some(&report),
-        jitter: [0.0, 0.0],
-        footprint_scale: 1.0,
+        frame: FrameOptions {
+            threads: args.threads,
+            exposure,
+            cull: args.cull(),
+            progress: Some(&report),
+            jitter: [0.0, 0.0],
+            footprint_scale: 1.0,
+        },
     };
     let is_exr =
         quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
@@ -241,19 +243,19 @@ pub(crate) fn run_reference(
 ) -> Result<(), Error> {
     use quadraster_lab::reference::{reference, ReferenceOptions, ReferenceProgress, MAX_SPP};
     if !(1..=MAX_SPP as i64).contains(&spp) {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--spp",
             format!("must be between 1 and {MAX_SPP}, got {spp}"),
         ));
     }
     if view != View::Color {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--spp",
             format!("references are of the colour view, not \"{}\"", view.slug()),
         ));
     }
     if quadraster::resolve::Format::from_path(output).is_none() {
-        return Err(parameter(
+        return Err(Error::parameter(
             "--output",
             format!(
                 "{}: unknown image format (use .png or .exr)",
@@ -287,9 +289,12 @@ pub(crate) fn run_reference(
     let opts = ReferenceOptions {
         spp: spp as u32,
         render: RenderOptions {
-            threads: args.threads,
-            exposure,
-            cull: args.cull(),
+            frame: FrameOptions {
+                threads: args.threads,
+                exposure,
+                cull: args.cull(),
+                ..Default::default()
+            },
             ..RenderOptions::default()
         },
         cache,

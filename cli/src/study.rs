@@ -5,7 +5,6 @@ use std::path::Path;
 
 use std::io::IsTerminal;
 
-use quadraster::error::parameter;
 use quadraster::name::UnknownName;
 use quadraster::views::Quantity;
 use quadraster::Error;
@@ -145,13 +144,13 @@ pub(crate) fn run_stability(
     )?;
     if !CameraPath::NAMES.contains(&path) {
         let e = UnknownName::new("camera path", path, CameraPath::NAMES);
-        return Err(parameter("--path", e.to_string()));
+        return Err(Error::parameter("--path", e.to_string()));
     }
     let scene = args.load()?;
     // The reference frames and one method's frames are all kept (16 bytes a pixel each).
     let kept = 2 * frames as u64 * scene.width as u64 * scene.height as u64 * 16;
     quadraster::target::check_memory(kept).map_err(|m| {
-        parameter(
+        Error::parameter(
             "--frames",
             format!(
                 "{frames} frames of {}x{} kept for the comparison {m}",

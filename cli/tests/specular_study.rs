@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use common::{root, TempDir};
+use quadraster::render::FrameOptions;
 use quadraster::render::RenderOptions;
 use quadraster::scene::{self, Scene};
 use quadraster::shading::specular_aa::SpecularAa;
@@ -60,7 +61,10 @@ fn no_nan_or_inf_in_any_scene_for_any_method() {
         for &aa in &methods {
             for jitter in [[0.0, 0.0], [0.375, -0.125]] {
                 let opts = RenderOptions {
-                    jitter,
+                    frame: FrameOptions {
+                        jitter,
+                        ..Default::default()
+                    },
                     ..RenderOptions::default()
                 };
                 let mut s = scene.clone();

@@ -29,6 +29,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
@@ -206,7 +207,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join("scenes/glints");
     let opts = RenderOptions {
-        threads: args.threads,
+        frame: FrameOptions {
+            threads: args.threads,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let k = args.frames;

@@ -13,6 +13,7 @@
 //! Defaults: 160x120, k = 16 (256 spp against a 2560x1920 render). The committed
 //! output is `scenes/specular/charts/reference_truth.md`.
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::specular_aa::SpecularAa;
@@ -82,7 +83,10 @@ fn pixel_footprint_reference(scene: &Scene, spp: u32) -> Result<Image, quadraste
     let mut sum = vec![[0f64; 4]; (scene.width * scene.height) as usize];
     for &jitter in &offsets {
         let opts = RenderOptions {
-            jitter,
+            frame: FrameOptions {
+                jitter,
+                ..Default::default()
+            },
             ..RenderOptions::default()
         };
         for (s, p) in sum.iter_mut().zip(&render(scene, &opts)?.data.pixels) {

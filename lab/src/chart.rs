@@ -141,12 +141,12 @@ impl Chart {
     pub fn check(&self) -> Result<(), quadraster::Error> {
         let name = format!("chart {:?}", self.title);
         if self.points.is_empty() {
-            return Err(quadraster::error::parameter(&name, "no points to draw"));
+            return Err(quadraster::Error::parameter(&name, "no points to draw"));
         }
         for (i, p) in self.points.iter().enumerate() {
             for (field, v) in [("time_ms", p.time_ms), ("error", p.error)] {
                 if !v.is_finite() {
-                    return Err(quadraster::error::parameter(
+                    return Err(quadraster::Error::parameter(
                         &format!("{name} point {i} ({:?}) {field}", p.label),
                         format!("{v} is not a finite number"),
                     ));
@@ -162,7 +162,7 @@ impl Chart {
         self.check()?;
         draw::svg(self, DEFAULT_WIDTH, DEFAULT_HEIGHT)
             .map(|(svg, _)| svg)
-            .map_err(|m| quadraster::error::parameter("chart svg", m))
+            .map_err(|m| quadraster::Error::parameter("chart svg", m))
     }
 
     /// The chart as a PNG file's bytes, `width` x `height` (each 1..=[`MAX_SIZE`]),
@@ -171,15 +171,15 @@ impl Chart {
         self.check()?;
         for (name, v) in [("chart png width", width), ("chart png height", height)] {
             if !(1..=MAX_SIZE).contains(&v) {
-                return Err(quadraster::error::parameter(
+                return Err(quadraster::Error::parameter(
                     name,
                     format!("{v} is outside 1..={MAX_SIZE}"),
                 ));
             }
         }
         let rgb = draw::rgb(self, width, height)
-            .map_err(|m| quadraster::error::parameter("chart png", m))?;
-        encode_png(&rgb, width, height).map_err(|m| quadraster::error::parameter("chart png", m))
+            .map_err(|m| quadraster::Error::parameter("chart png", m))?;
+        encode_png(&rgb, width, height).map_err(|m| quadraster::Error::parameter("chart png", m))
     }
 
     /// The chart as an SVG document of [`DEFAULT_WIDTH`] x [`DEFAULT_HEIGHT`], drawn

@@ -31,9 +31,9 @@
 //!
 //! Sums are in `f64`.
 
-use quadraster::error::{parameter, Error};
 use quadraster::resolve::{to_rgb8, Encoding};
 use quadraster::target::Image;
+use quadraster::Error;
 
 /// The `eps` of [`mean_relative_error`], in linear radiance.
 pub const RELATIVE_EPSILON: f64 = 0.01;
@@ -43,7 +43,7 @@ pub const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
 
 fn check_sizes(img: &Image, reference: &Image) -> Result<(), Error> {
     if img.width != reference.width || img.height != reference.height {
-        return Err(parameter(
+        return Err(Error::parameter(
             "image",
             format!(
                 "size {}x{} differs from the reference's {}x{}",
@@ -144,7 +144,7 @@ pub fn energy_ratio(img: &Image, reference: &Image) -> Result<f64, Error> {
 
 fn check_sequence(seq: &[Image], what: &str) -> Result<(), Error> {
     if seq.len() < 2 {
-        return Err(parameter(
+        return Err(Error::parameter(
             what,
             format!("needs at least 2 frames, got {}", seq.len()),
         ));
@@ -158,7 +158,7 @@ fn check_sequence_pair(seq: &[Image], reference: &[Image]) -> Result<(), Error> 
     check_sequence(seq, "sequence")?;
     check_sequence(reference, "reference")?;
     if seq.len() != reference.len() {
-        return Err(parameter(
+        return Err(Error::parameter(
             "sequence",
             format!(
                 "{} frames but the reference has {}",

@@ -61,11 +61,12 @@
 
 use std::path::{Path, PathBuf};
 
-use quadraster::error::{parameter, Error};
+use quadraster::render::FrameOptions;
 use quadraster::render::{RenderOptions, Renderer};
 use quadraster::scene::{Camera, Light, Material, Mesh, Object, Scene};
 use quadraster::target::Image;
 use quadraster::views::View;
+use quadraster::Error;
 
 /// Most samples per pixel a reference takes.
 pub const MAX_SPP: u32 = 1024;
@@ -107,14 +108,14 @@ impl PixelFilter {
             None if text == "gaussian" => PixelFilter::GAUSSIAN,
             Some(("gaussian", v)) => PixelFilter::Gaussian {
                 sigma2: v.trim().parse().map_err(|_| {
-                    parameter(
+                    Error::parameter(
                         "pixel_filter",
                         format!("gaussian:SIGMA2 needs a number, got {v:?}"),
                     )
                 })?,
             },
             _ => {
-                return Err(parameter(
+                return Err(Error::parameter(
                     "pixel_filter",
                     format!("must be box, gaussian or gaussian:SIGMA2, got {text:?}"),
                 ))
@@ -132,7 +133,7 @@ impl PixelFilter {
                 if sigma2.is_finite() && sigma2 > 0.0 && sigma2 <= Self::MAX_SIGMA2 {
                     Ok(())
                 } else {
-                    Err(parameter(
+                    Err(Error::parameter(
                         "pixel_filter",
                         format!(
                             "the Gaussian's variance must be in (0, {}] pixel^2, got {sigma2}",
@@ -226,7 +227,7 @@ impl Fnv1a64 {
 /// samples of a reference pixel; see the module doc. `spp` must be 1..=[`MAX_SPP`].
 pub fn sample_offsets(spp: u32) -> Result<Vec<[f32; 2]>, Error> {
     if !(1..=MAX_SPP).contains(&spp) {
-        return Err(parameter(
+        return Err(Error::parameter(
             "spp",
             format!("must be between 1 and {MAX_SPP}, got {spp}"),
         ));
@@ -361,9 +362,9 @@ pub struct Reference {
 pub fn unfiltered_pass<'a>(scene: &Scene, opts: &RenderOptions<'a>) -> (Scene, RenderOptions<'a>) {
     let mut scene = scene.clone();
     let mut opts = *opts;
-    opts.jitter = [0.0, 0.0];
-    opts.footprint_scale = 1.0;
-    opts.progress = None;
+    opts.frame.jitter = [0.0, 0.0];
+    opts.frame.footprint_scale = 1.0;
+    opts.frame.progress = None;
     // The reference shades every sample with the unfiltered BRDF: supersampling, not
     // NDF filtering, is what integrates the pixel footprint here.
     scene.set_specular_aa(quadraster::shading::specular_aa::SpecularAa::None);
@@ -395,12 +396,15 @@ fn key_of(scene: &Scene, opts: &RenderOptions, spp: u32, filter: PixelFilter) ->
 fn hash_render_options(h: &mut Fnv1a64, opts: &RenderOptions) {
     let RenderOptions {
         view,
-        threads: _,  // results do not depend on the thread count
-        exposure: _, // PNG tone map only; the reference is linear
-        cull,
-        progress: _,
-        jitter,
-        footprint_scale,
+        frame:
+            FrameOptions {
+                threads: _,  // results do not depend on the thread count
+                exposure: _, // PNG tone map only; the reference is linear
+                cull,
+                progress: _,
+                jitter,
+                footprint_scale,
+            },
     } = *opts;
     h.str(&view.slug()).str(&format!("{cull:?}"));
     h.f32(jitter[0]).f32(jitter[1]).f32(footprint_scale);
@@ -644,7 +648,7 @@ pub fn render_samples(
     progress: Option<&(dyn Fn(ReferenceProgress) + Sync)>,
 ) -> Result<Image, Error> {
     if base.view != View::Color {
-        return Err(parameter(
+        return Err(Error::parameter(
             "view",
             format!(
                 "a reference averages radiance: use the colour view, not {}",
@@ -674,9 +678,12 @@ pub fn render_samples(
             }
         };
         let pass_opts = RenderOptions {
-            jitter,
-            footprint_scale,
-            progress: Some(&report),
+            frame: FrameOptions {
+                jitter,
+                footprint_scale,
+                progress: Some(&report),
+                ..base.frame
+            },
             ..*base
         };
         renderer.render_into(&pass_opts, &mut img)?;

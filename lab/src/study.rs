@@ -58,11 +58,12 @@ use super::camera_path::CameraPath;
 use super::chart::{Chart, ChartPoint};
 use super::metrics;
 use super::reference::{self, CacheDir, PixelFilter, ReferenceOptions, MAX_SPP};
-use quadraster::error::{parameter, Error};
+use quadraster::render::FrameOptions;
 use quadraster::render::RenderOptions;
 use quadraster::scene::Scene;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::target::Image;
+use quadraster::Error;
 
 /// Samples a pixel of the specular-only reference (at most; never more than
 /// [`StudyOptions::reference_spp`]).
@@ -171,7 +172,7 @@ fn check_spp(name: &str, spp: u32) -> Result<(), Error> {
     if (1..=MAX_SPP).contains(&spp) {
         Ok(())
     } else {
-        Err(parameter(
+        Err(Error::parameter(
             name,
             format!("must be between 1 and {MAX_SPP}, got {spp}"),
         ))
@@ -184,7 +185,7 @@ impl StudyOptions<'_> {
         check_spp("reference_spp", self.reference_spp)?;
         check_spp("reference_spp_sequence", self.reference_spp_sequence)?;
         if self.frames_timed == 0 {
-            return Err(parameter("frames_timed", "must be at least 1"));
+            return Err(Error::parameter("frames_timed", "must be at least 1"));
         }
         for &s in &self.unfiltered_spp {
             check_spp("unfiltered_spp", s)?;
@@ -194,10 +195,10 @@ impl StudyOptions<'_> {
         }
         self.reference_filter.validate()?;
         if self.threads == Some(0) {
-            return Err(parameter("threads", "must be at least 1"));
+            return Err(Error::parameter("threads", "must be at least 1"));
         }
         if !(self.exposure.is_finite() && self.exposure > 0.0) {
-            return Err(parameter(
+            return Err(Error::parameter(
                 "exposure",
                 format!("must be a positive number, got {}", self.exposure),
             ));
@@ -207,8 +208,11 @@ impl StudyOptions<'_> {
 
     fn render_options(&self) -> RenderOptions<'static> {
         RenderOptions {
-            threads: self.threads,
-            exposure: self.exposure,
+            frame: FrameOptions {
+                threads: self.threads,
+                exposure: self.exposure,
+                ..Default::default()
+            },
             ..RenderOptions::default()
         }
     }
@@ -621,7 +625,7 @@ pub fn stability(
     opts.validate()?;
     quadraster::target::Target::check_size(scene.width, scene.height)?;
     if frames < 2 {
-        return Err(parameter(
+        return Err(Error::parameter(
             "frames",
             format!("needs at least 2 frames, got {frames}"),
         ));

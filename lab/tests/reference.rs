@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::{primitives, Camera, Light, Material, Object, Scene};
 use quadraster::target::Image;
@@ -75,7 +76,10 @@ fn glossy_sphere() -> Scene {
 
 fn covered(scene: &Scene, jitter: [f32; 2], x: u32, y: u32) -> bool {
     let opts = RenderOptions {
-        jitter,
+        frame: FrameOptions {
+            jitter,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let img = render(scene, &opts).unwrap().data;
@@ -143,7 +147,10 @@ fn jitter_moves_the_sample_point_by_the_stated_offset() {
 fn jitter_must_be_finite() {
     let scene = glossy_sphere();
     let opts = RenderOptions {
-        jitter: [f32::NAN, 0.0],
+        frame: FrameOptions {
+            jitter: [f32::NAN, 0.0],
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     assert!(render(&scene, &opts).is_err());
@@ -206,7 +213,7 @@ fn cache_hits_are_exact_and_any_change_misses() {
     };
     variants.push(("light", s, opts(4, cache.clone())));
     let mut o2 = opts(4, cache.clone());
-    o2.render.cull = quadraster::raster::CullMode::Back;
+    o2.render.frame.cull = quadraster::raster::CullMode::Back;
     variants.push(("cull", scene.clone(), o2));
     let mut keys = vec![first.key];
     for (what, s, o) in &variants {
@@ -217,8 +224,8 @@ fn cache_hits_are_exact_and_any_change_misses() {
     }
     // Threads and exposure do not change the radiance: same key.
     let mut o3 = opts(4, cache.clone());
-    o3.render.threads = Some(1);
-    o3.render.exposure = 2.0;
+    o3.render.frame.threads = Some(1);
+    o3.render.frame.exposure = 2.0;
     assert_eq!(cache_key(&scene, &o3), first.key);
     let r = reference(&scene, &o3).unwrap();
     assert!(r.from_cache);

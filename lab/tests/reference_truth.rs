@@ -5,6 +5,7 @@
 //! normal-mapped scene was further from the truth than one plain sample
 //! (`lab/src/reference.rs`).
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions};
 use quadraster::scene::Scene;
 use quadraster::shading::specular_aa::SpecularAa;
@@ -117,7 +118,10 @@ fn errors(path: &str) -> Errors {
         let img = render(
             &scene,
             &RenderOptions {
-                jitter,
+                frame: FrameOptions {
+                    jitter,
+                    ..Default::default()
+                },
                 ..RenderOptions::default()
             },
         )
@@ -266,7 +270,10 @@ fn gaussian_weights_are_normalised_and_filters_are_checked() {
     let bad = render(
         &scene,
         &RenderOptions {
-            footprint_scale: 0.0,
+            frame: FrameOptions {
+                footprint_scale: 0.0,
+                ..Default::default()
+            },
             ..RenderOptions::default()
         },
     );
@@ -315,7 +322,10 @@ fn filtered_and_glint_supersamples_match_the_high_resolution_render() {
         let mut old = vec![[0f64; 4]; (W * H) as usize];
         for &jitter in &quadraster_lab::reference::sample_offsets(spp).unwrap() {
             let opts = RenderOptions {
-                jitter,
+                frame: FrameOptions {
+                    jitter,
+                    ..Default::default()
+                },
                 ..RenderOptions::default()
             };
             for (s, p) in old

@@ -37,17 +37,42 @@ use crate::target::{Image, Target};
 use crate::texture::{Address, ColorSpace, Filter, Sampler, Texture};
 use crate::wide::V4;
 
-/// How a frame is drawn, whatever the view: [`crate::render::RenderOptions`] without
-/// the choice of view, which is the renderer's (see [`crate::render::RenderOptions`]
-/// for each field).
+/// How a frame is drawn, whatever the view: the part of
+/// [`crate::render::RenderOptions`] that every view's draws share.
 #[derive(Clone, Copy)]
 pub struct FrameOptions<'a> {
+    /// Worker threads; `None` uses rayon's default (one per core).
     pub threads: Option<usize>,
+    /// Exposure of the PNG tone map.
     pub exposure: f32,
+    /// Which faces to cull.
     pub cull: CullMode,
+    /// Called with (tiles done, tiles total) over all draws.
     pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+    /// Sub-pixel sample offset in pixels, x right and y down (framebuffer axes), each
+    /// in [-0.5, 0.5): every pixel is sampled at its centre plus this offset. Applied
+    /// as a clip-space translation after the projection (the usual TAA jitter, see
+    /// [`jitter_matrix`]), so quads and derivatives work as without it. `[0, 0]` (the
+    /// default) leaves the camera matrix untouched, bit for bit.
     pub jitter: [f32; 2],
+    /// Multiplies every screen-space derivative the shaders use (texture and
+    /// normal-map LOD, the NDF filters, the glint footprint): with `1/k` each sample of
+    /// a `k x k` jittered supersample filters over its own stratum, as a `k`-times
+    /// resolution render would. Positive and finite; 1 (the default) changes nothing.
     pub footprint_scale: f32,
+}
+
+impl Default for FrameOptions<'_> {
+    fn default() -> Self {
+        FrameOptions {
+            threads: None,
+            exposure: 1.0,
+            cull: CullMode::None,
+            progress: None,
+            jitter: [0.0, 0.0],
+            footprint_scale: 1.0,
+        }
+    }
 }
 
 /// A rendered view: raw data for EXR, a display image for PNG.
@@ -62,6 +87,7 @@ pub struct Rendered {
     pub encoding: Encoding,
     /// What the false colours mean, for views that have a scale.
     pub legend: Option<String>,
+    /// What the draws did and how long each stage took.
     pub stats: DrawStats,
 }
 
@@ -75,9 +101,13 @@ impl Rendered {
 
 /// Transforms an object's vertices and emits the standard varyings.
 pub struct ObjectVertexShader<'a> {
+    /// The mesh whose vertices are transformed.
     pub mesh: &'a Mesh,
+    /// Model-view-projection matrix: object space to clip space.
     pub mvp: Mat4,
+    /// Object space to world space (positions).
     pub model: Mat4,
+    /// Object space to world space for normals (the inverse transpose of `model`'s 3x3).
     pub normal_matrix: Mat3,
 }
 

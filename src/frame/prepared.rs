@@ -22,10 +22,12 @@ use crate::texture::Texture;
 
 /// Everything a view's per-object shader may read, prepared once per scene.
 pub struct PreparedScene<'a> {
+    /// The scene being drawn.
     pub scene: &'a Scene,
     /// The camera frames are drawn from (the scene's unless replaced with
     /// [`PreparedScene::set_camera`]).
     pub camera: Camera,
+    /// The scene's lights as the shaders see them.
     pub lights: Vec<ShaderLight>,
     /// Decoded base-colour textures, by path.
     pub textures: HashMap<PathBuf, Texture>,
@@ -33,7 +35,7 @@ pub struct PreparedScene<'a> {
     pub normal_maps: HashMap<PathBuf, NormalMap>,
     /// `camera`'s view-projection (times the jitter of the frame being drawn).
     pub view_proj: Mat4,
-    /// The shaders' derivative scale (see [`crate::render::RenderOptions::footprint_scale`]).
+    /// The shaders' derivative scale (see [`crate::render::FrameOptions::footprint_scale`]).
     pub footprint_scale: f32,
     files: Vec<PathBuf>,
 }
@@ -63,7 +65,7 @@ impl<'a> PreparedScene<'a> {
     }
 
     /// Sets the sub-pixel jitter of the next draws (see
-    /// [`crate::render::RenderOptions::jitter`]); `[0, 0]` is the camera's matrix bit for bit.
+    /// [`crate::render::FrameOptions::jitter`]); `[0, 0]` is the camera's matrix bit for bit.
     pub fn set_jitter(&mut self, jitter: [f32; 2]) -> Result<(), Error> {
         let [jx, jy] = jitter;
         if !(jx.is_finite() && jy.is_finite()) {
@@ -82,7 +84,7 @@ impl<'a> PreparedScene<'a> {
     }
 
     /// Sets the derivative scale of the next draws' shaders (see
-    /// [`crate::render::RenderOptions::footprint_scale`]): positive and finite.
+    /// [`crate::render::FrameOptions::footprint_scale`]): positive and finite.
     pub fn set_footprint_scale(&mut self, scale: f32) -> Result<(), Error> {
         if !(scale.is_finite() && scale > 0.0) {
             return Err(parameter(

@@ -60,7 +60,7 @@ pub fn clip_and_setup(
     triangles
 }
 
-/// The per-chunk buffers of [`clip_and_setup_into`], kept between draws.
+/// The per-chunk buffers of `clip_and_setup_into`, kept between draws.
 #[derive(Default)]
 pub struct AssemblyBuffers {
     chunks: Vec<(Vec<SetupTriangle>, NewVertices)>,

@@ -13,10 +13,6 @@
 use super::setup::{Edge, PixelRect, SetupTriangle};
 use crate::target::TILE_SIZE;
 
-/// Index of a tile in row-major tile order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct TileId(pub u32);
-
 /// Triangle indices per tile, each list in submission order.
 #[derive(Default)]
 pub struct Bins {

@@ -9,13 +9,13 @@
 //! bit-identical whatever the number of threads. Threads come from the current rayon
 //! pool: run `draw` inside `ThreadPool::install` to choose their number.
 
-pub mod assembly;
-pub mod bin;
-pub mod clip;
-pub mod setup;
-pub mod shade;
-pub mod tile;
-pub mod vertex;
+mod assembly;
+mod bin;
+mod clip;
+mod setup;
+mod shade;
+mod tile;
+mod vertex;
 
 use std::time::{Duration, Instant};
 
@@ -24,10 +24,11 @@ use rayon::prelude::*;
 use crate::quad::FragmentShader;
 use crate::target::{Target, TileTarget};
 pub use assembly::{clip_and_setup, AssemblyBuffers};
+pub use bin::bin_triangles;
 pub use setup::CullMode;
 pub use setup::SetupTriangle;
 pub use shade::{Blend, PipelineState, QuadStats};
-pub use vertex::{ClipSpaceVertices, VertexBuffer, VertexShader};
+pub use vertex::{run_vertex_stage, ClipSpaceVertices, VertexBuffer, VertexShader};
 
 /// A draw call the pipeline cannot run.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -36,8 +37,11 @@ pub enum DrawError {
     IndexCount(usize),
     /// An index refers past the last vertex.
     IndexOutOfRange {
+        /// Position of the index in the index list.
         position: usize,
+        /// The index.
         index: u32,
+        /// Vertices in the draw.
         vertex_count: u32,
     },
 }
@@ -62,14 +66,19 @@ impl std::error::Error for DrawError {}
 /// What a draw did and how long each stage took.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DrawStats {
+    /// Triangles submitted.
     pub triangles_in: u64,
     /// Triangles after clipping, culling and setup.
     pub triangles_setup: u64,
     /// Triangle-tile pairs in the bins.
     pub bin_entries: u64,
+    /// Quads shaded and their lanes.
     pub quads: QuadStats,
+    /// Time in the vertex stage.
     pub time_vertex: Duration,
+    /// Time in clipping and triangle setup.
     pub time_setup: Duration,
+    /// Time binning triangles into tiles.
     pub time_binning: Duration,
     /// Rasterization and shading, which run interleaved per tile.
     pub time_raster_shade: Duration,

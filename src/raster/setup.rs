@@ -38,8 +38,9 @@ pub const FIXED_ONE: i64 = 1 << SUBPIXEL_BITS;
 pub struct Fixed24_8(pub i32);
 
 impl Fixed24_8 {
-    /// Snaps a window coordinate (pixel centres at `+0.5`) to fixed point.
-    #[inline]
+    /// Snaps a window coordinate (pixel centres at `+0.5`) to fixed point: the
+    /// definition [`Fixed24_8::snap4`] is tested against.
+    #[cfg(test)]
     pub fn snap(window: f32) -> Fixed24_8 {
         // round() is ties-away-from-zero, like C's lround that llvmpipe uses.
         Fixed24_8(((window - 0.5) * FIXED_ONE as f32).round() as i32)
@@ -151,21 +152,6 @@ pub struct Viewport {
     pub height: u32,
 }
 
-impl Viewport {
-    /// Window coordinates (pixel centres at +0.5) and depth of a clip-space position,
-    /// with `1/w`. The same float operations as a GPU's fixed-function stage: multiply
-    /// by the reciprocal of w, then scale and offset.
-    #[inline]
-    pub fn to_window(&self, clip: Vec4) -> ([f32; 3], f32) {
-        let inv_w = 1.0 / clip.w;
-        let half_w = self.width as f32 * 0.5;
-        let half_h = self.height as f32 * 0.5;
-        let x = clip.x * inv_w * half_w + half_w;
-        let y = clip.y * inv_w * -half_h + half_h;
-        ([x, y, clip.z * inv_w], inv_w)
-    }
-}
-
 /// Sets up one triangle; `None` if it is culled.
 #[inline(always)]
 pub fn setup_triangle(
@@ -175,8 +161,9 @@ pub fn setup_triangle(
     vertex: [u32; 3],
     primitive_id: u32,
 ) -> Option<SetupTriangle> {
-    // The vertices in lanes 0..3 (lane 3 repeats vertex 0), through the same float
-    // operations as Viewport::to_window.
+    // The vertices in lanes 0..3 (lane 3 repeats vertex 0), to window coordinates
+    // with the float operations of a GPU's fixed-function stage: multiply by the
+    // reciprocal of w, then scale and offset.
     let [c0, c1, c2] = clip;
     let inv_w = Vec4::ONE / Vec4::new(c0.w, c1.w, c2.w, c0.w);
     let half_w = viewport.width as f32 * 0.5;

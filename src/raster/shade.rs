@@ -35,9 +35,13 @@ pub enum Blend {
 /// Fixed-function state of a draw.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PipelineState {
+    /// Which faces to cull.
     pub cull: super::setup::CullMode,
+    /// The depth test.
     pub depth_compare: CompareFunction,
+    /// Whether passing fragments write depth.
     pub depth_write: bool,
+    /// How colours are written.
     pub blend: Blend,
 }
 

@@ -19,8 +19,11 @@ pub trait VertexShader: Sync {
 /// Clip positions and varyings of every vertex of a draw.
 #[derive(Clone, Debug, Default)]
 pub struct VertexBuffer {
+    /// Clip-space position of each vertex.
     pub clip: Vec<Vec4>,
+    /// `stride` floats per vertex.
     pub varyings: Vec<f32>,
+    /// Varyings per vertex.
     pub stride: usize,
 }
 
@@ -81,9 +84,11 @@ pub fn run_vertex_stage_into<VS: VertexShader + ?Sized>(
 /// for tests, tools and callers that transform vertices themselves.
 #[derive(Clone, Debug, Default)]
 pub struct ClipSpaceVertices {
+    /// Clip-space position of each vertex.
     pub clip: Vec<Vec4>,
     /// `stride` floats per vertex.
     pub varyings: Vec<f32>,
+    /// Varyings per vertex.
     pub stride: usize,
 }
 

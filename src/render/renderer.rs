@@ -102,11 +102,12 @@ impl<'s> Renderer<'s> {
                 ),
             ));
         }
-        self.prepared.set_jitter(opts.jitter)?;
-        self.prepared.set_footprint_scale(opts.footprint_scale)?;
+        self.prepared.set_jitter(opts.frame.jitter)?;
+        self.prepared
+            .set_footprint_scale(opts.frame.footprint_scale)?;
         views::color::draw(
             &self.prepared,
-            &opts.frame(),
+            &opts.frame,
             &mut self.target,
             &mut self.buffers,
             false,
@@ -121,7 +122,7 @@ impl<'s> Renderer<'s> {
         opts: &RenderOptions,
         out: &mut Image,
     ) -> Result<DrawStats, Error> {
-        self.in_pool(opts.threads, |r| {
+        self.in_pool(opts.frame.threads, |r| {
             let stats = r.draw_color(opts, None)?;
             r.target
                 .as_ref()
@@ -132,7 +133,7 @@ impl<'s> Renderer<'s> {
     }
 
     /// The colour view tone-mapped to 8-bit sRGB ([`crate::resolve::tone_map_8bit`]
-    /// with `opts.exposure`) into `out`, row-major, `layout` bytes a pixel (alpha
+    /// with `opts.frame.exposure`) into `out`, row-major, `layout` bytes a pixel (alpha
     /// 255): `out` must hold exactly `width * height * layout.channels()` bytes.
     pub fn render_srgb8_into(
         &mut self,
@@ -153,17 +154,17 @@ impl<'s> Renderer<'s> {
                 ),
             ));
         }
-        if !(opts.exposure.is_finite() && opts.exposure > 0.0) {
+        if !(opts.frame.exposure.is_finite() && opts.frame.exposure > 0.0) {
             return Err(parameter(
                 "exposure",
-                format!("must be a positive number, got {}", opts.exposure),
+                format!("must be a positive number, got {}", opts.frame.exposure),
             ));
         }
-        self.in_pool(opts.threads, |r| {
+        self.in_pool(opts.frame.threads, |r| {
             // The tone map runs in the last draw's tile workers, each tile as soon as it
             // is drawn (still in cache).
             let sink =
-                crate::resolve::Srgb8Sink::new(out, s.width, s.height, layout, opts.exposure);
+                crate::resolve::Srgb8Sink::new(out, s.width, s.height, layout, opts.frame.exposure);
             let finish = |tile: &crate::target::TileTarget<'_>| sink.write_tile(tile);
             r.draw_color(opts, Some(&finish))
         })
@@ -171,9 +172,9 @@ impl<'s> Renderer<'s> {
 
     /// `opts.view` of the scene, as [`super::render`] gives it.
     pub fn render(&mut self, opts: &RenderOptions) -> Result<Rendered, Error> {
-        self.in_pool(opts.threads, |r| {
-            r.prepared.set_jitter(opts.jitter)?;
-            r.prepared.set_footprint_scale(opts.footprint_scale)?;
+        self.in_pool(opts.frame.threads, |r| {
+            r.prepared.set_jitter(opts.frame.jitter)?;
+            r.prepared.set_footprint_scale(opts.frame.footprint_scale)?;
             render_view(&r.prepared, opts, &mut r.target, &mut r.buffers)
         })
     }
@@ -187,7 +188,7 @@ fn render_view(
     kept: &mut Option<Target>,
     buffers: &mut DrawBuffers,
 ) -> Result<Rendered, Error> {
-    let frame = &opts.frame();
+    let frame = &opts.frame;
     match opts.view {
         v @ (View::Color | View::QuadGrid | View::Helpers) => {
             views::color::render(ctx, frame, v, kept, buffers)

@@ -22,6 +22,7 @@ pub fn is_obj_gz(path: &Path) -> bool {
 }
 
 /// The bytes of the mesh file at `path`, decompressed if it is gzip data.
+#[cfg(test)]
 pub fn read_mesh_file(path: &Path) -> std::io::Result<Vec<u8>> {
     decompress_if_gzip(std::fs::read(path)?)
 }

@@ -7,15 +7,16 @@
 //! separate steps so that a bad value is reported with the parameter's name, and a
 //! bad token with its line and column. Nothing here panics on bad input or prints.
 
-pub mod camera;
-pub mod error;
-pub mod file;
-pub mod gzip;
-pub mod light;
-pub mod material;
-pub mod mesh;
-pub mod obj;
+mod camera;
+mod error;
+mod file;
+mod gzip;
+mod light;
+mod material;
+mod mesh;
+mod obj;
 pub mod primitives;
+mod triangulate;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -28,7 +29,7 @@ pub use error::SceneError;
 pub use light::Light;
 pub use material::{Material, TextureFilter};
 pub use mesh::Mesh;
-pub use obj::{load_obj, load_obj_from_str, ObjPart};
+pub use obj::{load_obj, load_obj_from_str, ObjPart, MAX_FACE_CORNERS};
 
 use crate::shading::brdf::Ndf;
 use crate::shading::glints::{zirr_kaplanyan16, GlintMaterial, GlintMethod};
@@ -151,7 +152,7 @@ pub struct Object {
 }
 
 /// Load a scene: `.toml` as a scene file, `.obj` (or gzip-compressed `.obj.gz`,
-/// [`gzip`]) as a bare mesh ([`Scene::from_obj`]).
+/// `gzip`) as a bare mesh ([`Scene::from_obj`]).
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
     if gzip::is_obj_gz(path) {
         return Scene::from_obj(path);

@@ -19,11 +19,12 @@ use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use glam::{DVec2, DVec3, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 
 use super::error::SceneError;
 use super::material::Material;
 use super::mesh::Mesh;
+use super::triangulate::triangulate_polygon;
 
 /// One part of an OBJ file: all its faces that use one material.
 #[derive(Debug, Clone)]
@@ -320,127 +321,6 @@ fn append_tobj_mesh(out: &mut Mesh, m: &tobj::Mesh, all_uvs: &mut bool, all_norm
         }
     }
     out.positions.extend(positions);
-}
-
-/// Triangulate a simple polygon (corners in order, possibly concave, possibly
-/// with collinear corners) into `n - 2` triangles of local corner indices, by
-/// ear clipping in the plane of its Newell normal. Triangles keep the
-/// polygon's winding. Falls back to a fan if the polygon is degenerate or
-/// self-intersecting so badly that no ear exists. Fewer than 3 corners: none.
-pub fn triangulate_polygon(points: &[Vec3]) -> Vec<[u32; 3]> {
-    let n = points.len();
-    if n < 3 {
-        return Vec::new();
-    }
-    if n == 3 {
-        return vec![[0, 1, 2]];
-    }
-    ear_clip(points).unwrap_or_else(|| fan(n))
-}
-
-fn fan(n: usize) -> Vec<[u32; 3]> {
-    (1..n as u32 - 1).map(|i| [0, i, i + 1]).collect()
-}
-
-/// Newell's normal: robust best-fit plane normal of a 3D polygon, with length
-/// twice the polygon's area; it points so that the corners run counter-clockwise.
-pub fn newell_normal(points: &[Vec3]) -> DVec3 {
-    let mut n = DVec3::ZERO;
-    for (i, p) in points.iter().enumerate() {
-        let a = p.as_dvec3();
-        let b = points[(i + 1) % points.len()].as_dvec3();
-        n += DVec3::new(
-            (a.y - b.y) * (a.z + b.z),
-            (a.z - b.z) * (a.x + b.x),
-            (a.x - b.x) * (a.y + b.y),
-        );
-    }
-    n
-}
-
-fn cross2(o: DVec2, a: DVec2, b: DVec2) -> f64 {
-    (a - o).perp_dot(b - o)
-}
-
-fn ear_clip(points: &[Vec3]) -> Option<Vec<[u32; 3]>> {
-    let normal = newell_normal(points).try_normalize()?;
-    let (u, v) = normal.any_orthonormal_pair();
-    let origin = points[0].as_dvec3();
-    // Project so the polygon runs counter-clockwise (u x v = normal).
-    let p: Vec<DVec2> = points
-        .iter()
-        .map(|q| {
-            let d = q.as_dvec3() - origin;
-            DVec2::new(d.dot(u), d.dot(v))
-        })
-        .collect();
-    let extent = p.iter().fold(0.0f64, |m, q| m.max(q.abs().max_element()));
-    if !(extent.is_finite() && extent > 0.0) {
-        return None;
-    }
-    // Twice-area below which a corner counts as collinear.
-    let eps = extent * extent * 1e-12;
-
-    let mut ring: Vec<usize> = (0..p.len()).collect();
-    let mut tris = Vec::with_capacity(p.len() - 2);
-    // Why each corner was last found not to be an ear, by corner vertex: its
-    // neighbours then, and the remaining corner inside it (None: not convex). Removing
-    // corners never turns an ear into a non-ear, so while the neighbours are the same
-    // and the blocking corner remains, the answer stands and is not recomputed. The
-    // search is the same first-ear-in-ring-order search as without the memo (the
-    // triangles are identical); the memo turns its quadratic cost per clipped ear
-    // into a near-constant one for the corners it has seen.
-    let mut alive = vec![true; p.len()];
-    let mut not_ear: Vec<Option<(usize, usize, Option<usize>)>> = vec![None; p.len()];
-    while ring.len() > 3 {
-        let m = ring.len();
-        let corner = |i: usize| (ring[(i + m - 1) % m], ring[i], ring[(i + 1) % m]);
-        let mut is_ear = |i: usize| {
-            let (a, b, c) = corner(i);
-            if let Some((na, nc, blocker)) = not_ear[b] {
-                if na == a && nc == c && blocker.is_none_or(|k| alive[k]) {
-                    return false;
-                }
-            }
-            if cross2(p[a], p[b], p[c]) <= eps {
-                not_ear[b] = Some((a, c, None));
-                return false;
-            }
-            // No other remaining corner may lie inside or on the candidate.
-            let blocker = ring.iter().copied().find(|&k| {
-                if k == a || k == b || k == c {
-                    return false;
-                }
-                let q = p[k];
-                if q == p[a] || q == p[b] || q == p[c] {
-                    return false;
-                }
-                cross2(p[a], p[b], q) >= -eps
-                    && cross2(p[b], p[c], q) >= -eps
-                    && cross2(p[c], p[a], q) >= -eps
-            });
-            match blocker {
-                Some(k) => {
-                    not_ear[b] = Some((a, c, Some(k)));
-                    false
-                }
-                None => true,
-            }
-        };
-        // Prefer a real ear; else drop a collinear corner (a zero-area triangle).
-        let pick = (0..m).find(|&i| is_ear(i)).or_else(|| {
-            (0..m).find(|&i| {
-                let (a, b, c) = corner(i);
-                cross2(p[a], p[b], p[c]).abs() <= eps
-            })
-        })?;
-        let (a, b, c) = corner(pick);
-        tris.push([a as u32, b as u32, c as u32]);
-        ring.remove(pick);
-        alive[b] = false;
-    }
-    tris.push([ring[0] as u32, ring[1] as u32, ring[2] as u32]);
-    Some(tris)
 }
 
 /// Check every line tobj will read, so errors carry a line number and tobj

@@ -91,8 +91,11 @@ pub(crate) fn clamp_cross_term<L: Lanes>(v: L, lim: L) -> L {
 /// alpha is `diag(alpha^2, alpha^2)`, an anisotropic one `diag(alpha_t^2, alpha_b^2)`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct AlphaMatrix<L = F4> {
+    /// `m[0][0]`.
     pub xx: L,
+    /// `m[0][1] = m[1][0]`.
     pub xy: L,
+    /// `m[1][1]`.
     pub yy: L,
 }
 

@@ -8,7 +8,7 @@
 //! unit: non-finite components or a zero vector give the flat `(0, 0, 1)`, and `n.z` is
 //! raised to at least [`MIN_NORMAL_Z`] before normalising (a normal at or below the
 //! surface's horizon has no finite slope), so every slope `b = n.xy / n.z` is finite
-//! and at most `sqrt(2) / MIN_NORMAL_Z` long. The mip chain ([`crate::texture::mip`],
+//! and at most `sqrt(2) / MIN_NORMAL_Z` long. The mip chain (`crate::texture::mip`,
 //! an exact box filter) then averages the *unnormalised* vectors, so a coarse texel
 //! is shorter where the normals under it disagree; that length is what Toksvig reads.
 //! The alpha channel holds the cross moment `b.x b.y`.
@@ -99,6 +99,7 @@ impl NormalMapFiltering {
 pub struct NormalMapParams {
     /// Slope scale, `>= 0` (1: as stored; 0: flat).
     pub strength: f32,
+    /// How the map's filtered variance widens the lobe.
     pub filtering: NormalMapFiltering,
 }
 

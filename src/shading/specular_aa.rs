@@ -157,7 +157,7 @@ impl SpecularAa {
 
     /// [`Self::filter`] with every screen-space derivative multiplied by `scale` (the
     /// footprint of a sample `scale` pixels wide, see
-    /// [`crate::render::RenderOptions::footprint_scale`]); 1 is `filter` bit for bit.
+    /// [`crate::render::FrameOptions::footprint_scale`]); 1 is `filter` bit for bit.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn filter_scaled<L: Lanes>(

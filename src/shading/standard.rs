@@ -35,7 +35,7 @@
 //! The rasterizer hands the shader two quads at a time where it can
 //! ([`FragmentShader::shade_pair`]); at [`crate::simd::SimdLevel::Avx2`] and above
 //! both quads' arithmetic then runs in one 256-bit register (the code is generic over
-//! [`Lanes`], [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
+//! `Lanes`, [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
 //! tangent frame, normal map, texture filter, glint cells) runs a quad at a time
 //! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) took 194 ms raster +
 //! shade on one thread before pairs and 88-121 ms with them (`quadraster render
@@ -89,11 +89,13 @@ pub mod varyings {
 /// scene shader starts from.
 #[derive(Clone, Copy, Debug)]
 pub struct Surface<L = F4> {
+    /// World-space position.
     pub position: V3<L>,
     /// Unit normal; `(0, 0, 1)` where the interpolated normal has zero length.
     pub normal: V3<L>,
     /// The interpolated normal before normalisation.
     pub raw_normal: V3<L>,
+    /// Texture coordinates.
     pub uv: V2<L>,
 }
 
@@ -129,9 +131,19 @@ impl Surface {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ShaderLight {
     /// Radiant intensity `color * intensity`, falling off as `1 / d^2`.
-    Point { position: Vec3, intensity: Vec3 },
+    Point {
+        /// World-space position.
+        position: Vec3,
+        /// Radiant intensity per colour channel.
+        intensity: Vec3,
+    },
     /// Irradiance `color * intensity` arriving along `direction` (the way light travels).
-    Directional { direction: Vec3, irradiance: Vec3 },
+    Directional {
+        /// The way light travels (from the light).
+        direction: Vec3,
+        /// Irradiance per colour channel on a surface facing the light.
+        irradiance: Vec3,
+    },
 }
 
 impl ShaderLight {
@@ -163,12 +175,15 @@ impl ShaderLight {
 /// Everything the standard shader reads that is not per pixel.
 #[derive(Clone, Debug)]
 pub struct StandardMaterial {
+    /// Linear base colour (albedo of the diffuse part, F0 of the metallic part).
     pub base_color: Vec3,
     /// Microfacet alpha (isotropic).
     pub roughness: f32,
+    /// Metalness in `[0, 1]`.
     pub metallic: f32,
     /// F0 of the dielectric part.
     pub specular: f32,
+    /// Multiplies the texture coordinates before every lookup.
     pub uv_scale: Vec2,
     /// `(alpha_t, alpha_b)` along the tangent and bitangent; replaces `roughness`
     /// when set.
@@ -220,10 +235,15 @@ pub struct SpecularFilterProbe {
 
 /// The standard shader with its uniforms.
 pub struct StandardShader<'a> {
+    /// Camera position in world space.
     pub eye: Vec3,
+    /// Ambient radiance added to every lit pixel.
     pub ambient: Vec3,
+    /// The scene's lights.
     pub lights: &'a [ShaderLight],
+    /// The material's uniforms.
     pub material: StandardMaterial,
+    /// The base-colour texture and its sampler, if any.
     pub base_color_texture: Option<(&'a Texture, Sampler)>,
     /// The normal map and its sampler, read where the material has
     /// [`StandardMaterial::normal_map`] settings.
@@ -231,7 +251,7 @@ pub struct StandardShader<'a> {
     /// Multiplies every screen-space derivative the shader uses (texture and
     /// normal-map LOD, the NDF filters, the glint footprint): a sample that stands for
     /// a `1/k` pixel stratum has the footprint `1/k`
-    /// ([`crate::render::RenderOptions::footprint_scale`]). 1 leaves every bit as it was.
+    /// ([`crate::render::FrameOptions::footprint_scale`]). 1 leaves every bit as it was.
     pub footprint_scale: f32,
 }
 

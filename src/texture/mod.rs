@@ -7,7 +7,7 @@
 //! step, the Vulkan specification chapter "Image Operations":
 //!
 //! * **"Scale Factor Operation, Level-of-Detail Operation and Image Level(s) Selection"**
-//!   ([`lod`]): the derivatives of the normalised coordinates are scaled by the base
+//!   (`lod`): the derivatives of the normalised coordinates are scaled by the base
 //!   level's size, `rho_x = sqrt((du/dx w)^2 + (dv/dx h)^2)`, `rho_y` likewise;
 //!   isotropically `lambda = log2(max(rho_x, rho_y))`, clamped to `[0, levels - 1]`.
 //!   `mipmapMode NEAREST` picks level `ceil(lambda + 0.5) - 1` (the spec's preferred
@@ -20,7 +20,7 @@
 //!   `d_major` is the uv derivative along the longer screen axis. (Vulkan's own formula
 //!   uses the unrounded ratio `eta`; the extension's `ceil` keeps `N` an integer sample
 //!   count, so both the LOD and the sample pattern follow from one number.)
-//! * **"Texel Filtering"** and **"Wrapping Operation"** ([`sampler`]): texel centres sit at
+//! * **"Texel Filtering"** and **"Wrapping Operation"** (`sampler`): texel centres sit at
 //!   `(i + 0.5) / size`; nearest takes `floor(u size)`, linear takes `i0 = floor(u size -
 //!   0.5)` and `i0 + 1` weighted by the fraction; integer texel coordinates are then
 //!   wrapped by `Repeat`, `ClampToEdge` or `MirrorRepeat`.
@@ -31,7 +31,7 @@
 //! and what the LOD debug views should show. Explicit-LOD sampling
 //! ([`Texture::sample_level`]) has no footprint and so no anisotropy, as in Vulkan.
 //!
-//! Mip levels ([`mip`]) are built by an exact box filter in linear space: each level is
+//! Mip levels (`mip`) are built by an exact box filter in linear space: each level is
 //! `max(1, floor(size / 2))`, and a destination texel averages the source area it covers,
 //! which for an odd size `2n + 1` means three taps with weights `(n - j, n, j + 1) / (2n +
 //! 1)` rather than a 2x2 box with clamped reads. The clamped 2x2 box silently drops the
@@ -40,13 +40,13 @@
 //! aligned with the normalised coordinates the sampler uses.
 //!
 //! Everything is deterministic: plain IEEE arithmetic (no `mul_add`, which Rust never
-//! introduces on its own), a portable [`lod::log2`] instead of the platform's `log2f`, and
+//! introduces on its own), a portable `lod::log2` instead of the platform's `log2f`, and
 //! no randomness. Colour data is linear RGBA `f32`; 8-bit sRGB images are decoded with the
 //! exact sRGB EOTF ([`srgb_to_linear`]).
 
-pub mod lod;
-pub mod mip;
-pub mod sampler;
+mod lod;
+mod mip;
+mod sampler;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -68,25 +68,39 @@ pub enum ColorSpace {
 #[derive(Debug)]
 pub enum TextureError {
     /// The file does not exist.
-    NotFound { path: PathBuf },
+    NotFound {
+        /// The file.
+        path: PathBuf,
+    },
     /// The file exists but could not be read.
     Io {
+        /// The file.
         path: PathBuf,
+        /// The read error.
         source: std::io::Error,
     },
     /// The file was read but is not an image `image` can decode.
     Decode {
+        /// The file.
         path: PathBuf,
+        /// The decoder's error.
         source: image::ImageError,
     },
     /// The image decoded to zero texels.
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
     /// The image is larger than a texture may be (checked from its header, before
     /// decoding): `limit` says what is allowed.
     TooLarge {
+        /// The file.
         path: PathBuf,
+        /// Width in texels.
         width: u32,
+        /// Height in texels.
         height: u32,
+        /// What is allowed.
         limit: String,
     },
 }

@@ -48,12 +48,15 @@ pub enum Address {
 /// How a texture is read: filter, anisotropy and addressing, as a `VkSampler`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Sampler {
+    /// Magnification, minification and mip filter.
     pub filter: Filter,
     /// Maximum anisotropic samples, `1..=16`; 1 is isotropic. Values outside are clamped
     /// into that range where used (Vulkan makes them invalid). Applies to every filter:
     /// each of the `N` samples is filtered as `filter` says.
     pub max_anisotropy: u32,
+    /// Addressing outside `[0, 1)` along u.
     pub address_u: Address,
+    /// Addressing outside `[0, 1)` along v.
     pub address_v: Address,
 }
 

@@ -20,9 +20,13 @@ use crate::wide::{Derivatives, F4, V3, V4};
 /// Which derivative a derivative view shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DerivativeKind {
+    /// `ddx_fine`: the difference with the horizontal neighbour in the same row.
     DdxFine,
+    /// `ddy_fine`: the difference with the vertical neighbour in the same column.
     DdyFine,
+    /// `ddx_coarse`: the top row's difference, for the whole quad.
     DdxCoarse,
+    /// `ddy_coarse`: the left column's difference, for the whole quad.
     DdyCoarse,
     /// `|ddx_fine| + |ddy_fine|`.
     Fwidth,
@@ -55,18 +59,27 @@ impl DerivativeKind {
 /// A scalar a shader computes, whose derivatives the views and the inspector show.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
+    /// Texture coordinate u.
     UvX,
+    /// Texture coordinate v.
     UvY,
     /// `z / w`.
     Depth,
+    /// World normal, x.
     NormalX,
+    /// World normal, y.
     NormalY,
+    /// World normal, z.
     NormalZ,
+    /// World position, x.
     PositionX,
+    /// World position, y.
     PositionY,
+    /// World position, z.
     PositionZ,
     /// Slope-space half vector of the first light (Kaplanyan et al. 2016), x and y.
     HppX,
+    /// Slope-space half vector, y.
     HppY,
     /// `n . h` for the first light.
     NDotH,

@@ -80,9 +80,10 @@ fn display_only(data: Image, display: Image, legend: String, stats: DrawStats) -
 }
 
 /// A view of a scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum View {
-    /// Shaded colour (linear radiance).
+    /// Shaded colour (linear radiance), the default.
+    #[default]
     Color,
     /// `z / w` as stored in the depth buffer.
     Depth,

@@ -116,50 +116,62 @@ impl F4 {
         let (a, b) = (self.0, o.0);
         F4([f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])])
     }
+    /// Absolute value per lane.
     #[inline]
     pub fn abs(self) -> F4 {
         lanewise!(self, f32::abs)
     }
+    /// Square root per lane.
     #[inline]
     pub fn sqrt(self) -> F4 {
         lanewise!(self, f32::sqrt)
     }
+    /// `1 / x` per lane.
     #[inline]
     pub fn recip(self) -> F4 {
         lanewise!(self, |x: f32| 1.0 / x)
     }
+    /// Floor per lane.
     #[inline]
     pub fn floor(self) -> F4 {
         lanewise!(self, f32::floor)
     }
+    /// `x - floor(x)` per lane.
     #[inline]
     pub fn fract(self) -> F4 {
         lanewise!(self, |x: f32| x - x.floor())
     }
+    /// `e^x` per lane.
     #[inline]
     pub fn exp(self) -> F4 {
         lanewise!(self, f32::exp)
     }
+    /// `log2(x)` per lane.
     #[inline]
     pub fn log2(self) -> F4 {
         lanewise!(self, f32::log2)
     }
+    /// `x^e` per lane.
     #[inline]
     pub fn powf(self, e: f32) -> F4 {
         lanewise!(self, |x: f32| x.powf(e))
     }
+    /// Sine per lane.
     #[inline]
     pub fn sin(self) -> F4 {
         lanewise!(self, f32::sin)
     }
+    /// Cosine per lane.
     #[inline]
     pub fn cos(self) -> F4 {
         lanewise!(self, f32::cos)
     }
+    /// Lane-wise minimum.
     #[inline]
     pub fn min(self, o: F4) -> F4 {
         self.zip(o, f32::min)
     }
+    /// Lane-wise maximum.
     #[inline]
     pub fn max(self, o: F4) -> F4 {
         self.zip(o, f32::max)

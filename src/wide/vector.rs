@@ -10,9 +10,9 @@ use super::{Derivatives, Lanes, F4};
 macro_rules! vector_type {
     ($name:ident, $glam:ident, $($c:ident),+) => {
         /// A vector with one lane per pixel in each component: [`F4`] (one quad) by
-        /// default, `F8` for two quads at once (inside the crate, see [`crate::wide`]).
+        /// default, `F8` for two quads at once (inside the crate, see `crate::wide`).
         #[derive(Clone, Copy, Debug, PartialEq, Default)]
-        pub struct $name<L = F4> { $(pub $c: L),+ }
+        pub struct $name<L = F4> { $(#[doc = concat!("The ", stringify!($c), " component.")] pub $c: L),+ }
 
         impl<L: Lanes> $name<L> {
             /// Builds the vector from its components.

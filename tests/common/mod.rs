@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use quadraster::render::FrameOptions;
 use quadraster::render::{render, RenderOptions, Rendered};
 use quadraster::scene::{self, Scene};
 use quadraster::views::View;
@@ -61,8 +62,10 @@ pub fn scene_files() -> Vec<(String, PathBuf)> {
 pub fn render_view(scene: &Scene, view: View, threads: Option<usize>) -> Rendered {
     let opts = RenderOptions {
         view,
-        threads,
-        ..RenderOptions::default()
+        frame: FrameOptions {
+            threads,
+            ..Default::default()
+        },
     };
     render(scene, &opts)
         .unwrap_or_else(|e| panic!("{}: {}: {e}", scene.source.display(), view.slug()))

@@ -40,13 +40,13 @@ use std::net::{IpAddr, SocketAddr};
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use quadraster::error::Error;
 use quadraster::raster::CullMode;
 use quadraster::render::Renderer;
 use quadraster::scene::Scene;
 use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::views::Quantity;
+use quadraster::Error;
 
 /// How to serve.
 #[derive(Clone, Debug)]
@@ -169,7 +169,7 @@ impl Server {
     /// Binds `opts.host:opts.port` for `scene` (kept for the life of the process).
     pub fn bind(scene: Scene, opts: ServeOptions) -> Result<Server, Error> {
         let http = tiny_http::Server::http((opts.host, opts.port)).map_err(|e| {
-            quadraster::error::parameter(
+            quadraster::Error::parameter(
                 "--port",
                 format!("cannot listen on {}:{}: {e}", opts.host, opts.port),
             )
@@ -177,7 +177,7 @@ impl Server {
         let addr = http
             .server_addr()
             .to_ip()
-            .ok_or_else(|| quadraster::error::parameter("--host", "not an IP address"))?;
+            .ok_or_else(|| quadraster::Error::parameter("--host", "not an IP address"))?;
         let scene: &'static Scene = Box::leak(Box::new(scene));
         Ok(Server {
             http: Arc::new(http),

@@ -10,13 +10,14 @@ use serde::Serialize;
 
 use super::{Methods, Png, State};
 use crate::args::{parse_vec3, positive, CameraOverrides};
-use quadraster::error::{parameter, Error};
 use quadraster::name::{Named, UnknownName};
+use quadraster::render::FrameOptions;
 use quadraster::render::RenderOptions;
 use quadraster::scene::Camera;
 use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
 use quadraster::views::{Quantity, View};
+use quadraster::Error;
 
 const INDEX_HTML: &str = include_str!("page/index.html");
 const APP_JS: &str = include_str!("page/app.js");
@@ -198,7 +199,7 @@ impl<'a> Params<'a> {
             .iter()
             .find(|(k, _)| !self.taken.contains(&k.as_str()))
         {
-            Some((k, _)) => Err(parameter(
+            Some((k, _)) => Err(Error::parameter(
                 k,
                 format!(
                     "unknown parameter (this request takes: {})",
@@ -224,7 +225,7 @@ fn parse_f32(name: &str, s: &str) -> Result<f32, Error> {
         .parse::<f32>()
         .ok()
         .filter(|v| v.is_finite())
-        .ok_or_else(|| parameter(name, format!("expected a finite number, got \"{s}\"")))
+        .ok_or_else(|| Error::parameter(name, format!("expected a finite number, got \"{s}\"")))
 }
 
 /// A named choice of the query, or `scene` (the scene's own): `None`.
@@ -233,7 +234,7 @@ fn scene_or<T: Named + PartialEq>(name: &str, value: Option<&str>) -> Result<Opt
         None | Some("scene") => Ok(None),
         Some(v) => quadraster::name::parse::<T>(v).map(Some).map_err(|mut e| {
             e.names.insert(0, "scene");
-            parameter(name, e.to_string())
+            Error::parameter(name, e.to_string())
         }),
     }
 }
@@ -243,13 +244,13 @@ fn parse_frame<'a>(state: &State, p: &mut Params<'a>) -> Result<Frame, Error> {
         None => state.opts.quantity,
         Some(q) => q
             .parse()
-            .map_err(|e: UnknownName| parameter("quantity", e.to_string()))?,
+            .map_err(|e: UnknownName| Error::parameter("quantity", e.to_string()))?,
     };
     let view = p
         .get("view")
         .unwrap_or("color")
         .parse::<View>()
-        .map_err(|e| parameter("view", e.to_string()))?
+        .map_err(|e| Error::parameter("view", e.to_string()))?
         .with_quantity(quantity);
     let aa = scene_or::<SpecularAa>("aa", p.get("aa"))?.map(|m| m.name());
     let glint = scene_or::<GlintMethod>("glint", p.get("glint"))?.map(|m| m.name());
@@ -423,12 +424,14 @@ fn render_png(state: &State, frame: &Frame, key: String) -> Result<Arc<Png>, Err
         r.set_camera(frame.camera);
         let rendered = r.render(&RenderOptions {
             view: frame.view,
-            threads: state.opts.threads,
-            exposure: frame.exposure,
-            cull: state.opts.cull,
-            progress: Some(&report),
-            jitter: [0.0, 0.0],
-            footprint_scale: 1.0,
+            frame: FrameOptions {
+                threads: state.opts.threads,
+                exposure: frame.exposure,
+                cull: state.opts.cull,
+                progress: Some(&report),
+                jitter: [0.0, 0.0],
+                footprint_scale: 1.0,
+            },
         })?;
         let rgb = quadraster::resolve::to_rgb8(rendered.display(), rendered.encoding);
         let render_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -464,10 +467,10 @@ fn pixel(state: &State, params: &[(String, String)]) -> Result<Reply, Error> {
     let mut p = Params::new(params);
     let (w, h) = (state.scene.width, state.scene.height);
     let coord = |name: &str, v: Option<&str>, max: u32| -> Result<u32, Error> {
-        let v = v.ok_or_else(|| parameter(name, "missing"))?;
+        let v = v.ok_or_else(|| Error::parameter(name, "missing"))?;
         match v.trim().parse::<u32>() {
             Ok(c) if c < max => Ok(c),
-            _ => Err(parameter(
+            _ => Err(Error::parameter(
                 name,
                 format!("expected a whole number from 0 to {}, got \"{v}\"", max - 1),
             )),

@@ -59,13 +59,13 @@ pub(super) fn to_csv(points: &[ChartPoint]) -> String {
 /// Reads points back from [`super::Chart::to_csv`]'s output (the `pareto` column, if any, is
 /// ignored: it is recomputed). Errors name the line.
 pub fn parse_csv(text: &str) -> Result<Vec<ChartPoint>, quadraster::Error> {
-    let rows = csv_rows(text).map_err(|m| quadraster::error::parameter("csv", m))?;
+    let rows = csv_rows(text).map_err(|m| quadraster::Error::parameter("csv", m))?;
     let mut rows = rows.into_iter();
     match rows.next() {
         Some((_, header))
             if header.len() >= 4 && header[..4] == ["label", "group", "time_ms", "error"] => {}
         _ => {
-            return Err(quadraster::error::parameter(
+            return Err(quadraster::Error::parameter(
                 "csv line 1",
                 "expected the header label,group,time_ms,error[,pareto]",
             ))
@@ -78,14 +78,14 @@ pub fn parse_csv(text: &str) -> Result<Vec<ChartPoint>, quadraster::Error> {
         }
         let name = format!("csv line {line}");
         if row.len() < 4 {
-            return Err(quadraster::error::parameter(
+            return Err(quadraster::Error::parameter(
                 &name,
                 format!("expected at least 4 fields, found {}", row.len()),
             ));
         }
         let number = |field: &str, what: &str| {
             field.trim().parse::<f64>().map_err(|_| {
-                quadraster::error::parameter(&name, format!("{what} {field:?} is not a number"))
+                quadraster::Error::parameter(&name, format!("{what} {field:?} is not a number"))
             })
         };
         points.push(ChartPoint {

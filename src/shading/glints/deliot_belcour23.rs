@@ -178,6 +178,7 @@ pub const ANGLE_BINS: i32 = 16;
 /// `2^-24` of uv, a huge or non-finite one `2^24` (where the count is so large that
 /// the result is the smooth `D(h)`).
 pub const MIN_LEVEL: f32 = -24.0;
+/// The largest level (see [`MIN_LEVEL`]).
 pub const MAX_LEVEL: f32 = 24.0;
 /// Largest half-width of the smooth gate's ramp.
 pub const GATE_WIDTH: f32 = 0.05;
@@ -192,8 +193,11 @@ pub struct DeliotBelcour23Stable;
 /// The footprint ellipse: major-axis angle (radians, from the u axis) and half-axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ellipse {
+    /// Angle of the major axis from the u axis, radians.
     pub angle: f32,
+    /// Major half-axis, uv units.
     pub major: f32,
+    /// Minor half-axis, uv units.
     pub minor: f32,
 }
 
@@ -232,8 +236,11 @@ pub fn footprint_ellipse(dx: [f32; 2], dy: [f32; 2]) -> Option<Ellipse> {
 /// One grid of the blend: angle index, anisotropy `log2`, level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Grid {
+    /// Angle bin index.
     pub angle: i32,
+    /// `log2` of the anisotropy ratio.
     pub aniso: i32,
+    /// Level: cells `2^level` uv units wide.
     pub level: i32,
 }
 
@@ -241,7 +248,9 @@ pub struct Grid {
 /// weights (summing to 1, each in `[0, 1]`).
 #[derive(Clone, Copy, Debug)]
 pub struct Blend {
+    /// The fractional level.
     pub level: f32,
+    /// The four grids and their weights.
     pub grids: [(Grid, f32); 4],
 }
 
@@ -370,6 +379,7 @@ pub struct CountLaw {
 }
 
 impl CountLaw {
+    /// The law of the count among `n` microfacets each hitting with probability `p`.
     pub fn new(n: f32, p: f32) -> CountLaw {
         CountLaw::with(hit_moments(n, p))
     }

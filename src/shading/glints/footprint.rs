@@ -103,6 +103,7 @@ pub struct Cell {
     pub level: i32,
     /// Integer cell coordinates at that level (`floor(uv / 2^level)`).
     pub ix: i64,
+    /// Integer cell row at that level.
     pub iy: i64,
     /// Product of the level's blend weight and the cell's overlap weight.
     pub weight: f32,

@@ -45,6 +45,7 @@ pub struct GlintInput<L = F4> {
     pub uv: V2<L>,
     /// `ddx_fine(uv)` and `ddy_fine(uv)`: the pixel footprint's parallelogram.
     pub duv_dx: V2<L>,
+    /// `ddy_fine(uv)`.
     pub duv_dy: V2<L>,
     /// Unit half vector in the tangent frame (z along the normal).
     pub h: V3<L>,
@@ -211,7 +212,9 @@ crate::name::from_str_by_name!(GlintMethod);
 /// A material's glints: the method and its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintMaterial {
+    /// Which method evaluates the glint NDF.
     pub method: GlintMethod,
+    /// Density, roughness and the other parameters of the method.
     pub params: GlintParams,
     /// Cells elongated along the grooves of an anisotropic material (opt-in, off in
     /// every preset): see [`GlintMaterial::cell_aspect`].

@@ -226,12 +226,16 @@ pub fn preset(name: &str) -> Option<GlintParams> {
 /// The biscale widths: `D_g` (global), `D_m` (meso) per tangent axis, `D_l` (micro).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Biscale {
+    /// Global roughness `alpha` per tangent axis (the smooth `D_g`).
     pub alpha_g: [f32; 2],
+    /// Meso roughness per tangent axis: the spread of the cells' normals.
     pub alpha_meso: [f32; 2],
+    /// Micro roughness `alpha_m` of each microdetail.
     pub alpha_m: f32,
 }
 
 impl Biscale {
+    /// The widths of the material `p`.
     pub fn new(p: &GlintParams) -> Biscale {
         let a = p
             .anisotropic_roughness

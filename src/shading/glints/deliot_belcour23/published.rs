@@ -34,8 +34,11 @@ pub struct DeliotBelcour23;
 /// angle of the major axis from the v axis, in `[0, pi]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AuthorsEllipse {
+    /// Major half-axis, uv units.
     pub major: f64,
+    /// Minor half-axis, uv units.
     pub minor: f64,
+    /// Angle of the major axis from the v axis, in `[0, pi]`.
     pub theta: f64,
 }
 
@@ -76,10 +79,15 @@ pub fn authors_ellipse(dx: [f32; 2], dy: [f32; 2]) -> Option<AuthorsEllipse> {
 /// `index * pi / bins`, and its weight.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AuthorsGrid {
+    /// Level: cells `2^level` uv units wide.
     pub level: i32,
+    /// `log2` of the anisotropy ratio.
     pub ratio_log2: i32,
+    /// Angle bin index.
     pub angle_index: i64,
+    /// Angle bins over `[0, pi)` at this ratio.
     pub angle_bins: i64,
+    /// Blend weight.
     pub weight: f32,
 }
 
@@ -94,7 +102,9 @@ impl AuthorsGrid {
 /// four grids of the tetrahedron of (angle, ratio, level) it falls in.
 #[derive(Clone, Copy, Debug)]
 pub struct AuthorsBlend {
+    /// The fractional level.
     pub level: f32,
+    /// The four grids with their weights.
     pub grids: [AuthorsGrid; 4],
 }
 

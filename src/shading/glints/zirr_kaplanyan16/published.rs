@@ -260,6 +260,7 @@ fn finite_or_zero(v: Vec2) -> [f64; 2] {
 }
 
 impl PublishedFootprint {
+    /// The footprint of the lane at `uv` with the fine derivatives, compressed by `aniso`.
     pub fn new(uv: Vec2, duv_dx: Vec2, duv_dy: Vec2, aniso: [f64; 2]) -> Self {
         let (dx, dy) = (finite_or_zero(duv_dx), finite_or_zero(duv_dy));
         let aacb = [
@@ -311,7 +312,9 @@ pub struct CellSample {
     /// Grid level (cells `2^level` compressed uv units wide) and the cell's integer
     /// coordinates in the offset, compressed grid.
     pub level: i32,
+    /// Cell column in the offset, compressed grid.
     pub ix: i64,
+    /// Cell row.
     pub iy: i64,
     /// The multilevel ids the seeds are built from.
     pub id: [i32; 2],
@@ -319,14 +322,20 @@ pub struct CellSample {
     pub cone: [i32; 2],
     /// The grid's blend weight and the cell's coverage weight within its grid.
     pub grid_weight: f64,
+    /// The cell's coverage weight within its grid.
     pub coverage: f64,
     /// The size factor `mls`, the expected count `eN` (times `mls`), the trial count
     /// `sN`, the probability, the count and the cell's `D`.
     pub size: f64,
+    /// The expected count `eN` (times the size factor).
     pub expected: f64,
+    /// The trial count `sN`.
     pub trials: f64,
+    /// The per-cell probability.
     pub p: f64,
+    /// The drawn count.
     pub count: f64,
+    /// The cell's `D`.
     pub d: f64,
 }
 
