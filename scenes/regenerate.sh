@@ -66,8 +66,8 @@ for step in "${steps[@]}"; do
       # The orbit and pan measurements of every glint method and variant (the test's
       # stderr; the test asserts the bounds).
       run_step glint-stability scenes/glints/charts/glint_stability.txt \
-        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster-lab --test glint_stability -- --nocapture"; \
-          cargo test --release -q -p quadraster-lab --test glint_stability -- --nocapture 2>&1 \
+        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster-lab --test lab glint_stability:: -- --nocapture"; \
+          cargo test --release -q -p quadraster-lab --test lab glint_stability:: -- --nocapture 2>&1 \
           | grep -E "orbit step|smaller step| pan: "; } > scenes/glints/charts/glint_stability.txt.tmp \
           && mv scenes/glints/charts/glint_stability.txt.tmp scenes/glints/charts/glint_stability.txt' ;;
     specular)

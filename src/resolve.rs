@@ -242,7 +242,7 @@ impl PixelLayout {
 /// the tone map of [`to_rgb8`] (`Encoding::Radiance { exposure }`), fused into the
 /// frame's last draw, so there is no float image and no pass over the target after
 /// the draws. The bytes equal `to_rgb8(&target.resolve_color(), ..)`'s (plus alpha 255
-/// for RGBA), whatever the number of threads (`tests/frame_api.rs`).
+/// for RGBA), whatever the number of threads (`tests/library/frame_api.rs`).
 pub(crate) struct Srgb8Sink<'a> {
     ptr: *mut u8,
     len: usize,

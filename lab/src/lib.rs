@@ -4,7 +4,7 @@
 //! against accuracy, temporal stability), camera paths, charts and the machine's peak
 //! FP32 throughput. Everything here calls the renderer through its public frame API
 //! ([`quadraster::render::Renderer`]); no
-//! module outside `lab` imports one inside it (`tests/module_graph.rs` checks), so the
+//! module outside `lab` imports one inside it (`tests/library/module_graph.rs` checks), so the
 //! lab can be removed without touching the pipeline.
 
 pub mod camera_path;

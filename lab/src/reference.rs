@@ -16,7 +16,7 @@
 //! Toksvig/LEAN variance), NDF filters and glint footprints filter over the sample's
 //! `1/k`-pixel stratum rather than the whole pixel. Together with the stratum-centred
 //! offsets this is a `k`-times-resolution render box-downsampled, up to the span the
-//! quads' finite differences are taken over (`lab/tests/reference_truth.rs` compares the two). With
+//! quads' finite differences are taken over (`lab/tests/lab/reference_truth.rs` compares the two). With
 //! the pixel's own footprint at every sample (as before `CACHE_FORMAT` v2) the
 //! textures were pre-filtered over the pixel and then averaged over it again: on a
 //! trilinear checker plane and a normal-mapped scene such a reference was further from

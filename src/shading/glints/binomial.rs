@@ -25,7 +25,7 @@
 //! draws many cells with one `p` (a Zirr-Kaplanyan lane) pays the f64 `log1p` once a
 //! lane and the f64 `exp` once a `(level, N)`; [`binomial`] is the two in a row, the
 //! same operations in the same order, so every result is bit-identical to the one-shot
-//! form (`tests/glint_kernels_exact.rs` pins 200 000 draws).
+//! form (`tests/library/glint_kernels_exact.rs` pins 200 000 draws).
 
 use super::footprint::floor_f32;
 use super::random::normal_quantile;

@@ -22,7 +22,7 @@
 //! 2. **Level** `lod = log2(minor * s / 2)`, `s =` [`SCREEN_SPACE_SCALE`]; the two
 //!    levels are `trunc(lod)` and one above, blended by `lod - floor(lod)`: for a
 //!    negative level the grid is one level coarser than `floor` would give, and the
-//!    level jumps at `lod = 0` (`tests/glints_db23.rs`, `published_level_pops_at_zero`).
+//!    level jumps at `lod = 0` (`tests/library/glints_db23.rs`, `published_level_pops_at_zero`).
 //! 3. **Ratio** octave `r0 = 2^floor(log2(major / minor))`, blended *linearly* in the
 //!    ratio towards `2 r0`; no cap (here [`MAX_RATIO`], for countable bins).
 //! 4. **Angle** bins of `pi / (4 max(r0, 2))` (down to `pi / 64` at ratio 16), a
@@ -44,7 +44,7 @@
 //!    `0.1 clamp(10 q) clamp(10 (1 - q))`, times `1 + clamp(floor((wN - 1) p + sd Z), 0, wN)`.
 //!    The mean overshoots the binomial's by up to 10% (`N 30, p 0.1`) and undershoots by
 //!    up to 10% (`N 2, p 0.3`); the ramp loses a third of the variance where `q < 0.1`
-//!    (`tests/glints_db23.rs`, `authors_count_law_bias`).
+//!    (`tests/library/glints_db23.rs`, `authors_count_law_bias`).
 //! 9. **Result** `sum_grids sum_cells beta * bilinear / N * D(0) / R`; the shader's
 //!    `min(., 20)` of one port is not applied (the others have none).
 //!
@@ -52,7 +52,7 @@
 //! octave and angle bin, and each cell) instead of the float hash and the noise
 //! texture; `q` through `expm1`/`log1p`; a footprint the shader cannot measure (zero,
 //! non-finite, or a ratio past ~1265 where the discriminant divisor makes an eigenvalue
-//! negative) shades the smooth `D(h)`. `tests/glints_db23_oracle.rs` holds the kernel
+//! negative) shades the smooth `D(h)`. `tests/library/glints_db23_oracle.rs` holds the kernel
 //! to an independent `f64` implementation of these formulas.
 //!
 //! # The variant, step by step ([`DeliotBelcour23Stable`])
@@ -146,7 +146,7 @@
 //! `log1p(-p)` of [`hit_moments`] is taken once a lane for its four grids; the normal
 //! table is fetched once a lane; `floor` and `2^L` use the exact libm-free forms of
 //! the footprint module; the four slope bins' hashes are one structure-of-arrays
-//! `pcg4d`. `tests/glint_kernels_exact.rs` pins every output bit against commit
+//! `pcg4d`. `tests/library/glint_kernels_exact.rs` pins every output bit against commit
 //! e55dfc0. Callgrind, one pass over the sampled quads of `benches/glints.rs`
 //! (`GLINT_BENCH_ONCE=SCENE/db23`), instructions before -> after: fullscreen 416.7M ->
 //! 337.3M (-19%), snow_terrain 539.1M -> 445.6M (-17%), car_grooves 207.0M -> 168.1M

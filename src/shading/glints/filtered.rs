@@ -19,7 +19,7 @@
 //!
 //! * the expectation over seeds is `D_f(h)`, the smooth filtered NDF, so at large
 //!   footprints (many microdetails a pixel) the glint image converges to the filtered
-//!   smooth image (`tests/glints_filtered.rs` measures the error falling as
+//!   smooth image (`tests/library/glints_filtered.rs` measures the error falling as
 //!   `1 / sqrt(count)`), and the visibility term is the filtered one as in the smooth
 //!   path;
 //! * without a filter ([`SpecularAa::None`]) and without a normal map's variance

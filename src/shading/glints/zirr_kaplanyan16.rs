@@ -37,7 +37,7 @@
 //!
 //! # The stable variant's changes, measured against the published kernel
 //!
-//! `lab/tests/glint_stability.rs` on the snow plane (64x48, `--nocapture`): RMS change per
+//! `lab/tests/lab/glint_stability.rs` on the snow plane (64x48, `--nocapture`): RMS change per
 //! 1 degree orbit step 0.01245 published, 0.00261 stable (4.8x less); under a
 //! sub-pixel pan the footprint-filtered flicker is 0.78x the reference's own change
 //! published and below 0.75x stable. The stable kernel differs in: `p = D_g h.z Omega`
@@ -121,7 +121,7 @@
 //!   the `sigma_k` of the last count is reused;
 //! * `floor` (a libm call on baseline x86-64) is an exact truncation-based form.
 //!
-//! `tests/glint_kernels_exact.rs` pins every output bit. The WGSL port in `crosscheck/`
+//! `tests/library/glint_kernels_exact.rs` pins every output bit. The WGSL port in `crosscheck/`
 //! mirrors this kernel, and the cross-check renders Zirr & Kaplanyan 2016 materials
 //! with it.
 

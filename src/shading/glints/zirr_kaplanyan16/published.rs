@@ -7,7 +7,7 @@
 //!
 //! Everything is computed in `f64` (the example is `f32`): the `+100` texture offset
 //! and the binomial's `(1 - p)^N` keep their precision, and the test oracle
-//! (`tests/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
+//! (`tests/library/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
 
 use glam::{Vec2, Vec3};
 use std::f64::consts::{PI, SQRT_2};
@@ -31,7 +31,7 @@ pub struct ZirrKaplanyan16;
 pub const MAX_ITERATIONS: u32 = 150;
 /// Columns along the long axis a grid visits at most (the example's static loop of
 /// 18): at anisotropy above about 8.5 the finer grid stops before the footprint's
-/// far end (`tests/glints_zk16.rs`, `published_columns_stop_at_18`).
+/// far end (`tests/library/glints_zk16.rs`, `published_columns_stop_at_18`).
 pub const MAX_COLUMNS: u32 = 18;
 /// Rows across a column (the example's static loop of 4; the band's two rows fit).
 pub const MAX_ROWS: u32 = 4;

@@ -116,7 +116,7 @@ fn elongated_cells_streak_along_the_grooves() {
 
 #[test]
 fn elongated_cells_keep_the_expectation() {
-    // As tests/glints_zk16.rs: positions 0.1 apart (independent cells), distinct
+    // As tests/library/glints_zk16.rs: positions 0.1 apart (independent cells), distinct
     // seeds; the sample mean within 5 standard errors of D_g.
     let dg = smooth_d(&params(0), half()) as f64;
     let mut xs = Vec::new();

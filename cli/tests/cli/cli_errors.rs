@@ -1,8 +1,7 @@
 //! The `quadraster` command on bad input: a non-zero exit, a message naming the file,
 //! line or parameter at fault, no panic, and nothing left on disk. And the good paths.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Output};

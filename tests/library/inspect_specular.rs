@@ -3,7 +3,7 @@
 //! 2021 on the default scene's floor), the lobe only widens, and does where the half
 //! vector varies over the quad.
 
-mod common;
+use crate::common;
 
 use quadraster::inspect::inspect;
 use quadraster::raster::CullMode;

@@ -1,7 +1,7 @@
 //! The image does not depend on the number of worker threads, or on the run: every
 //! f32 of the raw data is bit-identical with 1, 2, 8 and 16 threads and between two renders.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

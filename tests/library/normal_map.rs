@@ -1,7 +1,7 @@
 //! Normal maps: decoding before mip filtering, Toksvig and LEAN variance, the flat map
 //! against no map, degenerate normals, missing files.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 

@@ -377,7 +377,7 @@ fn materials() -> Vec<(&'static str, GlintParams)> {
         .iter()
         .map(|n| (*n, preset(n).unwrap()))
         .collect();
-    // tests/glints_db23.rs's material.
+    // tests/library/glints_db23.rs's material.
     v.push((
         "test",
         GlintParams {

@@ -2,10 +2,8 @@
 //! byte for byte; images are the library's renders; bad requests get a 4xx with a
 //! message and the server goes on.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
-#[path = "../../tests/common/serve.rs"]
-mod serve;
+use crate::common;
+use crate::serve;
 
 use quadraster::inspect::inspect;
 use quadraster::raster::CullMode;

@@ -7,8 +7,7 @@
 //! 0.0260, clamp 0.7 0.0321, clamp 0.3 0.0260, tokuyoshi21 0.0176). Full numbers per method:
 //! `quadraster chart scenes/spheres.toml`.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 use quadraster::render::{render, RenderOptions};
 use quadraster::shading::specular_aa::SpecularAa;

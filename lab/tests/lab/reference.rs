@@ -1,7 +1,6 @@
 //! Sub-pixel jitter, the supersampled reference and its cache, and convergence.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::sync::Arc;

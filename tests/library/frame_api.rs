@@ -1,7 +1,7 @@
 //! The prepared renderer's frame calls against the one-shot `render::render` and the
 //! documented tone map: the same bytes, whatever the reuse, layout or thread count.
 
-mod common;
+use crate::common;
 
 use quadraster::render::FrameOptions;
 use quadraster::render::{render, PixelLayout, RenderOptions, Renderer};

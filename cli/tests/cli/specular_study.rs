@@ -6,8 +6,7 @@
 //! Sizes are small (64x48, 16-spp reference sequences, cache off) to keep this file a
 //! few seconds in the debug profile; the release measurements are in the README.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

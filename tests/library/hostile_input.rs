@@ -1,10 +1,10 @@
 //! Hostile input, class by class: every malformed or extreme input is an error that
 //! names the file and line or the parameter at fault, never a panic, an abort for want
 //! of memory, a hang, or a silent success on garbage. Each table row is one input and
-//! the fragments its error must contain; `tests/hostile_props.rs` has the property
-//! tests, `cli/tests/hostile_cli.rs` the command line's.
+//! the fragments its error must contain; `tests/library/hostile_props.rs` has the property
+//! tests, `cli/tests/cli/hostile_cli.rs` the command line's.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

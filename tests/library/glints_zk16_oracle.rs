@@ -336,7 +336,7 @@ impl Rng {
     }
 }
 
-/// The statistics tests' material (`tests/glints_zk16.rs`): no size variation, no clamp.
+/// The statistics tests' material (`tests/library/glints_zk16.rs`): no size variation, no clamp.
 fn test_material(density: f32, seed: u32) -> GlintParams {
     GlintParams {
         density,

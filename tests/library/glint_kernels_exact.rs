@@ -15,7 +15,7 @@
 //! The recorded hashes were made from the kernels as they were before the speed work
 //! (commit e55dfc0), ZK16's and the cells' re-recorded when its math changed (see
 //! `METHOD_HASHES`). They depend on libm's `exp`/`log` (as the goldens do). To see the
-//! values a build gives: `cargo test --release --test glint_kernels_exact -- --nocapture`.
+//! values a build gives: `cargo test --release --test library glint_kernels_exact:: -- --nocapture`.
 //! A mismatch means an output changed: that is only acceptable as a deliberate change
 //! of the math, with new values recorded and the reason in the commit message.
 
@@ -65,7 +65,7 @@ impl Rng {
 }
 
 /// The materials: the four presets, the unbiased test material of
-/// `tests/glints_zk16.rs` (no size variation, no clamp) and an extreme one (no search
+/// `tests/library/glints_zk16.rs` (no size variation, no clamp) and an extreme one (no search
 /// cone, micro roughness below the clamp, anisotropic, a huge density).
 fn materials() -> Vec<(&'static str, GlintParams)> {
     let test = GlintParams {

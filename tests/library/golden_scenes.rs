@@ -5,7 +5,7 @@
 //! create or accept goldens on purpose, run with `QUADRASTER_UPDATE_GOLDEN=1` and look
 //! at the images before committing them.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
@@ -136,7 +136,7 @@ fn debug_views_match_their_goldens() {
 /// The study scenes that illustrate README's glint and specular sections, each a
 /// golden so the pictures there are what the code renders: glint scenes as they are;
 /// the specular failure cases unfiltered and with Tokuyoshi & Kaplanyan 2021.
-/// (sponza_glossy, 76k triangles for the charts, is covered by `cli/tests/specular_study.rs`.)
+/// (sponza_glossy, 76k triangles for the charts, is covered by `cli/tests/cli/specular_study.rs`.)
 fn study_goldens() -> Vec<(String, PathBuf, Option<SpecularAa>)> {
     let root = common::root();
     let mut out = Vec::new();
@@ -231,7 +231,7 @@ fn no_orphan_goldens() {
     }
     expected.extend(closeups().into_iter().map(|c| c.0.to_string()));
     expected.extend(study_goldens().into_iter().map(|c| c.0));
-    // Checked by tests/glint_scenes.rs (talk_scenes_match_their_goldens,
+    // Checked by tests/library/glint_scenes.rs (talk_scenes_match_their_goldens,
     // elongated_cells_match_their_goldens).
     expected.extend(
         [

@@ -1,5 +1,5 @@
 //! Property tests of hostile input (the table-driven cases are in
-//! `tests/hostile_input.rs`): triangles with extreme coordinates through clip and
+//! `tests/library/hostile_input.rs`): triangles with extreme coordinates through clip and
 //! setup, and generated scene and OBJ text through the parsers. Each property holds
 //! for every input proptest generates: no panic, and the stated invariant.
 

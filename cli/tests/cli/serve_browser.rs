@@ -7,13 +7,11 @@
 //! Needs Debian's chromium and chromedriver, so it is `#[ignore]`d: a plain `cargo test`
 //! lists it as ignored (never passed without running), and `.ci/run` installs the
 //! browser and runs it with
-//! `cargo test -p quadraster-cli --test serve_browser -- --include-ignored`. Run so without them, it
+//! `cargo test -p quadraster-cli --test cli serve_browser:: -- --include-ignored`. Run so without them, it
 //! fails, saying what to install.
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
-#[path = "../../tests/common/serve.rs"]
-mod serve;
+use crate::common;
+use crate::serve;
 
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
@@ -192,7 +190,7 @@ fn base64_decode(s: &str) -> Vec<u8> {
 }
 
 #[test]
-#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test -p quadraster-cli --test serve_browser -- --include-ignored"]
+#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test -p quadraster-cli --test cli serve_browser:: -- --include-ignored"]
 fn the_page_shows_a_helper_lane_and_switches_views() {
     Driver::require();
     let path = common::scenes_dir().join("default.toml");

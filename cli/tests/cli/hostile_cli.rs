@@ -1,10 +1,9 @@
 //! Hostile input to the command line: limits, ignored options, outputs that would
 //! overwrite an input or cannot be written, caches that fail. Each is an error naming
 //! the parameter or file, never a panic, and no file is left behind
-//! (the library's cases are in `tests/hostile_input.rs`).
+//! (the library's cases are in `tests/library/hostile_input.rs`).
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -130,7 +130,7 @@ fn glint_scene_is_deterministic_across_thread_counts() {
 }
 
 /// The talk's glint scenes at 192x108, each golden named `glints-SCENE-METHOD[-FILTER]`
-/// (keep in step with the orphan list of `tests/golden_scenes.rs`): the snow terrain,
+/// (keep in step with the orphan list of `tests/library/golden_scenes.rs`): the snow terrain,
 /// the grooved wheel (anisotropic: ZK16's box against DB23's ellipse grids), the
 /// full-screen pass and the dress with both methods, and the wheel with NDF filtering
 /// (the filtered lobe as the glints' D_g; on the rough snow it changes almost nothing).
@@ -209,7 +209,7 @@ fn talk_scenes_match_their_goldens() {
 
 /// The brushed sphere at 160x120 with square cells and with cells elongated along the
 /// grooves (`glint_elongated_cells`): `glints-brushed_sphere-zk16-{square,elongated}`
-/// (keep in step with the orphan list of `tests/golden_scenes.rs`).
+/// (keep in step with the orphan list of `tests/library/golden_scenes.rs`).
 #[test]
 fn elongated_cells_match_their_goldens() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("golden");

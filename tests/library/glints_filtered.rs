@@ -119,7 +119,7 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
     assert!(filter_gap > 0.05, "{filter_gap}");
     let seeds = 6u32;
     // `deliot-belcour23` (the authors' count law) is biased high (energy / S_f 1.016 at
-    // 1e7, 1.057 at 1.6e8: bounded in tests/glints_db23.rs), so the unbiased
+    // 1e7, 1.057 at 1.6e8: bounded in tests/library/glints_db23.rs), so the unbiased
     // convergence is asserted for the `-stable` variant.
     for (method, base) in [
         (GlintMethod::ZirrKaplanyan16, 1e7f32),

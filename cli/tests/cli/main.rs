@@ -1,0 +1,15 @@
+//! The CLI's integration tests, one binary: they run the built `quadraster` binary
+//! (and its server) as a user would. `serve_browser` is `#[ignore]`d unless chromium
+//! is there: see its module docs.
+
+#[path = "../../../tests/common/mod.rs"]
+mod common;
+#[path = "../../../tests/common/serve.rs"]
+mod serve;
+
+mod cli_errors;
+mod cli_render;
+mod hostile_cli;
+mod serve_api;
+mod serve_browser;
+mod specular_study;
