@@ -129,7 +129,7 @@ enum Command {
         scene: SceneArgs,
         /// The camera path: pan (a quarter pixel a frame) or orbit.
         #[arg(long, default_value = "pan")]
-        path: String,
+        path: quadraster_lab::camera_path::PathKind,
         /// Frames along the path, at least 2.
         #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
         frames: i64,
@@ -215,7 +215,7 @@ fn main() -> ExitCode {
             reference_spp,
             out,
             pixel_filter,
-        } => study::run_stability(scene, path, *frames, *reference_spp, out, *pixel_filter),
+        } => study::run_stability(scene, *path, *frames, *reference_spp, out, *pixel_filter),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,7 +5,6 @@ use std::path::Path;
 
 use std::io::IsTerminal;
 
-use quadraster::name::UnknownName;
 use quadraster::views::Quantity;
 use quadraster::Error;
 
@@ -120,7 +119,7 @@ pub(crate) fn run_chart(
 
 pub(crate) fn run_stability(
     args: &SceneArgs,
-    path: &str,
+    path: quadraster_lab::camera_path::PathKind,
     frames: i64,
     reference_spp: i64,
     out: &Path,
@@ -142,10 +141,6 @@ pub(crate) fn run_stability(
         1,
         quadraster_lab::reference::MAX_SPP as i64,
     )?;
-    if !CameraPath::NAMES.contains(&path) {
-        let e = UnknownName::new("camera path", path, CameraPath::NAMES);
-        return Err(Error::parameter("--path", e.to_string()));
-    }
     let scene = args.load()?;
     // The reference frames and one method's frames are all kept (16 bytes a pixel each).
     let kept = 2 * frames as u64 * scene.width as u64 * scene.height as u64 * 16;
@@ -159,8 +154,7 @@ pub(crate) fn run_stability(
         )
     })?;
     create_dir(out)?;
-    let camera_path =
-        CameraPath::from_name(path, scene.camera, scene.height).expect("checked above");
+    let camera_path = CameraPath::slow(path, scene.camera, scene.height);
     let bar = study_bar("stability");
     let report = |done: usize, total: usize| {
         if let Some(b) = &bar {

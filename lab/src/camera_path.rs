@@ -9,7 +9,44 @@
 
 use glam::{Quat, Vec2, Vec3};
 
+use quadraster::name::{Named, UnknownName};
 use quadraster::scene::Camera;
+
+/// The named camera paths, as the CLI's `--path` takes them: each is the slow form
+/// of its [`CameraPath`] ([`CameraPath::slow`]).
+///
+/// ```
+/// use quadraster_lab::camera_path::PathKind;
+/// assert_eq!("orbit".parse::<PathKind>(), Ok(PathKind::Orbit));
+/// let e = "zoom".parse::<PathKind>().unwrap_err().to_string();
+/// assert_eq!(e, r#"unknown camera path "zoom" (one of: pan, orbit)"#);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathKind {
+    /// [`CameraPath::slow_pan`].
+    Pan,
+    /// [`CameraPath::slow_orbit`].
+    Orbit,
+}
+
+impl Named for PathKind {
+    const WHAT: &'static str = "camera path";
+    const NAMES: &'static [(&'static str, PathKind)] =
+        &[("pan", PathKind::Pan), ("orbit", PathKind::Orbit)];
+}
+
+impl std::str::FromStr for PathKind {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        quadraster::name::parse(s)
+    }
+}
+
+impl std::fmt::Display for PathKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name_of())
+    }
+}
 
 /// World size of one pixel at the target's distance, for an image `height` pixels tall.
 pub fn pixel_footprint(camera: &Camera, height: u32) -> f32 {
@@ -50,16 +87,11 @@ pub enum CameraPath {
 }
 
 impl CameraPath {
-    /// The named paths, as the CLI's `--path` takes them.
-    pub const NAMES: [&'static str; 2] = ["pan", "orbit"];
-
-    /// The path called `name` ([`CameraPath::NAMES`]) from `start`: the slow pan or
-    /// the slow orbit; `None` for any other name.
-    pub fn from_name(name: &str, start: Camera, height: u32) -> Option<CameraPath> {
-        match name {
-            "pan" => Some(CameraPath::slow_pan(start, height)),
-            "orbit" => Some(CameraPath::slow_orbit(start, height)),
-            _ => None,
+    /// The slow path of `kind` from `start`, for an image `height` pixels tall.
+    pub fn slow(kind: PathKind, start: Camera, height: u32) -> CameraPath {
+        match kind {
+            PathKind::Pan => CameraPath::slow_pan(start, height),
+            PathKind::Orbit => CameraPath::slow_orbit(start, height),
         }
     }
 
