@@ -34,12 +34,12 @@
 //!
 //! Measured (callgrind instruction counts, one thread, so that other jobs on this
 //! machine do not blur them; valgrind cannot run AVX-512, so that level has wall times
-//! only): the default scene's draw at 1920x1080 took 4270 M instructions before this
-//! work, 2532 M now on the portable level and 1557 M on AVX2 (the texture filter's
-//! floors become `roundss`, its coordinate loops `ymm` code); Sponza's draw 561 M
-//! before, 522 M portable, 489 M AVX2. Wall time of the default scene's raster+shade
-//! (`render --stats`, 1920x1080, best of 7 interleaved runs, one thread): 346 ms
-//! before, 201 ms portable, 167 ms AVX2, 232 ms AVX-512; AVX-512 was behind AVX2 in
+//! only): the default scene's draw at 1920x1080 takes 2532 M instructions on the
+//! portable level and 1557 M on AVX2 (the texture filter's floors become `roundss`,
+//! its coordinate loops `ymm` code); Sponza's draw 522 M portable, 489 M AVX2. Wall
+//! time of the default scene's raster+shade (`render --stats`, 1920x1080, best of 7
+//! interleaved runs, one thread): 201 ms portable, 167 ms AVX2, 232 ms AVX-512;
+//! AVX-512 was behind AVX2 in
 //! every such comparison (five, one and two threads, default and glint scenes), which
 //! is why the default is AVX2 ([`SimdLevel::preferred`]).
 //!

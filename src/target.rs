@@ -193,6 +193,14 @@ pub struct Target {
     pending_clear: Option<[f32; 4]>,
 }
 
+/// The memory a `width x height` frame is counted for: [`FRAME_BYTES_PER_PIXEL`] per
+/// pixel of whole tiles.
+fn frame_bytes(width: u32, height: u32) -> u64 {
+    let pixels = (width.div_ceil(TILE_SIZE) * TILE_SIZE) as u64
+        * (height.div_ceil(TILE_SIZE) * TILE_SIZE) as u64;
+    pixels * FRAME_BYTES_PER_PIXEL
+}
+
 impl Target {
     /// Checks a frame size before anything of that size is allocated: each side
     /// between 1 and [`MAX_TARGET_SIZE`], and the frame's memory
@@ -208,9 +216,7 @@ impl Target {
                 });
             }
         }
-        let pixels = (width.div_ceil(TILE_SIZE) * TILE_SIZE) as u64
-            * (height.div_ceil(TILE_SIZE) * TILE_SIZE) as u64;
-        check_memory(pixels * FRAME_BYTES_PER_PIXEL).map_err(|m| SizeError {
+        check_memory(frame_bytes(width, height)).map_err(|m| SizeError {
             name: "width x height",
             message: format!("{width}x{height} {m}"),
         })
@@ -491,6 +497,19 @@ impl Image {
 #[cfg(test)]
 mod tests {
     use super::CompareFunction::{self, *};
+    use super::{frame_bytes, DEFAULT_MEMORY_BUDGET, MAX_TARGET_SIZE, TILE_SIZE};
+
+    #[test]
+    fn the_largest_square_frame_within_the_default_budget_is_the_readmes() {
+        let fits = |s: u32| frame_bytes(s, s) <= DEFAULT_MEMORY_BUDGET;
+        let largest = (1..=MAX_TARGET_SIZE).rev().find(|&s| fits(s)).unwrap();
+        // Whole 64-pixel tiles at 96 bytes a pixel: 104 tiles fit 4 GiB, 105 do not.
+        assert_eq!(largest, 104 * TILE_SIZE);
+        assert!(!fits(largest + 1));
+        let readme = include_str!("../README.md");
+        let claim = format!("about {largest}x{largest} is the largest square");
+        assert!(readme.contains(&claim), "README.md should say {claim:?}");
+    }
 
     #[test]
     fn passes_mask_is_passes_per_lane() {

@@ -450,34 +450,34 @@ pub struct Glint {
 /// the same inputs the port's draws agree (a flip is then a float tie, far rarer), so
 /// a pixel differs where the two sides' uv footprints fall on different sides of a
 /// cell boundary or a binomial step. The uv differ by the snap shift, [`SNAP`] times a
-/// reach of at most 2 (px) times the uv gradient. Re-derived for the kernel as NVIDIA's
-/// example code draws it (level `log2(iso)`, sheared footprint): ZK16 visits 10 to 34
-/// cells a pixel on average (the port test's "mean cells", 9.6 to 33.7 on
-/// scenes/glints at 1/6 size; 4 to 7 at the old level `log2(iso) + 1`), about 4 cell
-/// boundaries per axis over the two levels; the finer grid's cells are now 1/2 to 1
-/// pixel wide, so one of its boundaries is crossed with probability shift / spacing of
+/// reach of at most 2 (px) times the uv gradient. For the kernel as NVIDIA's example
+/// code draws it (level `log2(iso)`, sheared footprint): ZK16 visits 10 to 34 cells a
+/// pixel on average (the port test's "mean cells", 9.6 to 33.7 on scenes/glints at 1/6
+/// size), about 4 cell boundaries per axis over the two levels; the finer grid's cells
+/// are 1/2 to 1 pixel wide, so one of its boundaries is crossed with probability shift / spacing of
 /// at most `2 SNAP / (1/2) = 1/128`, one of the coarser grid's at most `1/256` (an
 /// assumption: finer cells are averaged away by the LOD). So `2 axes * 4 * (1/128 +
-/// 1/256) / 2 = 4.7%`; the budget, 5%, is kept (it was twice the old model, 2.3%): it
-/// now covers the model's worst case with little room for the binomial steps and the
-/// near-clipped triangles whose [`ANCHOR_ULPS`] shift is larger. (Checks: lavapipe
-/// measured 0.004% to 4.1%, `cargo test -p crosscheck --release --test glints --
-/// --nocapture`; before the new kernel 0.035% to 2.1%. A dropped `sqrt(2)` in the
-/// normal quantile puts most glint pixels over, see the unit tests.)
+/// 1/256) / 2 = 4.7%`; the budget, 5%, covers the model's worst case with little room
+/// for the binomial steps and the near-clipped triangles whose [`ANCHOR_ULPS`] shift
+/// is larger. (Checks: lavapipe measured 0.004% to 4.131%, crosscheck/README.md's
+/// whole-frame table, from `cargo test -p crosscheck --release --test glints --
+/// --nocapture`. A dropped `sqrt(2)` in the normal quantile puts most glint pixels
+/// over, see the unit tests.)
 pub const GLINT_OVER_TOL_RATE: f64 = 0.05;
 /// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction. Model: a
 /// differing pixel ([`GLINT_OVER_TOL_RATE`]) moves by about one flake of the N its
 /// footprint reflects, `1/N` of its glint; that exceeds 2 LSB (about 2% of an sRGB
 /// mid-grey) only where N < 50. The budget assumes at most one differing pixel in ten
 /// is that sparse, `0.1 * 5%`; the fraction of sparse pixels is an assumption of the
-/// model, not derived from the presets. (Check: measured at most 0.16%.)
+/// model, not derived from the presets. (Check: measured at most 0.071%, car_grooves in
+/// crosscheck/README.md's whole-frame table.)
 pub const GLINT_LSB_RATE: f64 = 0.005;
 /// Mean absolute colour difference over glint pixels allowed, relative to their mean
 /// colour. Model: a flip is a redraw from the same distribution and moves a pixel by
 /// about one flake, `1/N` of its glint; over all glint pixels the mean is at most the
 /// differing fraction times `1/N`, `5% / 33 = 1.5e-3` for N >= 33 flakes a pixel (an
 /// assumption of the model, as in [`GLINT_LSB_RATE`]). (Check: measured at most
-/// 5.3e-4.)
+/// 7.89e-4, car_grooves in crosscheck/README.md's whole-frame table.)
 pub const GLINT_MEAN_REL: f64 = 1.5e-3;
 
 /// Relative sensitivity of the shaded colour to n.h for GGX alpha `alpha`: D = a2 /

@@ -7,7 +7,7 @@
 //!
 //! The scene is a square grid of `2 s^2` triangles (the plane shape, `s` segments a
 //! side) seen from above at a slight tilt, covering the same part of the screen at
-//! every tessellation (about 32% of a 16:9 frame), standard material (GGX alpha 0.25,
+//! every tessellation (about 26% of a 16:9 frame: the live lanes of `cost_curves.csv`), standard material (GGX alpha 0.25,
 //! no filter: the original path), one point and one directional light.
 //! - **triangles**: 1k, 4k, 16k, 64k, 256k, 1M at 1920x1080, so the pixels shaded stay
 //!   fixed and the triangles shrink from ~580 to ~0.6 pixels each;

@@ -223,11 +223,13 @@ mod tests {
         let (w, h) = (64, 48);
         let cam = camera();
         let path = CameraPath::slow_orbit(cam, h);
-        assert_eq!(CameraPath::from_name("orbit", cam, h), Some(path));
-        assert!(CameraPath::NAMES
-            .iter()
-            .all(|n| CameraPath::from_name(n, cam, h).is_some()));
-        assert_eq!(CameraPath::from_name("spin", cam, h), None);
+        let kind: PathKind = "orbit".parse().unwrap();
+        assert_eq!(CameraPath::slow(kind, cam, h), path);
+        for &(name, kind) in PathKind::NAMES {
+            assert_eq!(name.parse::<PathKind>(), Ok(kind));
+            assert_eq!(kind.to_string(), name);
+        }
+        assert!("spin".parse::<PathKind>().is_err());
         let d = (cam.eye - cam.target).length();
         for c in path.frames(6) {
             assert!(((c.eye - c.target).length() - d).abs() < 1e-4);

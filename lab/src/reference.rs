@@ -17,9 +17,9 @@
 //! `1/k`-pixel stratum rather than the whole pixel. Together with the stratum-centred
 //! offsets this is a `k`-times-resolution render box-downsampled, up to the span the
 //! quads' finite differences are taken over (`lab/tests/lab/reference_truth.rs` compares the two). With
-//! the pixel's own footprint at every sample (as before `CACHE_FORMAT` v2) the
-//! textures were pre-filtered over the pixel and then averaged over it again: on a
-//! trilinear checker plane and a normal-mapped scene such a reference was further from
+//! the pixel's own footprint at every sample instead, the
+//! textures would be pre-filtered over the pixel and then averaged over it again: on a
+//! trilinear checker plane and a normal-mapped scene such a reference is further from
 //! the truth than one plain sample. With per-sample shading of primary visibility and
 //! point or directional lights this is the reference the specular-AA papers use (their
 //! "many samples per pixel, unfiltered BRDF, same pixel filter").
@@ -512,7 +512,7 @@ fn hash_material(h: &mut Fnv1a64, m: &Material) {
     };
     // Debug formatting prints every parameter of the method (floats in full).
     h.str(&format!("{ndf:?}")).str(&format!("{specular_aa:?}"));
-    // Only glint materials add to the hash, so the others keep their old hashes.
+    // Only glint materials add to the hash.
     if let Some(g) = glints {
         h.str(&format!("{g:?}"));
     }

@@ -104,8 +104,7 @@ pub(crate) struct PendingQuad<'v> {
 /// ([`FragmentShader::shade_pair`]). Quads are prepared in place: moving a `Quad`
 /// (192 bytes) in and out of an `Option` showed as store-forwarding stalls (its
 /// piecewise stores feeding the wide loads that copy it); in place, with the position
-/// compared as one word, the full-screen pass went 150-173 -> 134-137 ms (raster +
-/// shade, one thread, before `F8` used intrinsics).
+/// compared as one word, they do not.
 pub(crate) struct QuadSlots<'v> {
     slots: [PendingQuad<'v>; 2],
     /// Slots filled: 0 or 1 between calls.

@@ -18,7 +18,8 @@
 //! quads test coverage as the sign of the OR of their three biased edge values (one
 //! vector op per edge); the box mask doubles as the target's edge mask. Sponza at
 //! 1920x1080 (55 862 triangles set up, mostly small, half the quads depth-culled), one
-//! thread, callgrind, draw only: 561 M instructions before, 489 M with AVX2.
+//! thread, callgrind, draw only: 522 M instructions on the portable level, 489 M with
+//! AVX2 (see [`crate::simd`]).
 //!
 //! Tile size, measured (`TILE_SIZE` in `target.rs` set to each, raster+shade of
 //! `render --stats` at 1920x1080, best of 5 interleaved runs, AVX-512 (the detected

@@ -202,7 +202,7 @@ impl Scene {
     /// (anisotropic roughness, a normal map); the others stay without, so they pay
     /// nothing.
     /// A mesh shared by several objects gets its tangents once and stays shared (the
-    /// car of `scenes/perf/` is 17 instances of one wheel: 17 copies before).
+    /// car of `scenes/perf/` is 17 instances of one wheel: one copy with tangents, not 17).
     pub fn attach_tangents(&mut self) {
         // (mesh without tangents, the same mesh with them)
         let mut done: Vec<(Arc<Mesh>, Arc<Mesh>)> = Vec::new();

@@ -31,8 +31,8 @@
 //!
 //! Everything that takes a half vector or a direction *in the tangent frame* expects a
 //! unit vector. Alphas are clamped to [`MIN_ALPHA`]`..=`[`MAX_ALPHA`] by the general
-//! forms, so that `alpha -> 0` (a mirror) never divides by zero; the old isotropic GGX
-//! functions keep their exact arithmetic and do no clamping.
+//! forms, so that `alpha -> 0` (a mirror) never divides by zero; the isotropic GGX
+//! functions of the original path keep their exact arithmetic and do no clamping.
 
 use crate::wide::Lanes;
 use crate::wide::F4;
@@ -622,7 +622,7 @@ mod tests {
                     assert!(close(gm, iso, 2e-4), "GGX iso {gm:?} {iso:?}");
                     let biso = d_beckmann(h.2, at);
                     assert!(close(bm, biso, 2e-4), "Beckmann iso {bm:?} {biso:?}");
-                    // The visibility too, against the old isotropic one.
+                    // The visibility too, against the isotropic one.
                     let l = h;
                     let v = (-h.0 * 0.5, h.1 * 0.8, h.2);
                     let vlen = (v.0 * v.0 + v.1 * v.1 + v.2 * v.2).sqrt();

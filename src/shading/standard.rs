@@ -37,8 +37,8 @@
 //! both quads' arithmetic then runs in one 256-bit register (the code is generic over
 //! `Lanes`, [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
 //! tangent frame, normal map, texture filter, glint cells) runs a quad at a time
-//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) took 194 ms raster +
-//! shade on one thread before pairs and 88-121 ms with them (`quadraster render
+//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) takes 194 ms raster +
+//! shade on one thread a quad at a time and 88-121 ms in pairs (`quadraster render
 //! --stats --threads 1`, three runs); every lane's bits are those of
 //! [`FragmentShader::shade`] (`tests/quad_pairs.rs`).
 //!
@@ -202,7 +202,7 @@ pub struct StandardMaterial {
 
 impl StandardMaterial {
     /// Whether the material takes the original shading path (isotropic GGX, no
-    /// filter), which is bit-identical to the shader before NDFs and filters existed.
+    /// filter), whose arithmetic is the plain isotropic GGX shader's, bit for bit.
     pub fn is_original(&self) -> bool {
         self.ndf == Ndf::Ggx
             && self.anisotropic_roughness.is_none()

@@ -152,17 +152,20 @@ fn with_camera(scene: &Scene, c: Camera) -> Scene {
 /// Under a pan of a quarter pixel a frame, against a 16-spp reference of the
 /// footprint-aware shader (the box filter over the pixel, per frame):
 ///
+/// Measured values are in `scenes/glints/charts/glint_stability.txt` (the `pan:`
+/// lines, in the order `zirr-kaplanyan16`, `-stable`, `deliot-belcour23`, `-stable`):
+///
 /// * the point-sampled variant flickers several times more than the footprint-aware
-///   glints (measured: 42x for ZK16, 5.7x for DB23; asserted: 10x and 3x);
-/// * ZK16's flicker is below the reference's own frame-to-frame change (measured
-///   0.54x; asserted 0.75x), i.e. its 1-spp image moves with the surface as the
-///   reference does. DB23's is 1.35x (its 1-spp image is further from its own
-///   converged one), printed, not asserted;
+///   glints (14.3x, 15.0x, 16.6x, 5.7x; asserted 10x, 10x, 8x, 3x);
+/// * the footprint-aware flicker stays below or near the reference's own
+///   frame-to-frame change, i.e. the 1-spp image moves with the surface as the
+///   reference does (0.78x, 0.68x, 0.79x, 1.34x; asserted below 0.85x, 0.75x, 0.95x,
+///   1.6x: the stable DB23's 1-spp image is further from its own converged one);
 /// * the screen-space variant has about the reference's own change as flicker by
 ///   construction (its image barely changes), so flicker cannot tell it apart; its
 ///   sparkles are in the wrong places, which the mean RMSE against the reference
-///   shows (measured 3.1x the footprint-aware glints' for ZK16, 1.30x for DB23;
-///   asserted 2x and 1.15x).
+///   shows (1.65x, 3.04x, 2.04x, 1.30x the footprint-aware glints'; asserted 1.5x,
+///   2x, 1.5x, 1.15x).
 #[test]
 fn sparkles_stay_put_under_a_sub_pixel_pan() {
     let frames = 6;
@@ -218,9 +221,10 @@ fn sparkles_stay_put_under_a_sub_pixel_pan() {
             // near the reference's own change (0.78x when measured) and its sparser,
             // noisier cells its RMSE closer to the screen-space variant's (1.65x); the
             // stable variant keeps them below 0.75x and above 2x.
-            GlintMethod::ZirrKaplanyan16 => (10.0, Some(0.85), 1.5),
-            GlintMethod::ZirrKaplanyan16Stable => (10.0, Some(0.75), 2.0),
-            GlintMethod::DeliotBelcour23 | GlintMethod::DeliotBelcour23Stable => (3.0, None, 1.15),
+            GlintMethod::ZirrKaplanyan16 => (10.0, 0.85, 1.5),
+            GlintMethod::ZirrKaplanyan16Stable => (10.0, 0.75, 2.0),
+            GlintMethod::DeliotBelcour23 => (8.0, 0.95, 1.5),
+            GlintMethod::DeliotBelcour23Stable => (3.0, 1.6, 1.15),
         };
         assert!(
             flicker[1] > min_ratio * flicker[0],
@@ -229,9 +233,12 @@ fn sparkles_stay_put_under_a_sub_pixel_pan() {
             flicker[1],
             flicker[0]
         );
-        if let Some(k) = own {
-            assert!(flicker[0] < k * reference_change, "{}", method.name());
-        }
+        assert!(
+            flicker[0] < own * reference_change,
+            "{}: flicker {} vs the reference's own change {reference_change}",
+            method.name(),
+            flicker[0]
+        );
         assert!(
             rmse[2] > screen * rmse[0],
             "{}: screen-space RMSE {} vs {}",
@@ -310,21 +317,16 @@ fn change_shrinks_with_the_orbit_step() {
                 "{}: 4x smaller step: mean change / {mean_ratio:.2}, RMS / {rms_ratio:.2}",
                 method.name()
             );
-            // The change vanishes with the step (no flicker of a still camera).
+            // The change vanishes with the step (no flicker of a still camera), and
+            // so does its RMS: the kernels are continuous in the view almost
+            // everywhere, so the RMS falls as the step; pops (a pixel jumping where a
+            // threshold is crossed, to a fraction O(step) of the pixels) would make it
+            // fall about 2x. Measured 3.41 to 4.74 (glint_stability.txt).
             assert!(
-                mean_ratio > 3.0,
-                "{}: mean ratio {mean_ratio}",
+                mean_ratio > 3.0 && rms_ratio > 3.0,
+                "{}: mean ratio {mean_ratio}, RMS ratio {rms_ratio}",
                 method.name()
             );
         }
-        // Both methods are continuous in the view (DB23: bilinear over its slope bins;
-        // ZK16: quantised p and crossfaded bins), so the RMS falls as the step; a pop
-        // (ZK16's plain floor(h2 + offset) bin fell 1.45x at the last step) would not.
-        let last_rms_ratio = rows[1].1 / rows[2].1;
-        assert!(
-            last_rms_ratio > 3.0,
-            "{}: RMS ratio {last_rms_ratio}",
-            method.name()
-        );
     }
 }

@@ -148,9 +148,8 @@
 //! the footprint module; the four slope bins' hashes are one structure-of-arrays
 //! `pcg4d`. `tests/library/glint_kernels_exact.rs` pins every output bit against commit
 //! e55dfc0. Callgrind, one pass over the sampled quads of `benches/glints.rs`
-//! (`GLINT_BENCH_ONCE=SCENE/db23`), instructions before -> after: fullscreen 416.7M ->
-//! 337.3M (-19%), snow_terrain 539.1M -> 445.6M (-17%), car_grooves 207.0M -> 168.1M
-//! (-19%). Most of what is left is hashing, inherent to the method: 5 `pcg4d` a cell,
+//! (`GLINT_BENCH_ONCE=SCENE/db23`): fullscreen 337.3M instructions, snow_terrain
+//! 445.6M, car_grooves 168.1M. Most of it is hashing, inherent to the method: 5 `pcg4d` a cell,
 //! 60 a lane (over a third of the instructions); libm is under 8%.
 
 mod published;

@@ -273,7 +273,7 @@ impl GlintMaterial {
     /// square: uv divided by the aspect `a` along the groove axis, the density times
     /// `a` (a unit of cell-space area is `a` units of uv area, so a cell holds the
     /// microdetails of its uv area). The derivatives are *not* divided: the method
-    /// sizes its cells by the footprint as before, so across the grooves a cell is
+    /// sizes its cells by the footprint as without elongation, so across the grooves a cell is
     /// footprint-sized and along them `a` times longer, and a sparkle is a streak that
     /// neighbouring pixels along the groove share. (Dividing them too would make the
     /// footprint `a` times thinner in cell space and the method would pick `a` times
