@@ -135,7 +135,9 @@ use super::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::shading::brdf::MIN_ALPHA;
 use crate::wide::{LaneMask, F4};
 
+mod cells;
 pub mod published;
+mod vmath;
 pub use published::ZirrKaplanyan16;
 
 /// The `zirr-kaplanyan16-stable` variant, a unit struct: everything it reads is in

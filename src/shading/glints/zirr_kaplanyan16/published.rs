@@ -10,10 +10,11 @@
 //! (`tests/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
 
 use glam::{Vec2, Vec3};
-use std::f64::consts::{PI, SQRT_2};
+use std::f64::consts::PI;
 
+use super::vmath::Real;
 use super::{Biscale, MAX_EXPECTED, MIN_COS};
-use crate::shading::glints::footprint::{floor_f64, pow2_f64, MAX_LEVEL, MIN_LEVEL};
+use crate::shading::glints::footprint::{pow2_f64, MAX_LEVEL, MIN_LEVEL};
 use crate::shading::glints::random::{pcg4d, unit};
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::wide::{LaneMask, F4};
@@ -76,48 +77,18 @@ fn rounded_index(i: i64) -> i32 {
 }
 
 /// The inverse error function, Giles's single-precision polynomial as the example
-/// evaluates it, here in `f64`.
+/// evaluates it, here in `f64` (its `ln` is [`super::vmath`]'s, the one every SIMD
+/// level computes).
 #[inline]
 pub fn erfinv(x: f64) -> f64 {
-    let w = -((1.0 - x) * (1.0 + x)).ln();
-    let p = if w < 5.0 {
-        let w = w - 2.5;
-        let mut p = 2.810_226_36e-8;
-        p = 3.432_739_39e-7 + p * w;
-        p = -3.523_387_7e-6 + p * w;
-        p = -4.391_506_54e-6 + p * w;
-        p = 0.000_218_580_87 + p * w;
-        p = -0.001_253_725_03 + p * w;
-        p = -0.004_177_681_64 + p * w;
-        p = 0.246_640_727 + p * w;
-        1.501_409_41 + p * w
-    } else {
-        let w = w.sqrt() - 3.0;
-        let mut p = -0.000_200_214_257;
-        p = 0.000_100_950_558 + p * w;
-        p = 0.001_349_343_22 + p * w;
-        p = -0.003_673_428_44 + p * w;
-        p = 0.005_739_507_73 + p * w;
-        p = -0.007_622_461_3 + p * w;
-        p = 0.009_438_870_47 + p * w;
-        p = 1.001_674_06 + p * w;
-        2.832_976_82 + p * w
-    };
-    p * x
+    super::cells::erfinv(x)
 }
 
 /// The count among `n` (real) trials with probability `p` for the uniform `u`:
 /// the normal approximation above `N p = 5` (with the `sqrt(2)` of the standard
 /// normal quantile, continuous, clamped to `[0, N]`), else [`binomial_interp`].
 pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
-    if p * n > NORMAL_ABOVE {
-        let e = n * p;
-        let sd = (n * p * (1.0 - p).max(0.0)).sqrt();
-        let k = e + SQRT_2 * erfinv(-0.999_999 + 1.999_998 * u) * sd;
-        k.max(0.0).min(n)
-    } else {
-        binomial_interp(u, n, p)
-    }
+    super::cells::approx_binomial(u, n, p)
 }
 
 /// The example's stable binomial draw: `N` rounded up with `p` scaled by
@@ -125,47 +96,7 @@ pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
 /// two binomials inverted from the same `u` (17 exact steps, then the example's
 /// geometric tail), mixed by the fractional part of `log_0.9 p`.
 pub fn binomial_interp(u: f64, n: f64, p: f64) -> f64 {
-    if p >= 1.0 {
-        return n;
-    }
-    if p.is_nan() || p <= 1e-30 || n.is_nan() || n <= 0.0 {
-        return 0.0;
-    }
-    let cn = n.ceil();
-    let p = p * (n / cn);
-    let n = cn;
-    let q = p.ln() / P_QUANTUM.ln();
-    let p_hi = (floor_f64(q) * P_QUANTUM.ln()).exp();
-    let ps = [p_hi * P_QUANTUM, p_hi];
-    let mut pm = ps.map(|x| (n * (-x).ln_1p()).exp());
-    let mut cp = pm;
-    let mut r = [n, n];
-    let mut i = 0.0f64;
-    for step in 0..=EXACT_STEPS {
-        if u < cp[0] {
-            r[0] = r[0].min(i);
-        }
-        if u < cp[1] {
-            r[1] = i;
-            break;
-        }
-        if step == EXACT_STEPS {
-            let c = 1.0 / (1.0 - p.powf(n - i - 1.0));
-            for k in 0..2 {
-                let uk = (u - cp[k]) / (1.0 - cp[k]);
-                let a = i + 1.0 + (1.0 - uk / c).ln() / p.ln();
-                r[k] = r[k].min(a);
-            }
-            break;
-        }
-        i += 1.0;
-        for k in 0..2 {
-            pm[k] = pm[k] / (1.0 - ps[k]) * ((n + 1.0 - i) / i) * ps[k];
-            cp[k] += pm[k];
-        }
-    }
-    let f = q - floor_f64(q);
-    r[1] + (r[0] - r[1]) * f
+    super::cells::binomial_interp(u, n, p, false)
 }
 
 /// The grid compression of an anisotropic material, `(min(m_x / m_y, 1),
@@ -330,11 +261,22 @@ pub struct CellSample {
     pub d: f64,
 }
 
+/// What a lane's walk needs: its shared part, its footprint and the grid constants.
+pub(super) struct LanePlan {
+    pub setup: LaneSetup,
+    pub fp: PublishedFootprint,
+    pub level: f32,
+    pub seed: u32,
+    pub density: f64,
+    pub variation: f64,
+    /// `dynamicRange pmf`: the bound of `count / expected`.
+    pub clamp: f64,
+}
+
+/// The lane's plan, or its result where it visits no cell (`D`, 0 cells, level).
 #[allow(clippy::too_many_arguments)]
-/// One lane's `D`, cells visited and fractional level, calling `visit` on every cell
-/// in the example's order (finer grid first, columns along the long axis, rows
-/// across).
-pub fn lane_visit(
+#[inline]
+pub(super) fn lane_plan(
     params: &GlintParams,
     uv: Vec2,
     duv_dx: Vec2,
@@ -342,30 +284,96 @@ pub fn lane_visit(
     h: Vec3,
     l_dot_h: Option<f32>,
     smooth: Option<f32>,
-    mut visit: impl FnMut(&CellSample),
-) -> (f32, u32, f32) {
+) -> Result<LanePlan, (f32, u32, f32)> {
     let fp = PublishedFootprint::new(uv, duv_dx, duv_dy, compression(&Biscale::new(params)));
     let level = fp.level as f32;
     if !h.is_finite() || h.z <= MIN_COS {
-        return (0.0, 0, level);
+        return Err((0.0, 0, level));
     }
     let h = h.normalize();
     let setup = LaneSetup::new(params, h, l_dot_h, smooth);
     if !fp.valid {
-        return (finite(setup.mean_d()), 0, level);
+        return Err((finite(setup.mean_d()), 0, level));
     }
+    Ok(LanePlan {
+        setup,
+        fp,
+        level,
+        seed: params.seed,
+        density: params.density.max(0.0) as f64,
+        variation: params.size_variation as f64,
+        clamp: params.dynamic_range.max(0.0) as f64 * setup.pmf,
+    })
+}
+
+/// A cell's hashed part: its ids, its cone index and the uniforms of its size and
+/// its count.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct CellUniforms {
+    pub level: i32,
+    pub ix: i64,
+    pub iy: i64,
+    pub id: [i32; 2],
+    pub cone: [i32; 2],
+    pub var_u: f64,
+    pub u: f64,
+}
+
+/// The ids, the three hashes and the cone of cell `(ix, iy)` at `level`.
+#[inline(always)]
+fn cell_uniforms<R: Real>(
+    setup: &LaneSetup,
+    seed: u32,
+    level: i32,
+    ix: i64,
+    iy: i64,
+) -> CellUniforms {
+    let id = [
+        multilevel_id(rounded_index(ix)),
+        multilevel_id(rounded_index(iy)),
+    ];
+    let n = id[0].wrapping_add(id[1].wrapping_mul(1549));
+    let r = pcg4d([n as u32, seed, TAG_CELL, 0]);
+    let u2 = [unit(r[0]) as f64, unit(r[1]) as f64];
+    let cone = [
+        (R::floor1(setup.hg[0] + u2[0]) + 533.0 * u2[0]) as i32,
+        (R::floor1(setup.hg[1] + u2[1]) + 533.0 * u2[1]) as i32,
+    ];
+    let vn = id[0]
+        .wrapping_add(id[1].wrapping_mul(763))
+        .wrapping_add(cone[0])
+        .wrapping_add(cone[1].wrapping_mul(577));
+    CellUniforms {
+        level,
+        ix,
+        iy,
+        id,
+        cone,
+        var_u: hash(vn, seed, TAG_SIZE),
+        u: hash(
+            cone[0].wrapping_add(cone[1].wrapping_mul(697)),
+            seed,
+            TAG_COUNT,
+        ),
+    }
+}
+
+/// Walks the lane's cells in the example's order (finer grid first, columns along
+/// the long axis, rows across), calling `cell(grid, grid_weight, expected0, coverage,
+/// uniforms)` on each; returns the cells visited.
+#[inline(always)]
+pub(super) fn walk<R: Real>(
+    plan: &LanePlan,
+    mut cell: impl FnMut(usize, f64, f64, f64, CellUniforms),
+) -> u32 {
+    let fp = &plan.fp;
     let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
     let uvb = [fp.tex[0] - 0.5 * fp.aacb[0], fp.tex[1] - 0.5 * fp.aacb[1]];
     let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
-    let density = params.density.max(0.0) as f64;
-    let variation = params.size_variation as f64;
-    let seed = params.seed;
-    let clamp = params.dynamic_range.max(0.0) as f64 * setup.pmf;
-    let lower = floor_f64(fp.level);
+    let lower = R::floor1(fp.level);
     let mut iter = 0u32;
-    let mut col = 0.0f64;
     for g in 0..2 {
-        let mip = lower as i32 + g;
+        let mip = lower as i32 + g as i32;
         let grid_weight = 1.0 - (mip as f64 - fp.level).abs();
         if grid_weight <= 0.0 {
             continue;
@@ -375,9 +383,8 @@ pub fn lane_visit(
         // The plateau of the coverage along the long axis, at least the centre.
         let bg = (uvb[la] + 0.5 * size).min(fp.tex[la]);
         let eg = (uve[la] - 0.5 * size).max(fp.tex[la]);
-        let first = floor_f64(bg * inv);
-        let expected0 = (density * size * size).min(MAX_EXPECTED as f64);
-        let (mut reflection, mut weight) = (0.0f64, 0.0f64);
+        let first = R::floor1(bg * inv);
+        let expected0 = (plan.density * size * size).min(MAX_EXPECTED as f64);
         let mut column = 0u32;
         while column < MAX_COLUMNS && iter < MAX_ITERATIONS {
             // March while the column's offset is under the plateau's end plus a cell.
@@ -391,7 +398,7 @@ pub fn lane_visit(
             let c = fp.tex[sa] + fp.skew * (x - fp.tex[la]);
             let wl = (1.0 - ((bg - x) * inv).max(0.0)).max(0.0)
                 * (1.0 - ((x - eg) * inv).max(0.0)).max(0.0);
-            let mut is = floor_f64(c * inv);
+            let mut is = R::floor1(c * inv);
             let mut row = 0u32;
             while row < MAX_ROWS && iter < MAX_ITERATIONS && is * size < c + size {
                 let y = is * size;
@@ -403,27 +410,65 @@ pub fn lane_visit(
                 } else {
                     (is as i64, il as i64)
                 };
-                let s = cell(&setup, seed, variation, clamp, expected0, mip, ix, iy);
-                let s = CellSample {
-                    grid_weight,
-                    coverage,
-                    ..s
-                };
-                visit(&s);
-                reflection += coverage * s.d;
-                weight += coverage;
+                let u = cell_uniforms::<R>(&plan.setup, plan.seed, mip, ix, iy);
+                cell(g, grid_weight, expected0, coverage, u);
                 iter += 1;
                 row += 1;
                 is += 1.0;
             }
             column += 1;
         }
-        // A grid without weight (the example divides 0 by 0) adds nothing.
-        if weight > 0.0 {
-            col += grid_weight * (reflection / weight);
+    }
+    iter
+}
+
+/// A lane's `D` from its two grids' sums: each grid's coverage-weighted mean, blended
+/// by the grid weights (a grid without weight, where the example divides 0 by 0,
+/// adds nothing).
+#[inline(always)]
+pub(super) fn lane_d(reflection: [f64; 2], weight: [f64; 2], grid_weight: [f64; 2]) -> f32 {
+    let mut col = 0.0f64;
+    for g in 0..2 {
+        if weight[g] > 0.0 {
+            col += grid_weight[g] * (reflection[g] / weight[g]);
         }
     }
-    (finite(col), iter, level)
+    finite(col)
+}
+
+#[allow(clippy::too_many_arguments)]
+/// One lane's `D`, cells visited and fractional level, calling `visit` on every cell
+/// in the example's order (finer grid first, columns along the long axis, rows
+/// across). The draws are those of the quad evaluation's batches, one lane at a time
+/// (the same bits).
+pub fn lane_visit(
+    params: &GlintParams,
+    uv: Vec2,
+    duv_dx: Vec2,
+    duv_dy: Vec2,
+    h: Vec3,
+    l_dot_h: Option<f32>,
+    smooth: Option<f32>,
+    mut visit: impl FnMut(&CellSample),
+) -> (f32, u32, f32) {
+    let plan = match lane_plan(params, uv, duv_dx, duv_dy, h, l_dot_h, smooth) {
+        Ok(p) => p,
+        Err(r) => return r,
+    };
+    let (mut reflection, mut weight, mut gws) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
+    let iter = walk::<f64>(&plan, |g, grid_weight, expected0, coverage, c| {
+        let s = cell(&plan, expected0, &c);
+        let s = CellSample {
+            grid_weight,
+            coverage,
+            ..s
+        };
+        visit(&s);
+        reflection[g] += coverage * s.d;
+        weight[g] += coverage;
+        gws[g] = grid_weight;
+    });
+    (lane_d(reflection, weight, gws), iter, plan.level)
 }
 
 fn finite(x: f64) -> f32 {
@@ -436,66 +481,31 @@ fn finite(x: f64) -> f32 {
 }
 
 /// One cell's draw: ids, cone, size, counts and `D` (weights left 0).
-#[allow(clippy::too_many_arguments)]
 #[inline]
-fn cell(
-    setup: &LaneSetup,
-    seed: u32,
-    variation: f64,
-    clamp: f64,
-    expected0: f64,
-    level: i32,
-    ix: i64,
-    iy: i64,
-) -> CellSample {
-    let id = [
-        multilevel_id(rounded_index(ix)),
-        multilevel_id(rounded_index(iy)),
-    ];
-    let n = id[0].wrapping_add(id[1].wrapping_mul(1549));
-    let r = pcg4d([n as u32, seed, TAG_CELL, 0]);
-    let u2 = [unit(r[0]) as f64, unit(r[1]) as f64];
-    let cone = [
-        ((setup.hg[0] + u2[0]).floor() + 533.0 * u2[0]) as i32,
-        ((setup.hg[1] + u2[1]).floor() + 533.0 * u2[1]) as i32,
-    ];
-    let vn = id[0]
-        .wrapping_add(id[1].wrapping_mul(763))
-        .wrapping_add(cone[0])
-        .wrapping_add(cone[1].wrapping_mul(577));
-    let var_u = hash(vn, seed, TAG_SIZE);
-    let mut mls = 1.0 + variation * erfinv(-0.999 + 1.998 * var_u);
-    if mls <= 0.0 {
-        mls = (mls - mls.floor()) / (1.0 - mls);
-    }
-    let mls = mls.max(1e-12);
-    let trials = (expected0 * mls).max(expected0.min(1.0));
-    let expected = expected0 * mls;
-    let u = hash(
-        cone[0].wrapping_add(cone[1].wrapping_mul(697)),
-        seed,
-        TAG_COUNT,
+fn cell(plan: &LanePlan, expected0: f64, c: &CellUniforms) -> CellSample {
+    let s = super::cells::draw(
+        c.var_u,
+        c.u,
+        expected0,
+        plan.setup.pmf,
+        plan.clamp,
+        plan.setup.to_d,
+        plan.variation,
     );
-    let count = approx_binomial(u, trials, setup.pmf);
-    let ratio = if expected > 0.0 {
-        (count / expected).min(clamp)
-    } else {
-        0.0
-    };
     CellSample {
-        level,
-        ix,
-        iy,
-        id,
-        cone,
+        level: c.level,
+        ix: c.ix,
+        iy: c.iy,
+        id: c.id,
+        cone: c.cone,
         grid_weight: 0.0,
         coverage: 0.0,
-        size: mls,
-        expected,
-        trials,
-        p: setup.pmf,
-        count,
-        d: ratio * setup.to_d,
+        size: s.size,
+        expected: s.expected,
+        trials: s.trials,
+        p: plan.setup.pmf,
+        count: s.count,
+        d: s.d,
     }
 }
 
@@ -532,34 +542,6 @@ pub fn lane_cells(
     v
 }
 
-fn evaluate_quad(
-    params: &GlintParams,
-    input: &GlintInput,
-    smooth: Option<F4>,
-    lanes: LaneMask,
-) -> GlintOutput {
-    let mut out = GlintOutput::default();
-    for i in 0..4 {
-        if !lanes.contains(i) {
-            continue;
-        }
-        let (d, cells, level) = lane_visit(
-            params,
-            input.uv.lane(i),
-            input.duv_dx.lane(i),
-            input.duv_dy.lane(i),
-            input.h.lane(i),
-            input.l_dot_h.map(|x| x.0[i]),
-            smooth.map(|s| s.0[i]),
-            |_| {},
-        );
-        out.d.0[i] = d;
-        out.cells[i] = cells;
-        out.level.0[i] = level;
-    }
-    out
-}
-
 impl GlintNdf for ZirrKaplanyan16 {
     fn evaluate_lanes(
         &self,
@@ -568,6 +550,6 @@ impl GlintNdf for ZirrKaplanyan16 {
         smooth: Option<F4>,
         lanes: LaneMask,
     ) -> GlintOutput {
-        evaluate_quad(params, input, smooth, lanes)
+        super::cells::evaluate_quad(params, input, smooth, lanes)
     }
 }

@@ -1,0 +1,616 @@
+//! The published kernel's cell draws, written once over [`Real`] lanes, and the quad
+//! evaluation that batches them.
+//!
+//! A quad is evaluated in three phases: each lane's cells are enumerated in the
+//! example's order (scalar: the grid walk, the multilevel ids, the three `pcg4d`
+//! hashes and the cone index) into a fixed buffer; the draws (size `erfinv`, trial
+//! count, binomial count, `D`) run across the buffered cells of all four lanes,
+//! [`Real::LANES`] at a time (four with AVX2); the `D`s are then summed per lane and
+//! grid in the walk's order. The binomial's inversion loop runs until every lane of a
+//! batch has its count (a mask of the lanes still drawing), at most
+//! [`EXACT_STEPS`]` + 1` steps; the normal and the inversion branch, and the
+//! `erfinv`'s two polynomials, are computed where any lane needs them and selected.
+//!
+//! The scalar path ([`super::published::lane_visit`], which the tests, the oracle and
+//! the inspector read) calls the same functions with one lane (`f64`), so both give
+//! the same bits (the tests below check it over random lanes).
+
+use std::f64::consts::SQRT_2;
+use std::marker::PhantomData;
+use std::mem::MaybeUninit;
+
+use super::published::{
+    lane_plan, walk, CellUniforms, LanePlan, EXACT_STEPS, MAX_ITERATIONS, NORMAL_ABOVE, P_QUANTUM,
+};
+use super::vmath::{exp, ln, ln_1p, powf, Real};
+use crate::shading::glints::{GlintInput, GlintOutput, GlintParams};
+use crate::simd::{self, Kernel, SimdLevel};
+use crate::wide::{LaneMask, F4};
+
+/// The inverse error function: Giles's single-precision polynomial as the example
+/// evaluates it, in `f64` lanes (the second polynomial, for `w >= 5`, only where a
+/// lane needs it).
+#[inline(always)]
+pub(super) fn erfinv<R: Real>(x: R) -> R {
+    let one = R::splat(1.0);
+    // The size draw `1 + variation erfinv(..)` loses up to four decimal digits to
+    // `fract` where it is negative (snow's variation is 100), so this `ln` is libm's,
+    // which the oracle's matches to the bit; a one-ulp polynomial would miss its
+    // 1e-12 there.
+    let w = R::splat(0.0) - ((one - x) * (one + x)).ln_libm();
+    let small = w.lt(R::splat(5.0));
+    let w1 = w - R::splat(2.5);
+    let mut p = R::splat(2.810_226_36e-8);
+    for c in [
+        3.432_739_39e-7,
+        -3.523_387_7e-6,
+        -4.391_506_54e-6,
+        0.000_218_580_87,
+        -0.001_253_725_03,
+        -0.004_177_681_64,
+        0.246_640_727,
+        1.501_409_41,
+    ] {
+        p = R::splat(c) + p * w1;
+    }
+    if !R::all(small) {
+        let w2 = w.sqrt() - R::splat(3.0);
+        let mut q = R::splat(-0.000_200_214_257);
+        for c in [
+            0.000_100_950_558,
+            0.001_349_343_22,
+            -0.003_673_428_44,
+            0.005_739_507_73,
+            -0.007_622_461_3,
+            0.009_438_870_47,
+            1.001_674_06,
+            2.832_976_82,
+        ] {
+            q = R::splat(c) + q * w2;
+        }
+        p = R::select(small, p, q);
+    }
+    p * x
+}
+
+/// The count among `n` trials with probability `p` for the uniform `u`: the normal
+/// approximation above `N p = 5` where a lane has it, else [`binomial_interp`].
+#[inline(always)]
+pub(super) fn approx_binomial<R: Real>(u: R, n: R, p: R) -> R {
+    let zero = R::splat(0.0);
+    let one = R::splat(1.0);
+    let normal = R::splat(NORMAL_ABOVE).lt(p * n);
+    let mut k = zero;
+    if R::any(normal) {
+        let e = n * p;
+        let sd = (n * p * (one - p).max(zero)).sqrt();
+        let z = erfinv(R::splat(-0.999_999) + R::splat(1.999_998) * u);
+        let kn = e + R::splat(SQRT_2) * z * sd;
+        k = kn.max(zero).min(n);
+    }
+    if !R::all(normal) {
+        k = R::select(normal, k, binomial_interp(u, n, p, normal));
+    }
+    k
+}
+
+/// The example's stable binomial draw (see [`super::published::binomial_interp`]),
+/// for the lanes not in `skip`: `N` rounded up with `p` scaled by `N / ceil(N)`, `p`
+/// bracketed by the powers of 0.9 around it, both binomials inverted from the same
+/// `u` (17 exact steps, then the geometric tail), mixed by the fractional part of
+/// `log_0.9 p`.
+#[inline(always)]
+pub(super) fn binomial_interp<R: Real>(u: R, n: R, p: R, skip: R::Mask) -> R {
+    let zero = R::splat(0.0);
+    let one = R::splat(1.0);
+    let ln_q = R::splat(P_QUANTUM.ln());
+    let sure = one.le(p);
+    let none = R::or(
+        R::or(p.is_nan(), p.le(R::splat(1e-30))),
+        R::or(n.is_nan(), n.le(zero)),
+    );
+    let cn = n.ceil();
+    let p_n = p * (n / cn);
+    let q = ln(p_n) / ln_q;
+    let fq = q.floor();
+    let p_hi = exp(fq * ln_q);
+    let ps = [p_hi * R::splat(P_QUANTUM), p_hi];
+    let mut pm = [exp(cn * ln_1p(zero - ps[0])), exp(cn * ln_1p(zero - ps[1]))];
+    let odds = [ps[0] / (one - ps[0]), ps[1] / (one - ps[1])];
+    let mut cp = pm;
+    let mut r = [cn, cn];
+    let mut i = zero;
+    let mut done = R::or(skip, R::or(sure, none));
+    for step in 0..=EXACT_STEPS {
+        let hit0 = R::and_not(u.lt(cp[0]), done);
+        r[0] = R::select(hit0, r[0].min(i), r[0]);
+        let hit1 = R::and_not(u.lt(cp[1]), done);
+        r[1] = R::select(hit1, i, r[1]);
+        done = R::or(done, hit1);
+        if R::all(done) {
+            break;
+        }
+        if step == EXACT_STEPS {
+            // The geometric tail past the exact steps, for the lanes still drawing.
+            let c = one / (one - powf(p_n, cn - i - one));
+            let lnp = ln(p_n);
+            for k in 0..2 {
+                let uk = (u - cp[k]) / (one - cp[k]);
+                let a = i + one + ln(one - uk / c) / lnp;
+                r[k] = R::select(done, r[k], r[k].min(a));
+            }
+            break;
+        }
+        // pmf(i) = pmf(i - 1) (N + 1 - i) / i p / (1 - p).
+        i = i + one;
+        let step = (cn + one - i) / i;
+        for k in 0..2 {
+            pm[k] = pm[k] * step * odds[k];
+            cp[k] = cp[k] + pm[k];
+        }
+    }
+    let f = q - fq;
+    let k = r[1] + (r[0] - r[1]) * f;
+    R::select(sure, n, R::select(none, zero, k))
+}
+
+/// A cell's draw from its two uniforms and its lane's and grid's constants.
+#[derive(Clone, Copy)]
+pub(super) struct Draw<R> {
+    pub size: R,
+    pub expected: R,
+    pub trials: R,
+    pub count: R,
+    pub d: R,
+}
+
+/// The size factor `mls`, the trial count, the binomial count and the cell's `D`
+/// (the parent module's "sizes" row).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn draw<R: Real>(
+    var_u: R,
+    u: R,
+    expected0: R,
+    pmf: R,
+    clamp: R,
+    to_d: R,
+    variation: R,
+) -> Draw<R> {
+    let zero = R::splat(0.0);
+    let one = R::splat(1.0);
+    let mls = one + variation * erfinv(R::splat(-0.999) + R::splat(1.998) * var_u);
+    let mls = R::select(mls.le(zero), (mls - mls.floor()) / (one - mls), mls);
+    let mls = mls.max(R::splat(1e-12));
+    let trials = (expected0 * mls).max(expected0.min(one));
+    let expected = expected0 * mls;
+    let count = approx_binomial(u, trials, pmf);
+    let ratio = R::select(zero.lt(expected), (count / expected).min(clamp), zero);
+    Draw {
+        size: mls,
+        expected,
+        trials,
+        count,
+        d: ratio * to_d,
+    }
+}
+
+/// Cells a quad visits at most: [`MAX_ITERATIONS`] a lane.
+const CAP: usize = 4 * MAX_ITERATIONS as usize;
+
+/// One column of the batch: `CAP` values, written up to the batch's length (then
+/// padded to a whole number of [`Real::LANES`]) before any is read.
+struct Column([MaybeUninit<f64>; CAP]);
+
+impl Column {
+    #[inline(always)]
+    fn new() -> Column {
+        Column([MaybeUninit::uninit(); CAP])
+    }
+    #[inline(always)]
+    fn set(&mut self, j: usize, x: f64) {
+        // j < CAP: a lane walks at most MAX_ITERATIONS cells (debug-asserted).
+        if let Some(c) = self.0.get_mut(j) {
+            c.write(x);
+        }
+    }
+    /// The first `n` values (all written).
+    #[inline(always)]
+    fn init(&self, n: usize) -> &[f64] {
+        debug_assert!(n <= CAP);
+        // SAFETY: the first n are written (Batch::flush pads up to n first), and
+        // MaybeUninit<f64> has f64's layout.
+        unsafe { std::slice::from_raw_parts(self.0.as_ptr().cast::<f64>(), n.min(CAP)) }
+    }
+}
+
+/// The buffered cells of a quad (structure of arrays) and the per-(lane, grid) sums.
+struct Batch {
+    var_u: Column,
+    u: Column,
+    expected0: Column,
+    pmf: Column,
+    clamp: Column,
+    to_d: Column,
+    coverage: Column,
+    /// `2 lane + grid`.
+    slot: [MaybeUninit<u8>; CAP],
+    len: usize,
+}
+
+impl Batch {
+    /// Runs the buffered draws, [`Real::LANES`] at a time, and returns each slot's sum
+    /// of `coverage D`, added in the order the cells were walked.
+    #[inline(always)]
+    fn flush<R: Real>(&mut self, variation: f64) -> [f64; 8] {
+        let n = self.len.min(CAP);
+        let end = n.div_ceil(R::LANES) * R::LANES;
+        // Pad the last batch with draws that take no branch of note (p = 0).
+        for j in n..end {
+            for c in [
+                &mut self.var_u,
+                &mut self.u,
+                &mut self.expected0,
+                &mut self.pmf,
+                &mut self.clamp,
+                &mut self.to_d,
+            ] {
+                c.set(j, 0.0);
+            }
+        }
+        let (var_u, u, e0) = (
+            self.var_u.init(end),
+            self.u.init(end),
+            self.expected0.init(end),
+        );
+        let (pmf, clamp, to_d) = (
+            self.pmf.init(end),
+            self.clamp.init(end),
+            self.to_d.init(end),
+        );
+        let variation = R::splat(variation);
+        let coverage = self.coverage.init(n);
+        let mut reflection = [0.0f64; 8];
+        let mut d = [0.0f64; 16];
+        let mut i = 0;
+        while i < end {
+            let s = draw(
+                R::load(var_u, i),
+                R::load(u, i),
+                R::load(e0, i),
+                R::load(pmf, i),
+                R::load(clamp, i),
+                R::load(to_d, i),
+                variation,
+            );
+            s.d.store(&mut d, 0);
+            for k in 0..R::LANES.min(n - i) {
+                // SAFETY: slots 0..n are written.
+                let s = unsafe { self.slot[i + k].assume_init() } as usize & 7;
+                reflection[s] += coverage[i + k] * d[k];
+            }
+            i += R::LANES;
+        }
+        reflection
+    }
+}
+
+/// One quad's lanes through the batched draws.
+struct QuadJob<'a, R> {
+    params: &'a GlintParams,
+    input: &'a GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+    lanes_type: PhantomData<R>,
+}
+
+impl<R: Real> Kernel for QuadJob<'_, R> {
+    type Output = GlintOutput;
+    #[inline(always)]
+    fn run(self) -> GlintOutput {
+        evaluate_quad_batched::<R>(self.params, self.input, self.smooth, self.lanes)
+    }
+}
+
+/// The quad's `D`, cells and levels, at the process's SIMD level (four lanes a batch
+/// at `Avx2` and above, one on the portable level: the same bits).
+pub(super) fn evaluate_quad(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+) -> GlintOutput {
+    evaluate_quad_at(simd::level(), params, input, smooth, lanes)
+}
+
+/// [`evaluate_quad`] at the given (supported) level.
+pub(super) fn evaluate_quad_at(
+    level: SimdLevel,
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+) -> GlintOutput {
+    match level {
+        #[cfg(target_arch = "x86_64")]
+        SimdLevel::Avx2 | SimdLevel::Avx512 => simd::dispatch(
+            level,
+            QuadJob::<super::vmath::Pair<super::vmath::V4>> {
+                params,
+                input,
+                smooth,
+                lanes,
+                lanes_type: PhantomData,
+            },
+        ),
+        _ => QuadJob::<f64> {
+            params,
+            input,
+            smooth,
+            lanes,
+            lanes_type: PhantomData,
+        }
+        .run(),
+    }
+}
+
+#[inline(always)]
+fn evaluate_quad_batched<R: Real>(
+    params: &GlintParams,
+    input: &GlintInput,
+    smooth: Option<F4>,
+    lanes: LaneMask,
+) -> GlintOutput {
+    let mut out = GlintOutput::default();
+    let mut b = Batch {
+        var_u: Column::new(),
+        u: Column::new(),
+        expected0: Column::new(),
+        pmf: Column::new(),
+        clamp: Column::new(),
+        to_d: Column::new(),
+        coverage: Column::new(),
+        slot: [MaybeUninit::uninit(); CAP],
+        len: 0,
+    };
+    let variation = params.size_variation as f64;
+    let mut weight = [0.0f64; 8];
+    let mut grid_weight = [0.0f64; 8];
+    let mut walked = [false; 4];
+    for l in 0..4 {
+        if !lanes.contains(l) {
+            continue;
+        }
+        let plan: LanePlan = match lane_plan(
+            params,
+            input.uv.lane(l),
+            input.duv_dx.lane(l),
+            input.duv_dy.lane(l),
+            input.h.lane(l),
+            input.l_dot_h.map(|x| x.0[l]),
+            smooth.map(|s| s.0[l]),
+        ) {
+            Ok(p) => p,
+            Err((d, cells, level)) => {
+                out.d.0[l] = d;
+                out.cells[l] = cells;
+                out.level.0[l] = level;
+                continue;
+            }
+        };
+        let setup = plan.setup;
+        let iter = walk::<R>(
+            &plan,
+            #[inline(always)]
+            |g, gw, expected0, coverage, c: CellUniforms| {
+                let j = b.len;
+                let s = 2 * l + g;
+                b.var_u.set(j, c.var_u);
+                b.u.set(j, c.u);
+                b.expected0.set(j, expected0);
+                b.pmf.set(j, setup.pmf);
+                b.clamp.set(j, plan.clamp);
+                b.to_d.set(j, setup.to_d);
+                b.coverage.set(j, coverage);
+                if let Some(x) = b.slot.get_mut(j) {
+                    x.write(s as u8);
+                }
+                b.len += 1;
+                weight[s] += coverage;
+                grid_weight[s] = gw;
+            },
+        );
+        debug_assert!(iter <= MAX_ITERATIONS);
+        out.cells[l] = iter;
+        out.level.0[l] = plan.level;
+        walked[l] = true;
+    }
+    let reflection = b.flush::<R>(variation);
+    for l in 0..4 {
+        if walked[l] {
+            out.d.0[l] = super::published::lane_d(
+                [reflection[2 * l], reflection[2 * l + 1]],
+                [weight[2 * l], weight[2 * l + 1]],
+                [grid_weight[2 * l], grid_weight[2 * l + 1]],
+            );
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quad::{V2, V3};
+    use crate::shading::glints::zirr_kaplanyan16::published::lane_visit;
+    use crate::shading::glints::zirr_kaplanyan16::{BRUSHED_METAL, GLITTER, SAND, SNOW};
+    use glam::{Vec2, Vec3};
+
+    struct Rng(u64);
+    impl Rng {
+        fn f(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, a: f64, b: f64) -> f64 {
+            a + (b - a) * self.f()
+        }
+    }
+
+    /// Draw inputs that reach every branch: the normal one, the inversion with and
+    /// without its geometric tail, `p` at and above 1, `p` and `N` at 0, NaN and tiny.
+    fn draw_inputs(r: &mut Rng) -> [f64; 7] {
+        let pmf = match (r.f() * 10.0) as u32 {
+            0 => 1.0,
+            1 => 1.5,
+            2 => 0.0,
+            3 => 1e-31,
+            4 => r.range(0.3, 1.0),
+            _ => r.range(-30.0, 0.0).exp2(),
+        };
+        let expected0 = match (r.f() * 8.0) as u32 {
+            0 => 0.0,
+            1 => r.f(),
+            2 => 1e6 * r.f(),
+            _ => r.range(0.0, 12.0).exp2(),
+        };
+        let u = if r.f() < 0.1 {
+            0.999_999_9 + 1e-7 * r.f()
+        } else {
+            r.f()
+        };
+        [
+            r.f(),
+            u,
+            expected0,
+            pmf,
+            1e4 * pmf,
+            1.0 / (3.14 * 9e-4),
+            r.range(0.0, 100.0),
+        ]
+    }
+
+    #[test]
+    fn avx2_draws_equal_the_scalar_draws_bit_for_bit() {
+        if !SimdLevel::Avx2.is_supported() {
+            return;
+        }
+        let mut r = Rng(3);
+        let mut tails = 0;
+        for _ in 0..20_000 {
+            let mut cols = [[0.0f64; 4]; 7];
+            for l in 0..4 {
+                let x = draw_inputs(&mut r);
+                for c in 0..7 {
+                    cols[c][l] = x[c];
+                }
+                tails += (x[3] * x[2] < 5.0 && x[1] > 0.999_999_9) as u32;
+            }
+            // The variation is per material: one for all lanes.
+            let v = cols[6][0];
+            let s = |c: usize| super::super::vmath::V4::load(&cols[c], 0);
+            let w = draw(
+                s(0),
+                s(1),
+                s(2),
+                s(3),
+                s(4),
+                s(5),
+                super::super::vmath::V4::splat(v),
+            );
+            let mut got = [[0.0f64; 4]; 5];
+            for (k, x) in [w.size, w.expected, w.trials, w.count, w.d]
+                .into_iter()
+                .enumerate()
+            {
+                x.store(&mut got[k], 0);
+            }
+            for l in 0..4 {
+                let c = |k: usize| cols[k][l];
+                let e = draw(c(0), c(1), c(2), c(3), c(4), c(5), v);
+                let want = [e.size, e.expected, e.trials, e.count, e.d];
+                for k in 0..5 {
+                    assert_eq!(
+                        want[k].to_bits(),
+                        got[k][l].to_bits(),
+                        "field {k}, lane {l}: {} vs {} at {:?}",
+                        want[k],
+                        got[k][l],
+                        (0..7).map(c).collect::<Vec<_>>()
+                    );
+                }
+            }
+        }
+        assert!(tails > 100, "{tails} lanes reached the tail");
+    }
+
+    fn quad(r: &mut Rng) -> (GlintInput, Option<F4>) {
+        let minor = r.range(-16.0, -4.0).exp2() as f32;
+        let aniso = r.range(0.0, 4.0).exp2() as f32;
+        let (s, c) = (r.range(0.0, 3.14) as f32).sin_cos();
+        let (dx, dy) = (
+            Vec2::new(minor * aniso * c, minor * aniso * s),
+            Vec2::new(-minor * s, minor * c),
+        );
+        let uv = Vec2::new(r.range(-10.0, 10.0) as f32, r.range(-10.0, 10.0) as f32);
+        let t = r.range(0.0, 0.5) as f32;
+        let mut lanes = [(uv, Vec3::Z); 4];
+        for (i, l) in lanes.iter_mut().enumerate() {
+            let (x, y) = ((i & 1) as f32, (i >> 1) as f32);
+            l.0 = uv + x * dx + y * dy;
+            let a = r.range(0.0, 6.28) as f32;
+            l.1 = Vec3::new(t * a.cos(), t * a.sin(), 1.0).normalize();
+        }
+        let ldh = (r.f() < 0.5).then(|| F4([0.9, 0.8, 0.95, 1.0]));
+        let smooth = (r.f() < 0.3).then(|| F4([1.0, 0.5, 2.0, 0.1]));
+        let input = GlintInput {
+            uv: V2::from_lanes(lanes.map(|l| l.0)),
+            duv_dx: V2::from_lanes([dx; 4]),
+            duv_dy: V2::from_lanes([dy; 4]),
+            h: V3::from_lanes(lanes.map(|l| l.1)),
+            l_dot_h: ldh,
+        };
+        (input, smooth)
+    }
+
+    #[test]
+    fn batched_quads_equal_the_scalar_lanes_on_every_level() {
+        let mut r = Rng(17);
+        let mut cells = 0u64;
+        for params in [SAND, SNOW, GLITTER, BRUSHED_METAL] {
+            for q in 0..400 {
+                let (input, smooth) = quad(&mut r);
+                let lanes = LaneMask(if q % 7 == 0 { 0b1011 } else { 0b1111 });
+                for level in SimdLevel::supported() {
+                    let out = evaluate_quad_at(level, &params, &input, smooth, lanes);
+                    for l in 0..4 {
+                        if !lanes.contains(l) {
+                            continue;
+                        }
+                        let (d, n, lv) = lane_visit(
+                            &params,
+                            input.uv.lane(l),
+                            input.duv_dx.lane(l),
+                            input.duv_dy.lane(l),
+                            input.h.lane(l),
+                            input.l_dot_h.map(|x| x.0[l]),
+                            smooth.map(|s| s.0[l]),
+                            |_| {},
+                        );
+                        assert_eq!(
+                            (d.to_bits(), n, lv.to_bits()),
+                            (out.d.0[l].to_bits(), out.cells[l], out.level.0[l].to_bits()),
+                            "{level:?}, quad {q}, lane {l}"
+                        );
+                        cells += n as u64;
+                    }
+                }
+            }
+        }
+        // Enough cells that every batch size and flush boundary is crossed.
+        assert!(cells > 50_000, "{cells} cells");
+    }
+}
