@@ -377,6 +377,7 @@ fn evaluate_quad_batched<R: Real>(
     let mut weight = [0.0f64; 8];
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
+    #[allow(clippy::needless_range_loop)]
     for l in 0..4 {
         if !lanes.contains(l) {
             continue;
@@ -426,8 +427,8 @@ fn evaluate_quad_batched<R: Real>(
         walked[l] = true;
     }
     let reflection = b.flush::<R>(variation);
-    for l in 0..4 {
-        if walked[l] {
+    for (l, &w) in walked.iter().enumerate() {
+        if w {
             out.d.0[l] = super::published::lane_d(
                 [reflection[2 * l], reflection[2 * l + 1]],
                 [weight[2 * l], weight[2 * l + 1]],
@@ -488,7 +489,7 @@ mod tests {
             expected0,
             pmf,
             1e4 * pmf,
-            1.0 / (3.14 * 9e-4),
+            1.0 / (std::f64::consts::PI * 9e-4),
             r.range(0.0, 100.0),
         ]
     }
@@ -504,8 +505,8 @@ mod tests {
             let mut cols = [[0.0f64; 4]; 7];
             for l in 0..4 {
                 let x = draw_inputs(&mut r);
-                for c in 0..7 {
-                    cols[c][l] = x[c];
+                for (col, &v) in cols.iter_mut().zip(&x) {
+                    col[l] = v;
                 }
                 tails += (x[3] * x[2] < 5.0 && x[1] > 0.999_999_9) as u32;
             }
@@ -550,7 +551,7 @@ mod tests {
     fn quad(r: &mut Rng) -> (GlintInput, Option<F4>) {
         let minor = r.range(-16.0, -4.0).exp2() as f32;
         let aniso = r.range(0.0, 4.0).exp2() as f32;
-        let (s, c) = (r.range(0.0, 3.14) as f32).sin_cos();
+        let (s, c) = (r.range(0.0, std::f64::consts::PI) as f32).sin_cos();
         let (dx, dy) = (
             Vec2::new(minor * aniso * c, minor * aniso * s),
             Vec2::new(-minor * s, minor * c),
@@ -561,11 +562,11 @@ mod tests {
         for (i, l) in lanes.iter_mut().enumerate() {
             let (x, y) = ((i & 1) as f32, (i >> 1) as f32);
             l.0 = uv + x * dx + y * dy;
-            let a = r.range(0.0, 6.28) as f32;
+            let a = r.range(0.0, std::f64::consts::TAU) as f32;
             l.1 = Vec3::new(t * a.cos(), t * a.sin(), 1.0).normalize();
         }
-        let ldh = (r.f() < 0.5).then(|| F4([0.9, 0.8, 0.95, 1.0]));
-        let smooth = (r.f() < 0.3).then(|| F4([1.0, 0.5, 2.0, 0.1]));
+        let ldh = (r.f() < 0.5).then_some(F4([0.9, 0.8, 0.95, 1.0]));
+        let smooth = (r.f() < 0.3).then_some(F4([1.0, 0.5, 2.0, 0.1]));
         let input = GlintInput {
             uv: V2::from_lanes(lanes.map(|l| l.0)),
             duv_dx: V2::from_lanes([dx; 4]),

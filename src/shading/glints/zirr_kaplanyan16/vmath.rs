@@ -14,6 +14,10 @@
 //! form of `exp(r)`); all three are within one ulp of the correctly rounded value.
 //! `powf(x, y)` is `exp(y ln x)`, whose relative error grows as `|y ln x|` ulps.
 
+// The fdlibm coefficients keep their published 21 digits (they round to the same
+// doubles).
+#![allow(clippy::excessive_precision)]
+
 use std::ops::{Add, Div, Mul, Sub};
 
 use crate::shading::glints::footprint::floor_f64;
@@ -98,13 +102,15 @@ impl Real for f64 {
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
     }
+    // Baseline x86-64 has no rounding instruction (`f64::floor` is a libm call there):
+    // the exact conversion-based floor, and ceil(x) = -floor(-x).
     #[inline(always)]
     fn floor(self) -> f64 {
-        f64::floor(self)
+        floor_f64(self)
     }
     #[inline(always)]
     fn ceil(self) -> f64 {
-        f64::ceil(self)
+        -floor_f64(-self)
     }
     #[inline(always)]
     fn lt(self, o: f64) -> bool {
