@@ -29,15 +29,22 @@ use crate::wide::{LaneMask, F4};
 
 /// The inverse error function: Giles's single-precision polynomial as the example
 /// evaluates it, in `f64` lanes (the second polynomial, for `w >= 5`, only where a
-/// lane needs it).
+/// lane needs it), with libm's `ln` (the size draw's).
 #[inline(always)]
 pub(super) fn erfinv<R: Real>(x: R) -> R {
+    erfinv_with(x, true)
+}
+
+/// [`erfinv`] with its `ln` from libm (`libm`) or from [`super::vmath`].
+#[inline(always)]
+fn erfinv_with<R: Real>(x: R, libm: bool) -> R {
     let one = R::splat(1.0);
     // The size draw `1 + variation erfinv(..)` loses up to four decimal digits to
-    // `fract` where it is negative (snow's variation is 100), so this `ln` is libm's,
-    // which the oracle's matches to the bit; a one-ulp polynomial would miss its
-    // 1e-12 there.
-    let w = R::splat(0.0) - ((one - x) * (one + x)).ln_libm();
+    // `fract` where it is negative (snow's variation is 100), so its `ln` is libm's,
+    // which the oracle's matches to the bit (a one-ulp polynomial misses the oracle's
+    // 1e-12 there); the normal branch's quantile loses none and uses the vector `ln`.
+    let y = (one - x) * (one + x);
+    let w = R::splat(0.0) - if libm { y.ln_libm() } else { ln(y) };
     let small = w.lt(R::splat(5.0));
     let w1 = w - R::splat(2.5);
     let mut p = R::splat(2.810_226_36e-8);
@@ -84,7 +91,7 @@ pub(super) fn approx_binomial<R: Real>(u: R, n: R, p: R) -> R {
     if R::any(normal) {
         let e = n * p;
         let sd = (n * p * (one - p).max(zero)).sqrt();
-        let z = erfinv(R::splat(-0.999_999) + R::splat(1.999_998) * u);
+        let z = erfinv_with(R::splat(-0.999_999) + R::splat(1.999_998) * u, false);
         let kn = e + R::splat(SQRT_2) * z * sd;
         k = kn.max(zero).min(n);
     }
