@@ -763,3 +763,56 @@ mod published {
         assert!(small > 10.0 * big, "{small} vs {big}");
     }
 }
+
+/// The published kernel's batched draws (`zirr_kaplanyan16::cells`: one `f64` lane on
+/// the portable level, eight on AVX2 and AVX-512) render the glint full-screen pass
+/// (sand, every cell through the kernel) to the same float bits on every SIMD level
+/// this CPU runs.
+#[test]
+fn published_kernel_renders_the_same_bits_on_every_simd_level() {
+    use quadraster::render::{render, RenderOptions};
+    use quadraster::simd::{self, SimdLevel};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glints/fullscreen.toml");
+    let mut scene = quadraster::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    scene.width = 240;
+    scene.height = 136;
+    let mut glints = 0;
+    for m in &mut scene.materials {
+        if let Some(g) = &mut m.glints {
+            g.method = GlintMethod::ZirrKaplanyan16;
+            glints += 1;
+        }
+    }
+    assert!(glints > 0, "the scene has no glint material");
+    let before = simd::level();
+    let mut frames = Vec::new();
+    for level in SimdLevel::supported() {
+        simd::set_level(level).unwrap();
+        let r = render(&scene, &RenderOptions::default()).unwrap();
+        let bits: Vec<u32> = r
+            .data
+            .pixels
+            .iter()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect();
+        frames.push((level, bits));
+    }
+    simd::set_level(before).unwrap();
+    eprintln!(
+        "levels: {:?}",
+        frames.iter().map(|f| f.0).collect::<Vec<_>>()
+    );
+    for (level, bits) in &frames[1..] {
+        let diff = bits
+            .iter()
+            .zip(&frames[0].1)
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(
+            diff, 0,
+            "{level:?} differs from {:?} in {diff} values",
+            frames[0].0
+        );
+    }
+}

@@ -8,6 +8,9 @@
 //! Everything is computed in `f64` (the example is `f32`): the `+100` texture offset
 //! and the binomial's `(1 - p)^N` keep their precision, and the test oracle
 //! (`tests/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
+//! The quad evaluation batches the cell draws across lanes (`super::cells`: the
+//! same operations as [`lane_visit`]'s, so the same bits), with the `ln`, `exp` and
+//! `ln_1p` of `super::vmath`.
 
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
@@ -77,8 +80,7 @@ fn rounded_index(i: i64) -> i32 {
 }
 
 /// The inverse error function, Giles's single-precision polynomial as the example
-/// evaluates it, here in `f64` (its `ln` is [`super::vmath`]'s, the one every SIMD
-/// level computes).
+/// evaluates it, here in `f64` with libm's `ln` (the size draw's, at every SIMD level).
 #[inline]
 pub fn erfinv(x: f64) -> f64 {
     super::cells::erfinv(x)
