@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints glint-stability specular stability reference)
+[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints zk16-cells glint-stability specular stability reference)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -62,6 +62,11 @@ for step in "${steps[@]}"; do
       run_step glints scenes/glints/charts/ \
         bash -c 'cargo run --release -p quadraster-lab --example glint_table > scenes/glints/charts/glint_table.md.tmp \
           && mv scenes/glints/charts/glint_table.md.tmp scenes/glints/charts/glint_table.md' ;;
+    zk16-cells)
+      # The published ZK16 kernel per cell: frame times per SIMD level and callgrind
+      # instructions a cell (the example writes the file itself).
+      run_step zk16-cells scenes/glints/charts/zk16_cells.md \
+        cargo run --release -p quadraster-lab --example zk16_cells ;;
     glint-stability)
       # The orbit and pan measurements of every glint method and variant (the test's
       # stderr; the test asserts the bounds).
@@ -97,7 +102,7 @@ for step in "${steps[@]}"; do
         cargo run --release -p quadraster-lab --example reference_truth -- \
         --out scenes/specular/charts/reference_truth.md ;;
     *)
-      echo "unknown step '$step' (perf, cost, glints, glint-stability, specular, stability, reference)" >&2
+      echo "unknown step '$step' (perf, cost, glints, zk16-cells, glint-stability, specular, stability, reference)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac
