@@ -24,7 +24,9 @@
 //! 256-bit register, `crate::wide`). A shader's own code gets the features only
 //! where it is inlined into one of these; `StandardShader::shade` on a single quad is
 //! not (it is a plain method in another codegen unit), and neither are the glint
-//! kernels, so their `floorf`, `expf` and `logf` stay calls.
+//! kernels, so their `floorf`, `expf` and `logf` stay calls, except the published Zirr
+//! & Kaplanyan 2016 kernel's batched cell draws
+//! (`shading::glints::zirr_kaplanyan16::cells`), which dispatch themselves.
 //!
 //! Measured with quad pairs (`cargo run --release -p quadraster-lab --example cost_curves -- --frame
 //! scenes/perf/fullscreen.toml --size 1920x1080 --shader standard`, raster+shade on
