@@ -136,6 +136,7 @@ use crate::shading::brdf::MIN_ALPHA;
 use crate::wide::{LaneMask, F4};
 
 mod cells;
+mod draws;
 pub mod published;
 mod vmath;
 pub use published::ZirrKaplanyan16;

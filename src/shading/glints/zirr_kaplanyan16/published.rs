@@ -15,12 +15,13 @@
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
+pub use super::draws::{EXACT_STEPS, NORMAL_ABOVE, P_QUANTUM};
 use super::vmath::Real;
 use super::{Biscale, MAX_EXPECTED, MIN_COS};
 use crate::shading::glints::footprint::{pow2_f64, MAX_LEVEL, MIN_LEVEL};
 use crate::shading::glints::random::{pcg4d, unit};
-use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
-use crate::wide::{LaneMask, F4};
+use crate::shading::glints::{GlintInput, GlintParams};
+use crate::wide::F4;
 
 /// The method as published, a unit struct: everything it reads is in [`GlintParams`]
 /// and [`GlintInput`] (which gives it `dot(l, h)` for the search-area push).
@@ -39,12 +40,6 @@ pub const MAX_ITERATIONS: u32 = 150;
 pub const MAX_COLUMNS: u32 = 18;
 /// Rows across a column (the example's static loop of 4; the band's two rows fit).
 pub const MAX_ROWS: u32 = 4;
-/// Above this `N p` the count is drawn from the normal approximation.
-pub const NORMAL_ABOVE: f64 = 5.0;
-/// Exact inversion steps before the example's geometric tail.
-pub const EXACT_STEPS: u32 = 17;
-/// The ratio of neighbouring quantised probabilities.
-pub const P_QUANTUM: f64 = 0.9;
 /// The texture offset added before the grid (the example's "noise coordinate"),
 /// which keeps cell indices positive and so decides their multilevel ids.
 pub const UV_OFFSET: f64 = 100.0;
@@ -83,14 +78,14 @@ fn rounded_index(i: i64) -> i32 {
 /// evaluates it, here in `f64` with libm's `ln` (the size draw's, at every SIMD level).
 #[inline]
 pub fn erfinv(x: f64) -> f64 {
-    super::cells::erfinv(x)
+    super::draws::erfinv(x)
 }
 
 /// The count among `n` (real) trials with probability `p` for the uniform `u`:
 /// the normal approximation above `N p = 5` (with the `sqrt(2)` of the standard
 /// normal quantile, continuous, clamped to `[0, N]`), else [`binomial_interp`].
 pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
-    super::cells::approx_binomial(u, n, p)
+    super::draws::approx_binomial(u, n, p)
 }
 
 /// The example's stable binomial draw: `N` rounded up with `p` scaled by
@@ -98,7 +93,7 @@ pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
 /// two binomials inverted from the same `u` (17 exact steps, then the example's
 /// geometric tail), mixed by the fractional part of `log_0.9 p`.
 pub fn binomial_interp(u: f64, n: f64, p: f64) -> f64 {
-    super::cells::binomial_interp(u, n, p, false)
+    super::draws::binomial_interp(u, n, p, false)
 }
 
 /// The grid compression of an anisotropic material, `(min(m_x / m_y, 1),
@@ -494,7 +489,7 @@ fn finite(x: f64) -> f32 {
 /// One cell's draw: ids, cone, size, counts and `D` (weights left 0).
 #[inline]
 fn cell(plan: &LanePlan, expected0: f64, c: &CellUniforms) -> CellSample {
-    let s = super::cells::draw(
+    let s = super::draws::draw(
         c.var_u,
         c.u,
         expected0,
@@ -551,16 +546,4 @@ pub fn lane_cells(
         |c| v.push(*c),
     );
     v
-}
-
-impl GlintNdf for ZirrKaplanyan16 {
-    fn evaluate_lanes(
-        &self,
-        params: &GlintParams,
-        input: &GlintInput,
-        smooth: Option<F4>,
-        lanes: LaneMask,
-    ) -> GlintOutput {
-        super::cells::evaluate_quad(params, input, smooth, lanes)
-    }
 }
