@@ -8,9 +8,10 @@
 //! Everything is computed in `f64` (the example is `f32`): the `+100` texture offset
 //! and the binomial's `(1 - p)^N` keep their precision, and the test oracle
 //! (`tests/library/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
-//! The quad evaluation batches the cell draws across lanes (`super::cells`: the
-//! same operations as [`lane_visit`]'s, so the same bits), with the `ln`, `exp` and
-//! `ln_1p` of `super::vmath`.
+//! The draws (`super::draws`) are written once over lanes: [`lane_visit`] runs them
+//! one cell at a time, the quad evaluation (`super::cells`) batched across the quad's
+//! cells, the same operations in the same order, so the same bits; the `ln`, `exp`
+//! and `ln_1p` are `super::vmath`'s.
 
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
