@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints zk16-cells glint-stability specular stability reference)
+[ ${#steps[@]} -eq 0 ] && steps=(perf cost glints zk16-cells glint-normal-map glint-stability specular stability reference)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -67,6 +67,13 @@ for step in "${steps[@]}"; do
       # instructions a cell (the example writes the file itself).
       run_step zk16-cells scenes/glints/charts/zk16_cells.md \
         cargo run --release -p quadraster-lab --example zk16_cells ;;
+    glint-normal-map)
+      # The normal-mapped and elongated glints' printed figures (the tests assert them).
+      run_step glint-normal-map scenes/glints/charts/glint_normal_map.txt \
+        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture"; \
+          cargo test --release -q -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture 2>&1 \
+          | grep -E "^(flat map|converged|sparkles|elongated|published)"; } > scenes/glints/charts/glint_normal_map.txt.tmp \
+          && mv scenes/glints/charts/glint_normal_map.txt.tmp scenes/glints/charts/glint_normal_map.txt' ;;
     glint-stability)
       # The orbit and pan measurements of every glint method and variant (the test's
       # stderr; the test asserts the bounds).
@@ -102,7 +109,7 @@ for step in "${steps[@]}"; do
         cargo run --release -p quadraster-lab --example reference_truth -- \
         --out scenes/specular/charts/reference_truth.md ;;
     *)
-      echo "unknown step '$step' (perf, cost, glints, zk16-cells, glint-stability, specular, stability, reference)" >&2
+      echo "unknown step '$step' (perf, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac

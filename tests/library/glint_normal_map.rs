@@ -100,7 +100,9 @@ fn a_flat_normal_map_gives_the_image_without_one() {
             }
         }
         eprintln!("flat map ({filtering}): worst relative difference {worst:.2e} (peak {peak})");
-        assert!(worst < 1e-4, "{filtering}: {worst}");
+        // Measured 6.6e-6 (Toksvig, LEAN: the map's unit normal is rounded) and 0
+        // (none): 3x.
+        assert!(worst < 2e-5, "{filtering}: {worst}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -138,6 +140,7 @@ fn converged_glints_follow_the_normal_map_and_its_variance() {
         "converged glints: RMS against the smooth lobe with the map and Toksvig {e:.2e}, \
          with the map and no variance {e_var:.5}, without the map {e_map:.5}"
     );
+    // Measured e / e_var 0.21, e / e_map 0.19 (scenes/glints/charts/glint_normal_map.txt).
     assert!(e < 0.25 * e_var, "{e} vs {e_var}");
     assert!(e < 0.25 * e_map, "{e} vs {e_map}");
 }
@@ -172,6 +175,8 @@ fn the_normal_map_changes_the_sparkles() {
          (mean level {:.5})",
         mean(&plain)
     );
-    assert!(d_map > 0.05 * mean(&plain), "{d_map}");
-    assert!(d_var > 0.01 * mean(&plain), "{d_var}");
+    // Measured 0.277 and 0.096 of the mean level (glint_normal_map.txt): a third of
+    // each.
+    assert!(d_map > 0.09 * mean(&plain), "{d_map}");
+    assert!(d_var > 0.03 * mean(&plain), "{d_var}");
 }

@@ -91,14 +91,14 @@ fn elongated_cells_streak_along_the_grooves() {
         .cell_aspect(),
         Some((0, aspect))
     );
-    // Square cells: about as long along as across (measured 3.34 and 2.89 steps).
-    // Elongated: a streak is one cell, `a` times longer along the grooves, so the ratio
-    // grows by about the aspect 7 (measured 23.7 along, 2.88 across: 7.1x), bounded
-    // here at half and twice it.
-    assert!((0.5..2.0).contains(&ratios[0]), "{ratios:?}");
+    // Square cells: about as long along as across (measured 2.09 and 2.11 steps,
+    // scenes/glints/charts/glint_normal_map.txt). Elongated: a streak is one cell, `a`
+    // times longer along the grooves, so the ratio grows by about the aspect 7
+    // (measured 14.89 along, 1.91 across: 7.9x), bounded here within 1.5x of it.
+    assert!((0.8..1.25).contains(&ratios[0]), "{ratios:?}");
     let gain = ratios[1] / ratios[0];
     let a = aspect as f64;
-    assert!(gain > a / 2.0 && gain < a * 2.0, "gain {gain}");
+    assert!(gain > a / 1.5 && gain < a * 1.5, "gain {gain}");
     // The published kernel's grid compression (the meso widths' ratio, about the
     // aspect 7 here) streaks its square-celled sparkles along the grooves by itself.
     let g = GlintMaterial::new(
@@ -111,7 +111,8 @@ fn elongated_cells_streak_along_the_grooves() {
     let published =
         correlation_length(&g, Vec2::X, w, step) / correlation_length(&g, Vec2::Y, w, step);
     eprintln!("published (compressed grid): along / across {published:.2}");
-    assert!(published > a / 2.0 && published < a * 2.0, "{published}");
+    // Measured 6.99.
+    assert!(published > a / 1.5 && published < a * 1.5, "{published}");
 }
 
 #[test]
