@@ -70,9 +70,9 @@ for step in "${steps[@]}"; do
     glint-normal-map)
       # The normal-mapped and elongated glints' printed figures (the tests assert them).
       run_step glint-normal-map scenes/glints/charts/glint_normal_map.txt \
-        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture"; \
-          cargo test --release -q -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture 2>&1 \
-          | grep -E "^(flat map|converged|sparkles|elongated|published)"; } > scenes/glints/charts/glint_normal_map.txt.tmp \
+        bash -o pipefail -c '{ echo "# cargo test --release -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture --test-threads 1"; \
+          cargo test --release -q -p quadraster --test library -- glint_normal_map:: glints_elongated:: --nocapture --test-threads 1 2>&1 \
+          | sed "s/^\.*//" | grep -E "^(flat map|converged|sparkles|elongated|published)"; } > scenes/glints/charts/glint_normal_map.txt.tmp \
           && mv scenes/glints/charts/glint_normal_map.txt.tmp scenes/glints/charts/glint_normal_map.txt' ;;
     glint-stability)
       # The orbit and pan measurements of every glint method and variant (the test's
