@@ -80,7 +80,7 @@ for step in "${steps[@]}"; do
       run_step glint-stability scenes/glints/charts/glint_stability.txt \
         bash -o pipefail -c '{ echo "# cargo test --release -p quadraster-lab --test lab glint_stability:: -- --nocapture"; \
           cargo test --release -q -p quadraster-lab --test lab glint_stability:: -- --nocapture 2>&1 \
-          | grep -E "orbit step|smaller step| pan: "; } > scenes/glints/charts/glint_stability.txt.tmp \
+          | sed "s/^\.*//" | grep -E "orbit step|smaller step| pan: "; } > scenes/glints/charts/glint_stability.txt.tmp \
           && mv scenes/glints/charts/glint_stability.txt.tmp scenes/glints/charts/glint_stability.txt' ;;
     specular)
       # Each printed table goes beside its chart as SCENE-chart.md.
