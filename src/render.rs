@@ -43,7 +43,13 @@ pub struct RenderOptions<'a> {
 
 impl<'a> RenderOptions<'a> {
     /// The options of `view` with the default frame options.
-    pub fn view(view: View) -> Self {
+    ///
+    /// ```
+    /// use quadraster::render::RenderOptions;
+    /// use quadraster::views::View;
+    /// assert_eq!(RenderOptions::for_view(View::Normal).view, View::Normal);
+    /// ```
+    pub fn for_view(view: View) -> Self {
         RenderOptions {
             view,
             frame: FrameOptions::default(),
