@@ -40,7 +40,8 @@
 //! ([`CacheDir`]; default `$QUADRASTER_CACHE_DIR`, else `$CARGO_TARGET_DIR/quadraster-cache`,
 //! else `target/quadraster-cache` relative to the working directory), named by a
 //! 64-bit FNV-1a key ([`cache_key`]) of:
-//! * a format tag ([`CACHE_FORMAT`]) and the crate version;
+//! * a format tag ([`CACHE_FORMAT`]), the crate version and the code version
+//!   ([`SOURCE_HASH`]: a hash of the library's and the lab's sources);
 //! * the bytes of every file the scene was built from ([`quadraster::render::scene_files`]:
 //!   the scene file, its meshes, their MTL libraries, the materials' textures and
 //!   normal maps; missing files hash as "missing");
@@ -53,9 +54,10 @@
 //! The field hashes destructure their structs exhaustively, so adding a field to
 //! `Scene`, `Material`, `Camera`, `Light`, `Object`, `Mesh` or `RenderOptions` does
 //! not compile until it is added to the key: the cache cannot silently go stale on a
-//! new parameter. It *can* go stale on a change of the renderer's code (a shading fix
-//! changes every image without changing any input): bump [`CACHE_FORMAT`] then, or
-//! delete the directory. Files are written to a unique temporary name and renamed into
+//! new parameter, and with the code version in the key, not on a change of the
+//! renderer's code either (a shading fix changes every image without changing any
+//! input; any edit of a source file of the library or the lab makes new keys, the old
+//! files are left for the user to delete). Files are written to a unique temporary name and renamed into
 //! place, so readers never see half a file; a file that fails to load or has the wrong
 //! size is treated as a miss and rewritten.
 
@@ -73,6 +75,10 @@ pub const MAX_SPP: u32 = 1024;
 
 /// Part of every cache key: bump it when a change of the renderer changes images.
 pub const CACHE_FORMAT: &str = "quadraster-reference-v2";
+
+/// The code version in the cache key: an FNV-1a hash of the library's and the lab's
+/// Rust sources, computed by the lab's build script.
+pub const SOURCE_HASH: &str = env!("QUADRASTER_SOURCE_HASH");
 
 /// How a reference combines its samples into pixels (see the module doc).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -379,7 +385,9 @@ pub fn cache_key(scene: &Scene, opts: &ReferenceOptions) -> u64 {
 
 fn key_of(scene: &Scene, opts: &RenderOptions, spp: u32, filter: PixelFilter) -> u64 {
     let mut h = Fnv1a64::new();
-    h.str(CACHE_FORMAT).str(env!("CARGO_PKG_VERSION"));
+    h.str(CACHE_FORMAT)
+        .str(env!("CARGO_PKG_VERSION"))
+        .str(SOURCE_HASH);
     h.str("pattern: centred strata, R2 selection; footprint: the stratum")
         .u32(spp);
     match filter {

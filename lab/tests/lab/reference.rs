@@ -365,3 +365,39 @@ fn flicker_and_flip_fall_with_samples_under_a_sub_pixel_pan() {
     println!("reference's own mean temporal difference {still:.6}");
     assert!(still > 0.0);
 }
+
+/// The cache key's code version is a hash of the library's and the lab's sources as
+/// they are now (recomputed here from the files: a build script that hashed nothing,
+/// or a stale one, fails), so a reference rendered by other code is never a hit.
+#[test]
+fn the_cache_key_carries_a_hash_of_the_sources() {
+    fn collect(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                collect(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let lab = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut count = 0;
+    for (name, dir) in [("lab", lab.join("src")), ("library", lab.join("../src"))] {
+        let mut files = Vec::new();
+        collect(&dir, &mut files);
+        files.sort();
+        count += files.len();
+        for f in files {
+            let rel = f.strip_prefix(&dir).unwrap().to_string_lossy().into_owned();
+            let bytes = std::fs::read(&f).unwrap();
+            for &b in name.as_bytes().iter().chain(rel.as_bytes()).chain(&bytes) {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    assert!(count > 50, "only {count} source files found");
+    assert_eq!(quadraster_lab::reference::SOURCE_HASH, format!("{h:016x}"));
+}
