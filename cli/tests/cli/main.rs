@@ -1,6 +1,6 @@
 //! The CLI's integration tests, one binary: they run the built `quadraster` binary
-//! (and its server) as a user would. `serve_browser` is `#[ignore]`d unless chromium
-//! is there: see its module docs.
+//! (and its server) as a user would. `serve_browser` needs chromium, so a plain
+//! `cargo test` lists it as ignored and `.ci/run` runs it: see its module docs.
 
 #[path = "../../../tests/common/mod.rs"]
 mod common;
