@@ -19,7 +19,7 @@ use crate::quad::{FragmentShader, Quad, LANE_OFFSETS};
 use crate::raster::{CullMode, DrawBuffers, PipelineState};
 use crate::scene::Scene;
 use crate::shading::standard::{StandardShader, Surface};
-use crate::target::{TileTarget, TILE_PIXELS, TILE_SIZE};
+use crate::target::{TileTarget, TILE_PIXELS};
 use crate::texture::LodInfo;
 use crate::views::Quantity;
 use crate::wide::{Derivatives, LaneMask, F4, V2, V4};
@@ -148,7 +148,7 @@ fn quantity_name<S: serde::Serializer>(q: &Quantity, s: S) -> Result<S::Ok, S::E
     s.serialize_str(q.name())
 }
 
-/// Draws `scene`'s tile holding pixel `(x, y)` and records the quads shaded at that
+/// Draws the quad of `scene` holding pixel `(x, y)` and records the quads shaded at that
 /// pixel's quad (see [`inspect_prepared`]).
 pub fn inspect(
     scene: &Scene,
@@ -164,11 +164,12 @@ pub fn inspect(
 /// [`crate::render::Renderer`] calls [`crate::render::Renderer::inspect`], which
 /// reuses its draw buffers).
 ///
-/// Only the tile holding the pixel is drawn: every object's vertex stage and setup
-/// run as in the frame, then the tile's bin alone is rasterized and shaded by the
-/// frame's tile kernel and the materials' standard shaders (`crate::raster`'s
-/// `draw_tile`), so the report's final colour and depth are the colour view's pixel
-/// bit for bit, for the cost of one tile.
+/// Only the pixel's quad is drawn: every object's vertex stage runs as in the frame,
+/// the triangles that reach the quad are set up and binned, and the frame's tile
+/// kernel rasterizes and shades them into a 2x2 target at the quad with the
+/// materials' standard shaders (`crate::raster`'s `draw_tile`), so the report's final
+/// colour and depth are the colour view's pixel bit for bit, for the cost of one
+/// quad's fragments.
 pub fn inspect_prepared(
     ctx: &PreparedScene<'_>,
     x: u32,
@@ -201,15 +202,18 @@ pub(crate) fn inspect_with(
     let (qx, qy) = (x & !1, y & !1);
     let records = Mutex::new(Vec::new());
     let bg = scene.background;
-    // The pixel's tile, alone, as the frame's target holds it.
-    let (x0, y0) = (x - x % TILE_SIZE, y - y % TILE_SIZE);
+    // The pixel's quad alone, as a 2x2 target: the tile kernel clips every triangle
+    // to it, so the quad is rasterized and shaded as in the frame (the same coverage,
+    // lanes and derivatives; a pixel's depth test and blending see only its own
+    // fragments, in draw order), and no other quad is shaded.
+    let (x0, y0) = (qx, qy);
     let mut color = vec![[0.0f32; 4]; TILE_PIXELS];
     let mut depth = vec![0.0f32; TILE_PIXELS];
     let mut tile = TileTarget {
         x0,
         y0,
-        width: (scene.width - x0).min(TILE_SIZE),
-        height: (scene.height - y0).min(TILE_SIZE),
+        width: (scene.width - x0).min(2),
+        height: (scene.height - y0).min(2),
         color: &mut color,
         depth: &mut depth,
         invocations: None,

@@ -236,7 +236,7 @@ impl<'s> Renderer<'s> {
     }
 
     /// The quad inspector's report of pixel `(x, y)` from the renderer's camera
-    /// ([`crate::inspect::inspect_prepared`]: only the pixel's tile is drawn), with the
+    /// ([`crate::inspect::inspect_prepared`]: only the pixel's quad is drawn), with the
     /// kept draw buffers, in the pool of `threads` (the vertex stage and setup of every
     /// draw run in parallel).
     pub fn inspect(

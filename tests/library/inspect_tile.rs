@@ -1,4 +1,4 @@
-//! The inspector draws only the clicked pixel's tile (`inspect::inspect_prepared`,
+//! The inspector draws only the clicked pixel's quad (`inspect::inspect_prepared`,
 //! `Renderer::inspect`): its final colour must be the colour frame's pixel bit for bit,
 //! on plain, textured, normal-mapped and glint scenes, at pixels spread over the image,
 //! on tile borders and corners, and at the image's last row and column (edge tiles).
