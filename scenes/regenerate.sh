@@ -107,7 +107,18 @@ for step in "${steps[@]}"; do
         --out "$1" > "$1/glossy_teapot-stability-pan.md"' "$q" "$st"
       run_step "stability far_spheres orbit" "$st/" \
         bash -c '"$0" stability scenes/specular/far_spheres.toml --path orbit --frames 16 \
-        --out "$1" > "$1/far_spheres-stability-orbit.md"' "$q" "$st" ;;
+        --out "$1" > "$1/far_spheres-stability-orbit.md"' "$q" "$st"
+      # The same paths deferred, each footprint source (the forward references, cached).
+      for src in lighting gbuffer roughness; do
+        run_step "stability glossy_teapot pan deferred $src" "$st/" \
+          bash -c '"$0" stability scenes/specular/glossy_teapot.toml --path pan --frames 16 \
+          --shading deferred --deferred-footprint "$2" \
+          --out "$1" > "$1/glossy_teapot-deferred-$2-stability-pan.md"' "$q" "$st" "$src"
+        run_step "stability far_spheres orbit deferred $src" "$st/" \
+          bash -c '"$0" stability scenes/specular/far_spheres.toml --path orbit --frames 16 \
+          --shading deferred --deferred-footprint "$2" \
+          --out "$1" > "$1/far_spheres-deferred-$2-stability-orbit.md"' "$q" "$st" "$src"
+      done ;;
     reference)
       run_step reference scenes/specular/charts/reference_truth.md \
         cargo run --release -p quadraster-lab --example reference_truth -- \

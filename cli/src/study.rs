@@ -173,7 +173,17 @@ pub(crate) fn run_stability(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let name = study::scene_name(&scene);
+    // A deferred run's files are named apart from the forward run's, beside them.
+    let (name, shading) = match scene.shading {
+        quadraster::deferred::Shading::Forward => (study::scene_name(&scene), String::new()),
+        quadraster::deferred::Shading::Deferred(source) => (
+            format!("{}-deferred-{}", study::scene_name(&scene), source.name()),
+            format!(
+                ", deferred shading (footprint from {}; the reference forward)",
+                source.name()
+            ),
+        ),
+    };
     let csv = out.join(format!("{name}-stability-{path}.csv"));
     std::fs::write(&csv, study::stability_csv(&result)).map_err(|e| Error::Write {
         path: csv.clone(),
@@ -183,7 +193,8 @@ pub(crate) fn run_stability(
         .chart
         .write(out.join(format!("{name}-stability-{path}-chart")))?;
     println!(
-        "{name}, {}x{}, {path}, {frames} frames, reference {} spp a frame, {} filter (its own motion: {:.5}, tone-mapped {:.5})\n",
+        "{}{shading}, {}x{}, {path}, {frames} frames, reference {} spp a frame, {} filter (its own motion: {:.5}, tone-mapped {:.5})\n",
+        study::scene_name(&scene),
         scene.width,
         scene.height,
         result.reference_spp,

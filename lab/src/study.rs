@@ -649,6 +649,9 @@ pub fn stability(
     for c in &cameras {
         let mut s = scene.clone();
         s.camera = *c;
+        // The truth does not depend on how a frame is shaded: a deferred scene's rows
+        // are measured against the forward reference (the same cached frames).
+        s.shading = quadraster::deferred::Shading::Forward;
         references.push(reference::reference(&s, &ref_opts)?.image);
         progress.add(ref_spp as usize);
     }
