@@ -272,6 +272,54 @@ fn chart_and_stability_commands_write_their_files() {
         }
     }
 
+    // Deferred: its files are named apart, its rows measured against the forward
+    // reference, so its unfiltered row (deferred without a filter is forward bit for
+    // bit) is forward's.
+    let mut args = vec!["stability", scene];
+    args.extend(small);
+    args.extend([
+        "--path",
+        "pan",
+        "--frames",
+        "3",
+        "--reference-spp",
+        "4",
+        "--shading",
+        "deferred",
+        "--deferred-footprint",
+        "gbuffer",
+        "--out",
+        &out_s,
+    ]);
+    let o = run(&args, &cache);
+    let stdout = text(&o.stdout);
+    assert!(
+        o.status.success(),
+        "deferred stability failed: {}\n{stdout}",
+        text(&o.stderr)
+    );
+    assert!(
+        stdout.contains("deferred shading (footprint from gbuffer"),
+        "{stdout}"
+    );
+    let csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
+    let (forward, deferred) = (
+        csv("glossy_teapot-stability-pan.csv"),
+        csv("glossy_teapot-deferred-gbuffer-stability-pan.csv"),
+    );
+    assert_eq!(
+        forward.lines().nth(1),
+        deferred.lines().nth(1),
+        "the unfiltered rows differ:\n{forward}\n{deferred}"
+    );
+    assert_ne!(
+        forward, deferred,
+        "the filtered rows should differ somewhere"
+    );
+    assert!(out
+        .join("glossy_teapot-deferred-gbuffer-stability-pan-chart.png")
+        .is_file());
+
     for (args, expected) in [
         (
             vec!["chart", scene, "--reference-spp", "0"],
