@@ -276,21 +276,30 @@ fn render_view(
     buffers: &mut DrawBuffers,
 ) -> Result<Rendered, Error> {
     let frame = &opts.frame;
+    // The debug views draw into the kept target and buffers too (a view switch
+    // allocates no frame).
+    let mut debug = views::Kept {
+        target: &mut *kept,
+        buffers: &mut *buffers,
+    };
+    let k = &mut debug;
     match opts.view {
         v @ (View::Color | View::QuadGrid | View::Helpers) => {
             views::color::render(ctx, frame, v, kept, buffers)
         }
-        View::Depth => views::depth::render(ctx, frame),
-        v @ (View::Normal | View::Uv | View::Coverage) => views::surface::render(ctx, frame, v),
-        View::Overdraw => views::overdraw::render(ctx, frame),
-        View::GlintCount => views::glint::render_count(ctx, frame),
+        View::Depth => views::depth::render(ctx, frame, k),
+        v @ (View::Normal | View::Uv | View::Coverage) => views::surface::render(ctx, frame, v, k),
+        View::Overdraw => views::overdraw::render(ctx, frame, k),
+        View::GlintCount => views::glint::render_count(ctx, frame, k),
         v @ (View::GBufferNormal
         | View::GBufferDepth
         | View::GBufferFootprint
         | View::DeferredEdges) => views::deferred::render(ctx, frame, v),
         v @ (View::GlintCells | View::GlintLevel | View::GlintFootprint) => {
-            views::glint::render_probe(ctx, frame, v)
+            views::glint::render_probe(ctx, frame, v, k)
         }
-        View::Derivative(kind, quantity) => views::derivative::render(ctx, frame, kind, quantity),
+        View::Derivative(kind, quantity) => {
+            views::derivative::render(ctx, frame, kind, quantity, k)
+        }
     }
 }

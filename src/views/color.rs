@@ -17,17 +17,6 @@ use crate::raster::{DrawBuffers, DrawOptions, DrawStats};
 use crate::resolve::Encoding;
 use crate::target::{Image, Invocations, Target, TILE_SIZE};
 
-/// `kept`'s target cleared, or a new one where it has another size.
-/// The clear is written by the draws' tile workers ([`Target::clear_in_next_draw`]);
-/// callers flush it after drawing, for a frame with no draws.
-fn clear_kept(kept: &mut Option<Target>, w: u32, h: u32, clear: [f32; 4]) -> &mut Target {
-    match kept {
-        Some(t) if t.width() == w && t.height() == h => t.clear_in_next_draw(clear),
-        _ => *kept = Some(Target::new(w, h, clear)),
-    }
-    kept.as_mut().expect("set above")
-}
-
 /// Draws the scene with its materials' standard shaders into `kept`'s target,
 /// cleared to the background (and counting shader invocations per pixel where
 /// `count_invocations`); the target is left in `kept`.
@@ -41,7 +30,7 @@ pub(crate) fn draw(
 ) -> Result<DrawStats, Error> {
     let s = ctx.scene;
     let bg = s.background;
-    let target = clear_kept(kept, s.width, s.height, [bg.x, bg.y, bg.z, 1.0]);
+    let target = super::clear_kept(kept, s.width, s.height, [bg.x, bg.y, bg.z, 1.0]);
     if count_invocations {
         target.count_invocations();
     }

@@ -7,30 +7,24 @@
 
 use super::display_only;
 use crate::error::Error;
-use crate::frame::{draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered};
+use crate::frame::{FrameOptions, ObjectShader, PreparedScene, Rendered};
 use crate::quad::Quad;
-use crate::raster::DrawOptions;
-use crate::target::{Image, Target};
+use crate::target::Image;
 use crate::wide::{F4, V4};
 
 /// Renders `View::Depth`.
-pub(crate) fn render(ctx: &PreparedScene<'_>, opts: &FrameOptions) -> Result<Rendered, Error> {
+pub(crate) fn render(
+    ctx: &PreparedScene<'_>,
+    opts: &FrameOptions,
+    kept: &mut super::Kept<'_>,
+) -> Result<Rendered, Error> {
     let scene = ctx.scene;
     let (w, h) = (scene.width, scene.height);
-    let mut target = Target::new(w, h, [0.0; 4]);
     let shader = |_: usize| -> ObjectShader<'_> {
         Box::new(|q: &Quad| V4::new(q.depth, F4::ZERO, F4::ZERO, F4::ONE))
     };
-    let stats = draw_scene(
-        ctx,
-        &mut target,
-        &super::pipeline(opts),
-        shader,
-        DrawOptions {
-            progress: opts.progress,
-            ..Default::default()
-        },
-    )?;
+    let (target, stats) =
+        super::draw_kept(ctx, &super::pipeline(opts), opts.progress, shader, kept)?;
     let data = target.resolve_depth();
     // Display: linear view distance between the nearest and farthest surface,
     // near white, far dark, background black.

@@ -155,6 +155,7 @@ pub(crate) fn render(
     opts: &FrameOptions,
     kind: DerivativeKind,
     quantity: Quantity,
+    kept: &mut super::Kept<'_>,
 ) -> Result<Rendered, Error> {
     let eye = ctx.camera.eye;
     let light = ctx.lights.first();
@@ -164,7 +165,7 @@ pub(crate) fn render(
             V4::new(kind.apply(v), v, F4::ZERO, F4::ONE)
         })
     };
-    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader)?;
+    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader, kept)?;
     let (display, scale) = super::false_color_signed(&data);
     Ok(display_only(
         data,

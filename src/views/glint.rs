@@ -32,6 +32,7 @@ use crate::wide::{F4, V4};
 pub(crate) fn render_count(
     ctx: &PreparedScene<'_>,
     opts: &FrameOptions,
+    kept: &mut super::Kept<'_>,
 ) -> Result<Rendered, Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     // (sum of the cells' reflecting counts, cells, 0, glint lane) per pixel.
@@ -54,7 +55,7 @@ pub(crate) fn render_count(
             v
         })
     };
-    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader)?;
+    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader, kept)?;
     let lit: Vec<f32> = data
         .pixels
         .iter()
@@ -98,6 +99,7 @@ pub(crate) fn render_probe(
     ctx: &PreparedScene<'_>,
     opts: &FrameOptions,
     view: View,
+    kept: &mut super::Kept<'_>,
 ) -> Result<Rendered, Error> {
     let (w, h) = (ctx.scene.width, ctx.scene.height);
     let state = super::pipeline(opts);
@@ -119,7 +121,7 @@ pub(crate) fn render_probe(
             })
         }
     };
-    let run = |pick: Pick| super::draw_data(ctx, &state, opts.progress, probe(pick));
+    let mut run = |pick: Pick| super::draw_data(ctx, &state, opts.progress, probe(pick), kept);
     let (cells_level, stats) = run(|_, o, l| [o.cells[l] as f32, o.level.0[l], 0.0])?;
     let glint_px: Vec<&[f32; 4]> = cells_level.pixels.iter().filter(|p| p[3] > 0.0).collect();
     if glint_px.is_empty() {

@@ -35,9 +35,34 @@ pub use glint::{footprint_overlay, FOOTPRINT_SPACING};
 
 use crate::error::Error;
 use crate::frame::{draw_scene, FrameOptions, ObjectShader, PreparedScene, Rendered};
-use crate::raster::{DrawOptions, DrawStats, PipelineState};
+use crate::raster::{DrawBuffers, DrawOptions, DrawStats, PipelineState};
 use crate::resolve::Encoding;
 use crate::target::{Image, Target};
+
+/// The colour target and draw buffers a [`crate::render::Renderer`] keeps between
+/// frames, lent to a view: a view switch draws into them instead of allocating a
+/// frame's target and buffers (the next colour frame clears the target again).
+pub(crate) struct Kept<'a> {
+    pub target: &'a mut Option<Target>,
+    pub buffers: &'a mut DrawBuffers,
+}
+
+/// `kept`'s target cleared to `clear` (depth to 1, invocation counting off), or a
+/// new one where it has another size. The clear is written by the draws' tile
+/// workers ([`Target::clear_in_next_draw`]); a frame with no draws has it written by
+/// the draw call (`crate::frame::draw_scene_then`).
+pub(crate) fn clear_kept(
+    kept: &mut Option<Target>,
+    w: u32,
+    h: u32,
+    clear: [f32; 4],
+) -> &mut Target {
+    match kept {
+        Some(t) if t.width() == w && t.height() == h => t.clear_in_next_draw(clear),
+        _ => *kept = Some(Target::new(w, h, clear)),
+    }
+    kept.as_mut().expect("set above")
+}
 
 /// The pipeline state of a view's draws: the default (depth test and write on,
 /// no blending) with the options' culling.
@@ -55,19 +80,33 @@ fn draw_data<'s>(
     state: &PipelineState,
     progress: Option<&(dyn Fn(usize, usize) + Sync)>,
     shader: impl Fn(usize) -> ObjectShader<'s>,
+    kept: &mut Kept<'_>,
 ) -> Result<(Image, DrawStats), Error> {
-    let mut target = Target::new(ctx.scene.width, ctx.scene.height, [0.0; 4]);
+    let (target, stats) = draw_kept(ctx, state, progress, shader, kept)?;
+    Ok((target.resolve_color(), stats))
+}
+
+/// Every object drawn with `shader(i)` under `state` into `kept`'s target cleared to
+/// zero; the target is left in `kept`.
+fn draw_kept<'k, 's>(
+    ctx: &PreparedScene<'_>,
+    state: &PipelineState,
+    progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    shader: impl Fn(usize) -> ObjectShader<'s>,
+    kept: &'k mut Kept<'_>,
+) -> Result<(&'k Target, DrawStats), Error> {
+    let target = clear_kept(kept.target, ctx.scene.width, ctx.scene.height, [0.0; 4]);
     let stats = draw_scene(
         ctx,
-        &mut target,
+        target,
         state,
         shader,
         DrawOptions {
             progress,
-            ..Default::default()
+            buffers: Some(&mut *kept.buffers),
         },
     )?;
-    Ok((target.resolve_color(), stats))
+    Ok((target, stats))
 }
 
 /// A debug view's result: raw `data`, the `display` image a PNG shows, and the

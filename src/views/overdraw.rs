@@ -14,7 +14,11 @@ use crate::target::CompareFunction;
 use crate::wide::{F4, V4};
 
 /// Renders `View::Overdraw`.
-pub(crate) fn render(ctx: &PreparedScene<'_>, opts: &FrameOptions) -> Result<Rendered, Error> {
+pub(crate) fn render(
+    ctx: &PreparedScene<'_>,
+    opts: &FrameOptions,
+    kept: &mut super::Kept<'_>,
+) -> Result<Rendered, Error> {
     let overdraw = PipelineState {
         cull: opts.cull,
         depth_compare: CompareFunction::Always,
@@ -24,7 +28,7 @@ pub(crate) fn render(ctx: &PreparedScene<'_>, opts: &FrameOptions) -> Result<Ren
     let shader = |_: usize| -> ObjectShader<'_> {
         Box::new(|_: &Quad| V4::new(F4::ONE, F4::ZERO, F4::ZERO, F4::ZERO))
     };
-    let (mut data, stats) = super::draw_data(ctx, &overdraw, opts.progress, shader)?;
+    let (mut data, stats) = super::draw_data(ctx, &overdraw, opts.progress, shader, kept)?;
     for p in &mut data.pixels {
         p[3] = 1.0;
     }

@@ -18,6 +18,7 @@ pub(crate) fn render(
     ctx: &PreparedScene<'_>,
     opts: &FrameOptions,
     view: View,
+    kept: &mut super::Kept<'_>,
 ) -> Result<Rendered, Error> {
     let shader = move |_: usize| -> ObjectShader<'_> {
         Box::new(move |q: &Quad| {
@@ -34,7 +35,7 @@ pub(crate) fn render(
             }
         })
     };
-    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader)?;
+    let (data, stats) = super::draw_data(ctx, &super::pipeline(opts), opts.progress, shader, kept)?;
     let mut display = data.clone();
     for p in &mut display.pixels {
         if p[3] == 0.0 {

@@ -36,3 +36,4 @@ mod specular_aa_filters;
 mod specular_scene;
 mod specular_shader;
 mod texture_lod;
+mod view_switch;
