@@ -147,6 +147,24 @@ pub trait FragmentShader: Sync {
     fn shade_pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
         [self.shade(a), self.shade(b)]
     }
+
+    /// The colour of each lane and the lanes that keep it. A lane outside the mask was
+    /// discarded (WGSL/GLSL `discard`): it ran on as a helper lane, for its neighbours'
+    /// derivatives, and writes neither colour nor depth. The rasterizer calls this
+    /// (and [`FragmentShader::shade_pair_kept`]); the default keeps every lane of
+    /// [`FragmentShader::shade`]. A shader that discards overrides both.
+    #[inline(always)]
+    fn shade_kept(&self, quad: &Quad) -> (V4, LaneMask) {
+        (self.shade(quad), LaneMask::ALL)
+    }
+
+    /// [`FragmentShader::shade_kept`] for two quads; the default keeps every lane of
+    /// [`FragmentShader::shade_pair`].
+    #[inline(always)]
+    fn shade_pair_kept(&self, a: &Quad, b: &Quad) -> [(V4, LaneMask); 2] {
+        let [x, y] = self.shade_pair(a, b);
+        [(x, LaneMask::ALL), (y, LaneMask::ALL)]
+    }
 }
 
 impl<F: Fn(&Quad) -> V4 + Sync + ?Sized> FragmentShader for F {

@@ -7,7 +7,8 @@
 //!    lane left is not shaded at all;
 //! 3. `1/w` and perspective-correct barycentrics, then the shader runs on all four
 //!    lanes: helper lanes evaluate the planes at their own pixel centres;
-//! 4. only live lanes write colour (replace or add) and, if enabled, depth.
+//! 4. only live lanes write colour (replace or add) and, if enabled, depth; a lane the
+//!    shader discarded ([`FragmentShader::shade_kept`]) writes nothing.
 //!
 //! Between 2 and 3 a quad may wait: the tile loop holds one quad back and shades it
 //! together with the next ([`FragmentShader::shade_pair`], two quads in one AVX2
@@ -165,8 +166,8 @@ impl<'v> QuadSlots<'v> {
     ) {
         if self.held == 1 {
             let p = &self.slots[0];
-            let color = draw.shader.shade(&p.quad);
-            write_quad(draw, tile, p, color, stats);
+            let (color, kept) = draw.shader.shade_kept(&p.quad);
+            write_quad(draw, tile, p, color, kept, stats);
             self.held = 0;
         }
     }
@@ -194,9 +195,9 @@ impl<'v> QuadSlots<'v> {
         self.held_at = position_key(lx, ly);
         if self.held == 2 {
             let [a, b] = &self.slots;
-            let [ca, cb] = draw.shader.shade_pair(&a.quad, &b.quad);
-            write_quad(draw, tile, a, ca, stats);
-            write_quad(draw, tile, b, cb, stats);
+            let [(ca, ka), (cb, kb)] = draw.shader.shade_pair_kept(&a.quad, &b.quad);
+            write_quad(draw, tile, a, ca, ka, stats);
+            write_quad(draw, tile, b, cb, kb, stats);
             self.held = 0;
         }
     }
@@ -276,17 +277,18 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     true
 }
 
-/// Writes a shaded quad's live lanes (colour, replace or add, and depth if enabled)
-/// and counts it.
+/// Writes a shaded quad's live lanes that the shader kept (colour, replace or add, and
+/// depth if enabled) and counts it; discarded lanes count as helpers.
 #[inline(always)]
 fn write_quad<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     tile: &mut TileTarget<'_>,
     p: &PendingQuad<'_>,
     color: V4,
+    kept: LaneMask,
     stats: &mut QuadStats,
 ) {
-    let (live, idx) = (p.quad.live, p.idx);
+    let (live, idx) = (p.quad.live & kept, p.idx);
     let depth = p.quad.depth;
     let inside = tile.inside_mask(p.lx, p.ly);
     for l in 0..4 {

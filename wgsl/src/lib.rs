@@ -1,0 +1,591 @@
+//! WGSL fragment shaders on quadraster's 2x2 quads.
+//!
+//! A [`WgslShader`] parses and validates WGSL with naga (wgpu's own front end),
+//! compiles the fragment entry point's IR once into closures over quad-wide values
+//! (four lanes, the quad's helper lanes included) and then draws like any
+//! [`quadraster::quad::FragmentShader`]. All four lanes step together under an
+//! execution mask through WGSL's structured control flow; `dpdx`/`dpdy`/`fwidth` (and
+//! their `Fine`/`Coarse` forms) difference the lanes exactly as the library's
+//! [`quadraster::quad::Derivatives`] does; a discarded lane runs on as a helper.
+//!
+//! What runs, the binding layout and the errors: `docs/wgsl.md`.
+//!
+//! ```
+//! use quadraster_wgsl::WgslShader;
+//! let src = "
+//! struct Tint { color: vec3<f32>, gain: f32 }
+//! @group(0) @binding(0) var<uniform> tint: Tint;
+//! @fragment
+//! fn main(@location(2) uv: vec2<f32>) -> @location(0) vec4<f32> {
+//!     let w = fwidth(uv);
+//!     return vec4<f32>(tint.color * tint.gain, w.x + w.y);
+//! }";
+//! let mut shader = WgslShader::new("tint.wgsl", src).unwrap();
+//! shader.set_f32(0, 0, "color", &[1.0, 0.5, 0.25]).unwrap();
+//! shader.set_f32(0, 0, "gain", &[2.0]).unwrap();
+//! // ... then `quadraster::raster::draw(.., &shader, ..)` and `shader.take_error()`.
+//! ```
+#![warn(missing_docs)]
+// Lane loops index several registers by lane; and WGSL's clamp is min(max(e, lo), hi),
+// whose NaN behaviour f32::clamp does not share.
+#![allow(clippy::needless_range_loop, clippy::manual_clamp)]
+
+mod compile;
+mod error;
+mod machine;
+mod ops;
+mod shape;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
+
+pub use error::{Location, WgslError};
+
+use compile::{Compiled, Input, Interp};
+use machine::{run_block, Env, Machine};
+use shape::{Kind, Shape};
+
+/// Loop iterations a quad may run, all loops together, unless
+/// [`Options::iteration_budget`] says otherwise.
+pub const DEFAULT_ITERATION_BUDGET: u64 = 1 << 20;
+
+/// The varying of the library's standard vertex stage that each `@location` reads by
+/// default: location 0 the world position, 1 the normal, 2 the uv, 3 the tangent (the
+/// layout of `quadraster::shading::standard::varyings`).
+pub const STANDARD_LOCATIONS: [(u32, usize); 4] = [(0, 0), (1, 3), (2, 6), (3, 8)];
+
+/// How a shader is compiled.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// The `@fragment` entry point to run; `None`: the module's only one.
+    pub entry_point: Option<String>,
+    /// Values of `override` constants, by name (or numeric id as a string); an
+    /// override not named keeps its default.
+    pub overrides: HashMap<String, f64>,
+    /// Loop iterations one quad may run, all loops together; past it the run stops
+    /// and [`WgslShader::take_error`] reports the loop.
+    pub iteration_budget: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            entry_point: None,
+            overrides: HashMap::new(),
+            iteration_budget: DEFAULT_ITERATION_BUDGET,
+        }
+    }
+}
+
+/// A uniform buffer binding the entry point reads.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UniformBinding {
+    /// `@group`.
+    pub group: u32,
+    /// `@binding`.
+    pub binding: u32,
+    /// The variable's name.
+    pub name: String,
+    /// Its size in bytes (WGSL `SizeOf` of its type).
+    pub size: u32,
+}
+
+struct Program {
+    file: String,
+    compiled: Compiled,
+    budget: u64,
+    pool: Mutex<Vec<Machine>>,
+}
+
+/// A compiled WGSL fragment shader with its bindings, drawn like any
+/// [`FragmentShader`]. Cloning shares the compiled program and copies the bindings
+/// (one clone per draw, each with its own uniforms).
+pub struct WgslShader {
+    program: Arc<Program>,
+    uniforms: Vec<Vec<u8>>,
+    /// Varying index per `@location`.
+    locations: Vec<Option<usize>>,
+    failed: AtomicBool,
+    error: Mutex<Option<WgslError>>,
+}
+
+impl Clone for WgslShader {
+    fn clone(&self) -> Self {
+        WgslShader {
+            program: self.program.clone(),
+            uniforms: self.uniforms.clone(),
+            locations: self.locations.clone(),
+            failed: AtomicBool::new(false),
+            error: Mutex::new(None),
+        }
+    }
+}
+
+impl std::fmt::Debug for WgslShader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WgslShader")
+            .field("file", &self.program.file)
+            .field("uniforms", &self.uniform_bindings())
+            .finish()
+    }
+}
+
+impl WgslShader {
+    /// Parses, validates and compiles `source` (`file` names it in errors) with the
+    /// default [`Options`].
+    pub fn new(file: &str, source: &str) -> Result<WgslShader, WgslError> {
+        Self::with_options(file, source, &Options::default())
+    }
+
+    /// Reads and compiles a `.wgsl` file.
+    pub fn load(path: &Path, options: &Options) -> Result<WgslShader, WgslError> {
+        let file = path.display().to_string();
+        let source = std::fs::read_to_string(path).map_err(|e| WgslError::Interface {
+            file: file.clone(),
+            message: format!("cannot read the shader: {e}"),
+        })?;
+        Self::with_options(&file, &source, options)
+    }
+
+    /// Parses, validates and compiles `source` with `options`.
+    pub fn with_options(
+        file: &str,
+        source: &str,
+        options: &Options,
+    ) -> Result<WgslShader, WgslError> {
+        let module = naga::front::wgsl::parse_str(source).map_err(|e| WgslError::Parse {
+            file: file.to_string(),
+            at: e.location(source).map(|l| Location {
+                line: l.line_number,
+                column: l.line_position,
+                text: source
+                    .lines()
+                    .nth(l.line_number as usize - 1)
+                    .unwrap_or("")
+                    .to_string(),
+            }),
+            message: e.message().to_string(),
+        })?;
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .map_err(|e| {
+            let mut message = e.as_inner().to_string();
+            let mut src = std::error::Error::source(e.as_inner());
+            while let Some(s) = src {
+                message += &format!(": {s}");
+                src = s.source();
+            }
+            WgslError::Validation {
+                file: file.to_string(),
+                // The innermost span: naga lists the function's first.
+                at: e
+                    .spans()
+                    .last()
+                    .and_then(|(span, _)| Location::of(*span, source)),
+                message,
+            }
+        })?;
+        let fragments: Vec<usize> = module
+            .entry_points
+            .iter()
+            .enumerate()
+            .filter(|(_, ep)| ep.stage == naga::ShaderStage::Fragment)
+            .filter(|(_, ep)| options.entry_point.as_ref().is_none_or(|n| *n == ep.name))
+            .map(|(i, _)| i)
+            .collect();
+        let index = match (&fragments[..], &options.entry_point) {
+            ([i], _) => *i,
+            ([], Some(n)) => {
+                return Err(WgslError::Interface {
+                    file: file.to_string(),
+                    message: format!("no @fragment entry point named `{n}`"),
+                })
+            }
+            ([], None) => {
+                return Err(WgslError::Interface {
+                    file: file.to_string(),
+                    message: "no @fragment entry point".into(),
+                })
+            }
+            (_, _) => {
+                let names: Vec<&str> = fragments
+                    .iter()
+                    .map(|&i| module.entry_points[i].name.as_str())
+                    .collect();
+                return Err(WgslError::Interface {
+                    file: file.to_string(),
+                    message: format!(
+                        "several @fragment entry points ({}): name one in Options::entry_point",
+                        names.join(", ")
+                    ),
+                });
+            }
+        };
+        let compiled = compile::Compiler::new(&module, &info, source, file, &options.overrides)
+            .entry(index)?;
+        let uniforms = compiled
+            .uniforms
+            .iter()
+            .map(|u| vec![0u8; u.shape.byte_size() as usize])
+            .collect();
+        let mut locations = vec![None; 32];
+        for (l, v) in STANDARD_LOCATIONS {
+            locations[l as usize] = Some(v);
+        }
+        Ok(WgslShader {
+            program: Arc::new(Program {
+                file: file.to_string(),
+                compiled,
+                budget: options.iteration_budget,
+                pool: Mutex::new(Vec::new()),
+            }),
+            uniforms,
+            locations,
+            failed: AtomicBool::new(false),
+            error: Mutex::new(None),
+        })
+    }
+
+    /// The uniform buffers the entry point reads (those it does not read are not
+    /// bound), in the order it first reads them.
+    pub fn uniform_bindings(&self) -> Vec<UniformBinding> {
+        self.program
+            .compiled
+            .uniforms
+            .iter()
+            .map(|u| UniformBinding {
+                group: u.group,
+                binding: u.binding,
+                name: u.name.clone(),
+                size: u.shape.byte_size(),
+            })
+            .collect()
+    }
+
+    /// Makes `@location(location)` read the draw's varyings from index `varying` on
+    /// (a location reads as many varyings as its type has components; varyings the
+    /// draw does not have read as zero).
+    pub fn map_location(&mut self, location: u32, varying: usize) -> Result<(), WgslError> {
+        let slot =
+            self.locations
+                .get_mut(location as usize)
+                .ok_or_else(|| WgslError::Interface {
+                    file: self.program.file.clone(),
+                    message: format!("@location({location}) is past the last location, 31"),
+                })?;
+        *slot = Some(varying);
+        Ok(())
+    }
+
+    fn slot(&self, group: u32, binding: u32) -> Result<usize, WgslError> {
+        self.program
+            .compiled
+            .uniforms
+            .iter()
+            .position(|u| u.group == group && u.binding == binding)
+            .ok_or_else(|| WgslError::Interface {
+                file: self.program.file.clone(),
+                message: format!(
+                    "the entry point reads no uniform at @group({group}) @binding({binding})"
+                ),
+            })
+    }
+
+    /// Sets a whole uniform buffer from bytes laid out by WGSL's rules (what a wgpu
+    /// host would write with `queue.write_buffer`); at least the type's size.
+    pub fn set_uniform_bytes(
+        &mut self,
+        group: u32,
+        binding: u32,
+        bytes: &[u8],
+    ) -> Result<(), WgslError> {
+        let i = self.slot(group, binding)?;
+        let need = self.uniforms[i].len();
+        if bytes.len() < need {
+            return Err(WgslError::Interface {
+                file: self.program.file.clone(),
+                message: format!(
+                    "uniform `{}` (@group({group}) @binding({binding})) needs {need} bytes, got {}",
+                    self.program.compiled.uniforms[i].name,
+                    bytes.len()
+                ),
+            });
+        }
+        self.uniforms[i].copy_from_slice(&bytes[..need]);
+        Ok(())
+    }
+
+    /// The bytes of a uniform buffer as the shader reads them.
+    pub fn uniform_bytes(&self, group: u32, binding: u32) -> Result<&[u8], WgslError> {
+        Ok(&self.uniforms[self.slot(group, binding)?])
+    }
+
+    /// Sets the `f32` field at `path` of a uniform buffer: `""` for the whole
+    /// variable, `"eye"`, `"lights[1].color"`; vectors and matrices (column-major)
+    /// take all their components, at WGSL's offsets.
+    pub fn set_f32(
+        &mut self,
+        group: u32,
+        binding: u32,
+        path: &str,
+        v: &[f32],
+    ) -> Result<(), WgslError> {
+        let bits: Vec<u32> = v.iter().map(|x| x.to_bits()).collect();
+        self.set_bits(group, binding, path, &bits, Kind::F32)
+    }
+
+    /// Sets the `u32` field at `path` (see [`WgslShader::set_f32`]).
+    pub fn set_u32(
+        &mut self,
+        group: u32,
+        binding: u32,
+        path: &str,
+        v: &[u32],
+    ) -> Result<(), WgslError> {
+        self.set_bits(group, binding, path, v, Kind::U32)
+    }
+
+    /// Sets the `i32` field at `path` (see [`WgslShader::set_f32`]).
+    pub fn set_i32(
+        &mut self,
+        group: u32,
+        binding: u32,
+        path: &str,
+        v: &[i32],
+    ) -> Result<(), WgslError> {
+        let bits: Vec<u32> = v.iter().map(|&x| x as u32).collect();
+        self.set_bits(group, binding, path, &bits, Kind::I32)
+    }
+
+    /// The byte offset and size of the field at `path` of a uniform buffer.
+    pub fn uniform_field(
+        &self,
+        group: u32,
+        binding: u32,
+        path: &str,
+    ) -> Result<(u32, u32), WgslError> {
+        let i = self.slot(group, binding)?;
+        let (off, s) = self.field(i, path)?;
+        Ok((off, s.byte_size()))
+    }
+
+    fn field(&self, i: usize, path: &str) -> Result<(u32, Shape), WgslError> {
+        let u = &self.program.compiled.uniforms[i];
+        let bad = |why: String| WgslError::Interface {
+            file: self.program.file.clone(),
+            message: format!("uniform `{}`: field `{path}`: {why}", u.name),
+        };
+        let mut shape = u.shape.clone();
+        let mut off = 0u32;
+        let mut rest = path;
+        while !rest.is_empty() {
+            rest = rest.strip_prefix('.').unwrap_or(rest);
+            if let Some(r) = rest.strip_prefix('[') {
+                let end = r.find(']').ok_or_else(|| bad("an unclosed `[`".into()))?;
+                let idx: u32 = r[..end]
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad("a bad index".into()))?;
+                let (sub, _, boff) = match shape {
+                    Shape::Array { .. } | Shape::Matrix { .. } | Shape::Vector(..) => shape
+                        .element(idx)
+                        .ok_or_else(|| bad(format!("index {idx} out of range")))?,
+                    _ => return Err(bad("an index into a non-array".into())),
+                };
+                shape = sub;
+                off += boff;
+                rest = &r[end + 1..];
+            } else {
+                let end = rest.find(['.', '[']).unwrap_or(rest.len());
+                let name = &rest[..end];
+                let Shape::Struct { members, .. } = &shape else {
+                    return Err(bad(format!("`{name}` of a non-struct")));
+                };
+                let (k, m) = members
+                    .iter()
+                    .enumerate()
+                    .find(|(_, m)| m.name.as_deref() == Some(name))
+                    .ok_or_else(|| bad(format!("no member `{name}`")))?;
+                let (sub, _, boff) = shape.element(k as u32).expect("a member");
+                let _ = m;
+                shape = sub;
+                off += boff;
+                rest = &rest[end..];
+            }
+        }
+        Ok((off, shape))
+    }
+
+    fn set_bits(
+        &mut self,
+        group: u32,
+        binding: u32,
+        path: &str,
+        v: &[u32],
+        kind: Kind,
+    ) -> Result<(), WgslError> {
+        let i = self.slot(group, binding)?;
+        let (base, shape) = self.field(i, path)?;
+        let mut kinds = Vec::new();
+        shape.kinds(&mut kinds);
+        let name = &self.program.compiled.uniforms[i].name;
+        let bad = |why: String| WgslError::Interface {
+            file: self.program.file.clone(),
+            message: format!("uniform `{name}`: field `{path}`: {why}"),
+        };
+        if kinds.len() != v.len() {
+            return Err(bad(format!(
+                "has {} components, got {}",
+                kinds.len(),
+                v.len()
+            )));
+        }
+        if let Some(k) = kinds.iter().find(|&&k| k != kind) {
+            return Err(bad(format!("holds {k:?}, set as {kind:?}")));
+        }
+        let mut offs = Vec::new();
+        shape.byte_offsets(base, &mut offs);
+        let buf = &mut self.uniforms[i];
+        for (o, x) in offs.iter().zip(v) {
+            buf[*o as usize..*o as usize + 4].copy_from_slice(&x.to_le_bytes());
+        }
+        Ok(())
+    }
+
+    /// The first error a draw ran into (an iteration budget spent), clearing it. A
+    /// draw with an error wrote wrong pixels: the quads after it write nothing.
+    pub fn take_error(&self) -> Result<(), WgslError> {
+        self.failed.store(false, Ordering::Relaxed);
+        match self.error.lock().unwrap().take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    fn run(&self, q: &Quad) -> (V4, LaneMask) {
+        let none = (
+            V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO),
+            LaneMask::NONE,
+        );
+        if self.failed.load(Ordering::Relaxed) {
+            return none;
+        }
+        let p = &*self.program;
+        let c = &p.compiled;
+        let mut m = p
+            .pool
+            .lock()
+            .unwrap()
+            .pop()
+            .unwrap_or_else(|| compile::machine(c, p.budget));
+        let env = Env {
+            uniforms: &self.uniforms,
+        };
+        m.iters = 0;
+        m.abort = None;
+        m.killed = 0;
+        m.brk = 0;
+        m.cont = 0;
+        for op in &c.private_init {
+            op(&mut m, &env);
+        }
+        self.inputs(&mut m, q);
+        for op in &c.entry.locals_init {
+            op(&mut m, &env);
+        }
+        run_block(&c.entry.body, &mut m, &env, 0xF);
+        let o = c.output as usize;
+        let lane = |k: usize| F4(m.r[o + k].map(f32::from_bits));
+        let color = V4::new(lane(0), lane(1), lane(2), lane(3));
+        let kept = LaneMask(!m.killed & 0xF);
+        let abort = m.abort;
+        p.pool.lock().unwrap().push(m);
+        if let Some(site) = abort {
+            self.failed.store(true, Ordering::Relaxed);
+            let mut e = self.error.lock().unwrap();
+            if e.is_none() {
+                *e = Some(WgslError::IterationBudget {
+                    file: p.file.clone(),
+                    at: c.loops[site as usize].clone(),
+                    budget: p.budget,
+                });
+            }
+            return none;
+        }
+        (color, kept)
+    }
+
+    fn inputs(&self, m: &mut Machine, q: &Quad) {
+        for input in &self.program.compiled.inputs {
+            match *input {
+                Input::Location {
+                    at,
+                    location,
+                    len,
+                    interpolation,
+                } => {
+                    let base = self.locations.get(location as usize).copied().flatten();
+                    for k in 0..len as usize {
+                        let v = match base {
+                            Some(b) if b + k < q.varyings[0].len() => match interpolation {
+                                Interp::Perspective => q.varying(b + k),
+                                Interp::Linear => q.varying_linear(b + k),
+                                Interp::Flat => F4::splat(q.varyings[0][b + k]),
+                            },
+                            _ => F4::ZERO,
+                        };
+                        m.r[at as usize + k] = v.0.map(f32::to_bits);
+                    }
+                }
+                Input::Position { at } => {
+                    let fc = q.frag_coord();
+                    let at = at as usize;
+                    m.r[at] = fc.x.0.map(f32::to_bits);
+                    m.r[at + 1] = fc.y.0.map(f32::to_bits);
+                    m.r[at + 2] = q.depth.0.map(f32::to_bits);
+                    m.r[at + 3] = q.inv_w.0.map(f32::to_bits);
+                }
+                Input::FrontFacing { at } => m.r[at as usize] = [q.front_facing as u32; 4],
+                Input::PrimitiveIndex { at } => m.r[at as usize] = [q.primitive_id; 4],
+                Input::Barycentric { at, perspective } => {
+                    let bary = if perspective { q.bary } else { q.bary_linear };
+                    for (k, v) in bary.iter().enumerate() {
+                        m.r[at as usize + k] = v.0.map(f32::to_bits);
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl FragmentShader for WgslShader {
+    fn shade(&self, quad: &Quad) -> V4 {
+        self.run(quad).0
+    }
+    fn shade_kept(&self, quad: &Quad) -> (V4, LaneMask) {
+        self.run(quad)
+    }
+    fn shade_pair_kept(&self, a: &Quad, b: &Quad) -> [(V4, LaneMask); 2] {
+        [self.run(a), self.run(b)]
+    }
+}
+
+/// A borrowed shader draws too, so a host keeps it (and its errors) after the draw.
+impl FragmentShader for &WgslShader {
+    fn shade(&self, quad: &Quad) -> V4 {
+        self.run(quad).0
+    }
+    fn shade_kept(&self, quad: &Quad) -> (V4, LaneMask) {
+        self.run(quad)
+    }
+    fn shade_pair_kept(&self, a: &Quad, b: &Quad) -> [(V4, LaneMask); 2] {
+        [self.run(a), self.run(b)]
+    }
+}

@@ -1,0 +1,73 @@
+//! dpdx/dpdy/fwidth, fine and coarse, on a known quad: the library's definitions
+//! (`quadraster::quad`, the Vulkan specification's lane order).
+
+use quadraster::quad::{Derivatives, LaneMask, F4};
+
+use super::{run, shader};
+
+fn derivative(call: &str, x: [f32; 4]) -> [f32; 4] {
+    let s = shader(&format!(
+        "@fragment
+        fn main(@location(0) x: f32) -> @location(0) vec4<f32> {{
+            return vec4<f32>({call}, 0.0, 0.0, 1.0);
+        }}"
+    ));
+    run(&s, x, [0.0; 4], LaneMask::ALL).0[0]
+}
+
+#[test]
+fn fine_and_coarse_on_a_known_quad() {
+    // Lanes: 0 top-left, 1 top-right, 2 bottom-left, 3 bottom-right.
+    let p = [1.0, 3.0, 7.0, 15.0];
+    assert_eq!(derivative("dpdxFine(x)", p), [2.0, 2.0, 8.0, 8.0]);
+    assert_eq!(derivative("dpdyFine(x)", p), [6.0, 12.0, 6.0, 12.0]);
+    assert_eq!(derivative("dpdxCoarse(x)", p), [2.0; 4]);
+    assert_eq!(derivative("dpdyCoarse(x)", p), [6.0; 4]);
+    assert_eq!(derivative("fwidthFine(x)", p), [8.0, 14.0, 14.0, 20.0]);
+    assert_eq!(derivative("fwidthCoarse(x)", p), [8.0; 4]);
+    // The plain forms are fine, as the library's (and lavapipe's).
+    assert_eq!(derivative("dpdx(x)", p), [2.0, 2.0, 8.0, 8.0]);
+    assert_eq!(derivative("dpdy(x)", p), [6.0, 12.0, 6.0, 12.0]);
+    assert_eq!(derivative("fwidth(x)", p), [8.0, 14.0, 14.0, 20.0]);
+}
+
+#[test]
+fn the_same_bits_as_the_library() {
+    let p = [0.1f32, -0.73, 2.5e-3, 9.75];
+    let f = F4(p);
+    assert_eq!(derivative("dpdxFine(x * x)", p), (f * f).ddx_fine().0);
+    assert_eq!(derivative("dpdyCoarse(x * x)", p), (f * f).ddy_coarse().0);
+    assert_eq!(derivative("fwidth(sin(x))", p), f.sin().fwidth().0);
+}
+
+#[test]
+fn vector_derivatives_per_component() {
+    let s = shader(
+        "@fragment
+        fn main(@location(0) x: f32) -> @location(0) vec4<f32> {
+            return vec4<f32>(dpdx(vec2<f32>(x, 2.0 * x)), dpdyCoarse(vec2<f32>(-x, x * x)));
+        }",
+    );
+    let (o, _) = run(&s, [1.0, 3.0, 7.0, 15.0], [0.0; 4], LaneMask::ALL);
+    assert_eq!(o[0], [2.0, 2.0, 8.0, 8.0]);
+    assert_eq!(o[1], [4.0, 4.0, 16.0, 16.0]);
+    assert_eq!(o[2], [-6.0; 4]);
+    assert_eq!(o[3], [48.0; 4]);
+}
+
+#[test]
+fn builtin_inputs() {
+    // The quad at (10, 20): pixel centres at +0.5; depth 0.5, 1/w 0.25; front facing.
+    let s = shader(
+        "@fragment
+        fn main(@builtin(position) p: vec4<f32>, @builtin(front_facing) ff: bool)
+            -> @location(0) vec4<f32> {
+            return vec4<f32>(p.x, p.y, p.z + p.w, select(0.0, 1.0, ff));
+        }",
+    );
+    let (o, _) = run(&s, [0.0; 4], [0.0; 4], LaneMask::ALL);
+    assert_eq!(o[0], [10.5, 11.5, 10.5, 11.5]);
+    assert_eq!(o[1], [20.5, 20.5, 21.5, 21.5]);
+    assert_eq!(o[2], [0.75; 4]);
+    assert_eq!(o[3], [1.0; 4]);
+}
