@@ -172,7 +172,9 @@ impl WgslShader {
         })?;
         let info = naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
+            // Everything naga can validate: what the executor does not run it refuses
+            // by name, where it is used.
+            naga::valid::Capabilities::all(),
         )
         .validate(&module)
         .map_err(|e| {

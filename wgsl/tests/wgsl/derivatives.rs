@@ -71,3 +71,71 @@ fn builtin_inputs() {
     assert_eq!(o[2], [0.75; 4]);
     assert_eq!(o[3], [1.0; 4]);
 }
+
+#[test]
+fn interpolation_qualifiers() {
+    use quadraster::quad::Quad;
+    use quadraster_wgsl::WgslShader;
+    // Vertex values 2, 4, 8; perspective barycentrics differ from the linear ones.
+    let v = [[2.0f32], [4.0], [8.0]];
+    let lin = [F4::splat(0.5), F4::splat(0.25), F4::splat(0.25)];
+    let persp = [F4::splat(0.25), F4::splat(0.5), F4::splat(0.25)];
+    let q = Quad {
+        x: 0,
+        y: 0,
+        live: LaneMask::ALL,
+        coverage: LaneMask::ALL,
+        bary_linear: lin,
+        bary: persp,
+        depth: F4::ZERO,
+        inv_w: F4::ONE,
+        front_facing: false,
+        primitive_id: 3,
+        varyings: [&v[0], &v[1], &v[2]],
+    };
+    let s = WgslShader::new(
+        "interp.wgsl",
+        "enable primitive_index;
+        @fragment
+        fn main(@location(0) p: f32,
+                @location(1) @interpolate(linear) l: f32,
+                @location(2) @interpolate(flat) f: f32,
+                @builtin(primitive_index) id: u32,
+                @builtin(front_facing) ff: bool) -> @location(0) vec4<f32> {
+            return vec4<f32>(p, l, f, f32(id) + select(0.0, 10.0, ff));
+        }",
+    )
+    .unwrap();
+    let mut s = s;
+    for loc in 0..3 {
+        s.map_location(loc, 0).unwrap();
+    }
+    use quadraster::quad::FragmentShader;
+    let c = s.shade(&q);
+    // 2 + 0.5 (4 - 2) + 0.25 (8 - 2) = 4.5; 2 + 0.25 2 + 0.25 6 = 4; flat: vertex 0.
+    assert_eq!(c.x.0, [4.5; 4]);
+    assert_eq!(c.y.0, [4.0; 4]);
+    assert_eq!(c.z.0, [2.0; 4]);
+    assert_eq!(c.w.0, [3.0; 4]);
+}
+
+#[test]
+fn overrides_from_the_host_and_their_defaults() {
+    use quadraster_wgsl::Options;
+    let src = "override GAIN: f32 = 2.0;
+        override ON: bool = false;
+        @fragment
+        fn main(@location(0) x: f32) -> @location(0) vec4<f32> {
+            if ON { return vec4<f32>(x * GAIN, 1.0, 0.0, 1.0); }
+            return vec4<f32>(x * GAIN, 0.0, 0.0, 1.0);
+        }";
+    let s = shader(src);
+    let (o, _) = run(&s, [1.0, 2.0, 3.0, 4.0], [0.0; 4], LaneMask::ALL);
+    assert_eq!((o[0], o[1]), ([2.0, 4.0, 6.0, 8.0], [0.0; 4]));
+    let mut opts = Options::default();
+    opts.overrides.insert("GAIN".into(), 0.5);
+    opts.overrides.insert("ON".into(), 1.0);
+    let s = super::shader_with(src, &opts);
+    let (o, _) = run(&s, [1.0, 2.0, 3.0, 4.0], [0.0; 4], LaneMask::ALL);
+    assert_eq!((o[0], o[1]), ([0.5, 1.0, 1.5, 2.0], [1.0; 4]));
+}

@@ -1,6 +1,7 @@
 //! The WGSL executor's tests: one binary, one module per file.
 
 mod control_flow;
+mod crosscheck_bindings;
 mod crosscheck_shader;
 mod derivatives;
 mod errors;
