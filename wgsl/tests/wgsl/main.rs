@@ -4,6 +4,7 @@ mod control_flow;
 mod crosscheck_bindings;
 mod crosscheck_shader;
 mod derivatives;
+mod docs_example;
 mod errors;
 mod uniforms;
 
