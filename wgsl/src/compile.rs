@@ -828,7 +828,9 @@ impl<'a> Compiler<'a> {
                         run_block(&f.body, m, e, mask);
                         (m.brk, m.cont) = (sb, sc);
                         if let Some((d, s, n)) = res {
-                            m.r.copy_within(s..s + n, d);
+                            for k in 0..n {
+                                m.r[d + k] = m.r[s + k];
+                            }
                         }
                         mask
                     }));

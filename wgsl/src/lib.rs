@@ -95,10 +95,23 @@ pub struct UniformBinding {
 }
 
 struct Program {
+    /// Unique per compiled program: keys the per-thread machines.
+    id: u64,
     file: String,
     compiled: Compiled,
     budget: u64,
-    pool: Mutex<Vec<Machine>>,
+}
+
+static NEXT_PROGRAM: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Machines a thread keeps, for the programs it ran last.
+const MACHINES_PER_THREAD: usize = 8;
+
+thread_local! {
+    /// Each thread's machines (registers with the constants written), by program id:
+    /// a quad takes its program's, so threads never share registers.
+    static MACHINES: std::cell::RefCell<Vec<(u64, Machine)>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// A compiled WGSL fragment shader with its bindings, drawn like any
@@ -243,10 +256,10 @@ impl WgslShader {
         }
         Ok(WgslShader {
             program: Arc::new(Program {
+                id: NEXT_PROGRAM.fetch_add(1, Ordering::Relaxed),
                 file: file.to_string(),
                 compiled,
                 budget: options.iteration_budget,
-                pool: Mutex::new(Vec::new()),
             }),
             uniforms,
             locations,
@@ -481,11 +494,11 @@ impl WgslShader {
         }
         let p = &*self.program;
         let c = &p.compiled;
-        let mut m = p
-            .pool
-            .lock()
-            .unwrap()
-            .pop()
+        let mut m = MACHINES
+            .with_borrow_mut(|ms| {
+                let i = ms.iter().position(|(id, _)| *id == p.id)?;
+                Some(ms.swap_remove(i).1)
+            })
             .unwrap_or_else(|| compile::machine(c, p.budget));
         let env = Env {
             uniforms: &self.uniforms,
@@ -508,7 +521,12 @@ impl WgslShader {
         let color = V4::new(lane(0), lane(1), lane(2), lane(3));
         let kept = LaneMask(!m.killed & 0xF);
         let abort = m.abort;
-        p.pool.lock().unwrap().push(m);
+        MACHINES.with_borrow_mut(|ms| {
+            if ms.len() >= MACHINES_PER_THREAD {
+                ms.remove(0);
+            }
+            ms.push((p.id, m));
+        });
         if let Some(site) = abort {
             self.failed.store(true, Ordering::Relaxed);
             let mut e = self.error.lock().unwrap();

@@ -74,7 +74,9 @@ pub(crate) fn lanes(x: Reg) -> u8 {
 #[inline]
 pub(crate) fn copy_masked(r: &mut [Reg], dst: usize, src: usize, n: usize, mask: u8) {
     if mask == 0xF {
-        r.copy_within(src..src + n, dst);
+        for k in 0..n {
+            r[dst + k] = r[src + k];
+        }
         return;
     }
     for k in 0..n {

@@ -108,17 +108,22 @@ pub(crate) fn copies(list: Vec<(u32, u32, u32)>) -> Op {
             _ => runs.push((s, d, n)),
         }
     }
-    if let [(s, d, n)] = runs[..] {
-        if n == 1 {
-            return Box::new(move |m, _| m.r[d] = m.r[s]);
-        }
-        return Box::new(move |m, _| m.r.copy_within(s..s + n, d));
+    // Register by register: the runs are short, and memmove's call costs more.
+    match runs[..] {
+        [(s, d, 1)] => Box::new(move |m, _| m.r[d] = m.r[s]),
+        [(s, d, n)] => Box::new(move |m, _| {
+            for k in 0..n {
+                m.r[d + k] = m.r[s + k];
+            }
+        }),
+        _ => Box::new(move |m, _| {
+            for &(s, d, n) in &runs {
+                for k in 0..n {
+                    m.r[d + k] = m.r[s + k];
+                }
+            }
+        }),
     }
-    Box::new(move |m, _| {
-        for &(s, d, n) in &runs {
-            m.r.copy_within(s..s + n, d);
-        }
-    })
 }
 
 /// The sum `a[0] b[0] + a[1] b[1] + ...` left to right, per lane (no fused
