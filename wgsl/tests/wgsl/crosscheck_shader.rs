@@ -12,6 +12,9 @@ use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
 use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{self, PreparedScene};
 use quadraster::scene;
+use quadraster::shading::glints::footprint::Footprint;
+use quadraster::shading::glints::zirr_kaplanyan16::{cell_draw, Biscale, MIN_COS};
+use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
 use quadraster::shading::standard::{StandardShader, Surface};
 use quadraster::target::Target;
 use quadraster::views::half_vector;
@@ -73,12 +76,65 @@ fn pack(mode: u32, q: &Quad, ctx: &PreparedScene<'_>, shader: &StandardShader<'_
             };
             c.extend(F4::splat(branch))
         }
-        _ => {
+        9 => {
             let (t, b) = StandardShader::tangent_frame(q, &s);
             let c = shader.radiance_in_frame(&s, t, b);
             c.fwidth().extend(q.depth.fwidth())
         }
+        _ => glint_probe(q, shader),
     }
+}
+
+/// Mode 10 (`cpu.rs` `glint_probe`): `(D, sum of the cells' counts, cells, level)` at
+/// the first light; zero without ZK16 glints.
+fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
+    let zero = V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
+    let Some((input, out)) = shader.glint_probe(q) else {
+        return zero;
+    };
+    let Some(g) = shader
+        .material
+        .glints
+        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16Stable)
+    else {
+        return zero;
+    };
+    let GlintInput {
+        uv,
+        duv_dx,
+        duv_dy,
+        h,
+        l_dot_h: _,
+    } = input;
+    let counts = F4(std::array::from_fn(|lane| {
+        count_sum(
+            &g,
+            uv.lane(lane),
+            duv_dx.lane(lane),
+            duv_dy.lane(lane),
+            h.lane(lane),
+        )
+    }));
+    let cells = F4(out.cells.map(|c| c as f32));
+    V4::new(out.d, counts, cells, out.level)
+}
+
+/// `cpu.rs` `count_sum`: the sum of the cells' counts the kernel draws.
+fn count_sum(
+    g: &GlintMaterial,
+    uv: glam::Vec2,
+    dx: glam::Vec2,
+    dy: glam::Vec2,
+    h: glam::Vec3,
+) -> f32 {
+    if !h.is_finite() || h.z <= MIN_COS {
+        return 0.0;
+    }
+    let h = h.normalize();
+    let b = Biscale::new(&g.params);
+    let mut c = 0.0;
+    Footprint::new(uv, dx, dy).for_each_cell(|cell| c += cell_draw(&g.params, &b, &cell, h).count);
+    c
 }
 
 /// Both sides' images of `mode`.
@@ -195,6 +251,15 @@ fn compare(mode: u32, rust: &[[f32; 4]], wgsl: &[[f32; 4]], inp: &Inputs<'_>) ->
                 (4 | 5, _) => DERIV_ULPS * eps * mag(&inp.normal[i], &[0, 1, 2]).max(1.0),
                 (6, 0 | 1) => HPP_ULPS * eps * hpp_scale(hpp_m),
                 (6 | 7, _) => HPP_DERIV_ULPS * eps * hpp_scale(hpp_m + d.max(a[c].abs())),
+                // The glint probe's D: the colour's relative budget at the material's
+                // roughness; its level (a log2 of the footprint) a value's; the count
+                // sum and the cells are integers the two sides must draw alike.
+                (10, 0) => {
+                    let m = a[c].abs().max(b[c].abs()).max(3e-4);
+                    VALUE_ULPS * eps * colour_sensitivity(roughness) * m
+                }
+                (10, 3) => VALUE_ULPS * eps * a[c].abs().max(1.0),
+                (10, _) => 0.0,
                 _ => {
                     let m = a[c].abs().max(b[c].abs()).max(3e-4);
                     VALUE_ULPS * eps * colour_sensitivity(roughness) * m
@@ -206,6 +271,9 @@ fn compare(mode: u32, rust: &[[f32; 4]], wgsl: &[[f32; 4]], inp: &Inputs<'_>) ->
                 .max(if ratio.is_nan() { f32::INFINITY } else { ratio });
             // NaN on either side is over budget.
             bad |= d.is_nan() || d > tol;
+        }
+        if bad && std::env::var_os("WGSL_TEST_VERBOSE").is_some() {
+            eprintln!("  mode {mode} pixel {i}: rust {a:?} wgsl {b:?}");
         }
         r.over += bad as usize;
     }
@@ -226,9 +294,9 @@ fn objects(ctx: &PreparedScene<'_>) -> Vec<[f32; 4]> {
     t.resolve_color().pixels
 }
 
-/// Modes 0 to 8 of `fs_main` (9, the colour's fwidth, is the cross-check's reference
-/// gradient and is reported only; 10, the glint probe, is not run here) on the
-/// cross-check's four top-level scenes, against the Rust shaders.
+/// Every mode of `fs_main`, 0 to 10, on the cross-check's four top-level scenes,
+/// against the Rust shaders; 9, the colour's fwidth, is the cross-check's reference
+/// gradient (not compared there) and is reported only.
 #[test]
 fn shader_wgsl_agrees_with_the_rust_shaders() {
     let mut failed = Vec::new();
@@ -241,7 +309,7 @@ fn shader_wgsl_agrees_with_the_rust_shaders() {
         let loaded = scene::load(&root().join("scenes").join(name)).unwrap();
         let scene = as_crosschecked(&loaded, 96, 72);
         let ctx = PreparedScene::new(&scene).unwrap();
-        let rendered: Vec<(Image, Image)> = (0..10).map(|m| render(&ctx, m)).collect();
+        let rendered: Vec<(Image, Image)> = (0..11).map(|m| render(&ctx, m)).collect();
         let material: Vec<(f32, bool)> = objects(&ctx)
             .iter()
             .map(|p| {
@@ -263,10 +331,17 @@ fn shader_wgsl_agrees_with_the_rust_shaders() {
         for (mode, (rust, wgsl)) in rendered.iter().enumerate() {
             let mode = mode as u32;
             let r = compare(mode, rust, wgsl, &inp);
-            eprintln!(
-                "{name} mode {mode}: {} px, {} bit-exact, {} left out, {} over budget, max err/budget {:.3}",
-                r.pixels, r.exact, r.left_out, r.over, r.max_ratio
-            );
+            if mode == 9 {
+                eprintln!(
+                    "{name} mode 9: {} px, {} bit-exact (not compared)",
+                    r.pixels, r.exact
+                );
+            } else {
+                eprintln!(
+                    "{name} mode {mode}: {} px, {} bit-exact, {} left out, {} over budget, max err/budget {:.3}",
+                    r.pixels, r.exact, r.left_out, r.over, r.max_ratio
+                );
+            }
             assert!(r.pixels > 500, "{name} mode {mode}: too little drawn");
             if r.over > 0 && mode != 9 {
                 failed.push(format!("{name} mode {mode}: {} pixels over budget", r.over));
@@ -274,4 +349,24 @@ fn shader_wgsl_agrees_with_the_rust_shaders() {
         }
     }
     assert!(failed.is_empty(), "{}", failed.join("\n"));
+}
+
+/// The executor's image is the same bytes on one thread as on several.
+#[test]
+fn the_same_bytes_on_any_thread_count() {
+    let loaded = scene::load(&root().join("scenes/default.toml")).unwrap();
+    let scene = as_crosschecked(&loaded, 96, 72);
+    let ctx = PreparedScene::new(&scene).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let four = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap();
+    let a = one.install(|| render(&ctx, 8).1);
+    let b = four.install(|| render(&ctx, 8).1);
+    assert!(a.iter().any(|p| p[0] > 0.0));
+    assert!(a == b, "the WGSL image depends on the thread count");
 }
