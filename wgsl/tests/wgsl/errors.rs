@@ -143,7 +143,7 @@ fn an_endless_loop_is_stopped_at_its_line() {
         "@fragment
 fn main(@location(0) x: f32) -> @location(0) vec4<f32> {
     var v = x;
-    while v >= 0.0 {
+    while v == v {
         v = v + 1.0;
     }
     return vec4<f32>(v);
@@ -173,7 +173,7 @@ fn main(@location(0) x: f32) -> @location(0) vec4<f32> {
     };
     assert_eq!(budget, 1000);
     assert_eq!(at.as_ref().unwrap().line, 4, "{e}");
-    assert!(e.to_string().contains("4 |     while v >= 0.0 {"), "{e}");
+    assert!(e.to_string().contains("4 |     while v == v {"), "{e}");
     // Taken: the next run is clean again (and stops again).
     assert!(s.take_error().is_ok());
     s.shade_kept(&q);
