@@ -523,8 +523,18 @@ impl<'a> Compiler<'a> {
             }
         }
         // Locals with an initialiser copy it in at every call (naga's initialisers are
-        // constant expressions; one naga emits is computed at the call's start).
+        // constant expressions; one naga emits is computed at the call's start). A
+        // local nothing writes (a constant table indexed at run time) is initialised
+        // once, with the machine, and never again.
+        let mut written = vec![false; fun.local_variables.len()];
+        mark_written(fun, &fun.body, &mut written);
+        let mut once = Vec::new();
         for (i, (h, lv)) in fun.local_variables.iter().enumerate() {
+            if !written[i] && lv.init.is_none() {
+                // Machine registers start at zero.
+                locals_init[i] = Box::new(|_, _| {});
+                once.push(i);
+            }
             if let Some(init) = lv.init {
                 let mut ops = Vec::new();
                 self.force(&mut cx, init, &mut ops).map_err(|_| {
@@ -541,13 +551,24 @@ impl<'a> Compiler<'a> {
                     ));
                 };
                 ops.push(copies(vec![(src, at, len)]));
-                locals_init[i] = Box::new(move |m, e| {
-                    for op in &ops {
-                        op(m, e);
-                    }
-                });
+                if written[i] {
+                    locals_init[i] = Box::new(move |m, e| {
+                        for op in &ops {
+                            op(m, e);
+                        }
+                    });
+                } else {
+                    self.init.extend(ops);
+                    once.push(i);
+                }
             }
         }
+        let locals_init = locals_init
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| !once.contains(i))
+            .map(|(_, op)| op)
+            .collect();
         let body = self.block(&mut cx, &fun.body)?;
         Ok(Arc::new(CompiledFn {
             args,
@@ -1859,6 +1880,50 @@ pub(crate) enum Skip {
 impl From<WgslError> for Skip {
     fn from(e: WgslError) -> Skip {
         Skip::Error(e)
+    }
+}
+
+/// The local variable a pointer expression points into, if any.
+fn local_root(fun: &Function, mut h: Handle<E>) -> Option<usize> {
+    loop {
+        match fun.expressions[h] {
+            E::Access { base, .. } | E::AccessIndex { base, .. } => h = base,
+            E::LocalVariable(l) => return Some(l.index()),
+            _ => return None,
+        }
+    }
+}
+
+/// Marks the locals a block stores to or passes by pointer.
+fn mark_written(fun: &Function, block: &Block, out: &mut [bool]) {
+    for stmt in block.iter() {
+        match stmt {
+            S::Store { pointer, .. } => {
+                if let Some(l) = local_root(fun, *pointer) {
+                    out[l] = true;
+                }
+            }
+            S::Call { arguments, .. } => {
+                for &a in arguments {
+                    if let Some(l) = local_root(fun, a) {
+                        out[l] = true;
+                    }
+                }
+            }
+            S::Block(b) => mark_written(fun, b, out),
+            S::If { accept, reject, .. } => {
+                mark_written(fun, accept, out);
+                mark_written(fun, reject, out);
+            }
+            S::Switch { cases, .. } => cases.iter().for_each(|c| mark_written(fun, &c.body, out)),
+            S::Loop {
+                body, continuing, ..
+            } => {
+                mark_written(fun, body, out);
+                mark_written(fun, continuing, out);
+            }
+            _ => {}
+        }
     }
 }
 
