@@ -229,3 +229,30 @@ fn helper_lanes_run_and_their_values_feed_derivatives() {
     assert_eq!(out[0], [1.0, 1.0, 3.0, 3.0]);
     assert_eq!(out[1], [2.0, 4.0, 2.0, 4.0]);
 }
+
+#[test]
+fn locals_are_initialised_at_every_call() {
+    // `t` is only read (initialised once per machine); `acc` is written, so each call
+    // starts from its initialiser again, and `z` from zero.
+    let s = shader(&wrap(
+        "fn g(i: i32) -> f32 {
+            var t = array<f32, 4>(1.0, 10.0, 100.0, 1000.0);
+            var acc = 5.0;
+            var z: f32;
+            acc += t[i];
+            z += 1.0;
+            return acc + z;
+        }
+        fn f(x: f32, y: f32) -> f32 {
+            let i = i32(x);
+            return g(i) + g(3 - i) * 10000.0;
+        }",
+    ));
+    let e = |i: usize| {
+        let t = [1.0, 10.0, 100.0, 1000.0];
+        (6.0 + t[i]) + (6.0 + t[3 - i]) * 10000.0
+    };
+    assert_eq!(run_x(&s, [0.0, 1.0, 2.0, 3.0]), [e(0), e(1), e(2), e(3)]);
+    // A second quad on the same machine: nothing carried over.
+    assert_eq!(run_x(&s, [3.0, 2.0, 1.0, 0.0]), [e(3), e(2), e(1), e(0)]);
+}
