@@ -134,7 +134,9 @@ done
 {
   echo "# Regeneration stamp"
   echo
-  echo "Every table and chart in docs/ comes from a step of \`bash scenes/regenerate.sh\`. Each row"
+  echo "Every committed table and chart that the docs quote comes from a step of"
+  echo "\`bash scenes/regenerate.sh\` (a figure held by a test's constant is asserted by that test;"
+  echo "docs/claims/ names the source of each figure). Each row"
   echo "is the last run of its step: the commit it ran on (\"+ local changes\" where the tree"
   echo "differed from it), the date, the machine, its seconds, the load average before and"
   echo "after, and its exit status."

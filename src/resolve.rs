@@ -73,10 +73,9 @@ const BUCKET_SHIFT: u32 = 16;
 /// everywhere in `[0, 1]` (checked when the table is built), so a bucket holds at
 /// most one: the code is the bucket's first code plus one where `v` is at or past the
 /// next threshold. No branch, no `powf`, 16 KB of codes and 1 KB of thresholds.
-/// Measured on the 1920x1080 full-screen scene's PNG: `to_rgb8` 60-67 ms with the
-/// earlier table (which searched the thresholds, and ran `powf` near them, in the
-/// buckets holding one: a large share of those in [0.05, 1]), 7-8 ms with this one
-/// (two threads, the 6 MB output allocated and faulted in included).
+/// A table that searched the thresholds, or ran `powf` near them, in the buckets
+/// holding one would pay that in a large share of the buckets of [0.05, 1]; this one
+/// pays a compare.
 pub struct Srgb8Table {
     /// The code of each bucket's first float.
     base: Vec<u8>,

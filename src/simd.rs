@@ -28,22 +28,18 @@
 //! & Kaplanyan 2016 kernel's batched cell draws
 //! (`shading::glints::zirr_kaplanyan16::cells`), which dispatch themselves.
 //!
-//! Measured with quad pairs (`cargo run --release -p quadraster-lab --example cost_curves -- --frame
-//! scenes/perf/fullscreen.toml --size 1920x1080 --shader standard`, raster+shade on
-//! one thread, best of 5 interleaved runs): portable 215.8 ms (no pairs: `F8` needs
-//! AVX), AVX2 99.6 ms, AVX-512 105.0 ms (the pair path is 8 lanes wide there too);
-//! Sponza (`scenes/perf/sponza.toml`, best of 3) 652.4 / 306.0 / 335.2 ms.
+//! Measured (`scenes/glints/charts/zk16_cells.md`, `bash scenes/regenerate.sh
+//! zk16-cells`: the glint full-screen scene at 1920x1080 on both cores): without its
+//! glints, every pixel through the standard shader's default path, a frame takes
+//! 115.9 ms on the portable level and 54.2 ms on AVX2, where quads run in pairs
+//! (`F8` needs AVX). Callgrind, one thread, on the default scene's draw at 1920x1080:
+//! 2532 M instructions portable and 1557 M AVX2 (the texture filter's floors become
+//! `roundss`, its coordinate loops `ymm` code); Sponza's draw 522 M portable, 489 M
+//! AVX2. valgrind cannot run AVX-512.
 //!
-//! Measured (callgrind instruction counts, one thread, so that other jobs on this
-//! machine do not blur them; valgrind cannot run AVX-512, so that level has wall times
-//! only): the default scene's draw at 1920x1080 takes 2532 M instructions on the
-//! portable level and 1557 M on AVX2 (the texture filter's floors become `roundss`,
-//! its coordinate loops `ymm` code); Sponza's draw 522 M portable, 489 M AVX2. Wall
-//! time of the default scene's raster+shade (`render --stats`, 1920x1080, best of 7
-//! interleaved runs, one thread): 201 ms portable, 167 ms AVX2, 232 ms AVX-512;
-//! AVX-512 was behind AVX2 in
-//! every such comparison (five, one and two threads, default and glint scenes), which
-//! is why the default is AVX2 ([`SimdLevel::preferred`]).
+//! [`SimdLevel::preferred`] is AVX2 where AVX-512 is also there: the quad-pair path
+//! is 8 lanes wide on both levels, so AVX-512 adds no width to the shading, and on
+//! some CPUs its 512-bit code runs at a lower clock.
 //!
 //! The level is [`SimdLevel::preferred`] unless the environment variable
 //! `QUADRASTER_SIMD` (`portable`, `avx2`, `avx512`) or [`set_level`] says otherwise; a

@@ -30,9 +30,9 @@
 //! used (an ordered grid, mean offset exactly zero). Otherwise `spp` strata are chosen
 //! deterministically by walking the R2 low-discrepancy sequence
 //! (`p_i = frac(0.5 + i (1/g, 1/g^2))`, `g` the plastic number) and taking each
-//! stratum the first time a point lands in it, until `spp` are taken (checked for
-//! every `spp <= 1024`: the walk needs at most 2.8 `spp` points; a row-major sweep
-//! would fill any left if it stalled). The order of the offsets is the order of
+//! stratum the first time a point lands in it, until `spp` are taken (the walk stops
+//! after `2^22` points; a row-major sweep would fill any stratum left, so every `spp`
+//! gets one sample a stratum). The order of the offsets is the order of
 //! selection. For `spp` not a square the mean offset is small but not zero.
 //!
 //! ## Cache
@@ -56,8 +56,8 @@
 //! not compile until it is added to the key: the cache cannot silently go stale on a
 //! new parameter, and with the code version in the key, not on a change of the
 //! renderer's code either (a shading fix changes every image without changing any
-//! input; any edit of a source file of the library or the lab makes new keys, the old
-//! files are left for the user to delete). Files are written to a unique temporary name and renamed into
+//! input; any edit of a source file of the library or the lab gives new keys, and
+//! files under other keys are left for the user to delete). Files are written to a unique temporary name and renamed into
 //! place, so readers never see half a file; a file that fails to load or has the wrong
 //! size is treated as a miss and rewritten.
 

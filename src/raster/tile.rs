@@ -21,18 +21,10 @@
 //! thread, callgrind, draw only: 522 M instructions on the portable level, 489 M with
 //! AVX2 (see [`crate::simd`]).
 //!
-//! Tile size, measured (`TILE_SIZE` in `target.rs` set to each, raster+shade of
-//! `render --stats` at 1920x1080, best of 5 interleaved runs, AVX-512 (the detected
-//! level), on this loaded 2-core machine; bin entries from the same runs):
-//!
-//! | tile | default, 1 thread | default, 2 threads | Sponza, 1 thread | Sponza, 2 threads | bin entries default / Sponza |
-//! |------|-------------------|--------------------|------------------|-------------------|------------------------------|
-//! | 32   | 253.6 ms          | 227.6 ms           | 49.6 ms          | 47.5 ms           | 8685 / 75649                 |
-//! | 64   | 251.8 ms          | 241.3 ms           | 46.4 ms          | 47.7 ms           | 5769 / 65098                 |
-//! | 128  | 250.9 ms          | 243.6 ms           | 48.7 ms          | 47.4 ms           | 4621 / 60376                 |
-//!
-//! The differences are within this machine's run-to-run noise (other builds share its
-//! two cores), so 64 stays: llvmpipe's size, 64 KiB of colour and 16 KiB of depth a tile.
+//! The tile is 64 pixels square (`TILE_SIZE` in `target.rs`), llvmpipe's size: 64 KiB
+//! of colour and 16 KiB of depth a tile, which stay in a core's L2 cache while its
+//! worker draws it; smaller tiles put a triangle into more bins (`render --stats`
+//! counts the bin entries), larger ones leave fewer tiles to share among threads.
 
 use super::bin::{edge_max, edge_min};
 use super::setup::SetupTriangle;
@@ -164,8 +156,8 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
 /// The lanes inside all three edges (`E + bias >= 0`). A lane is inside iff the OR of
 /// its three biased values has a clear sign bit, so the test is three adds, two ORs and
 /// one sign mask per quad, which vectorises (one 4 x i64 register per edge), where
-/// testing edge by edge and lane by lane did not: it was the largest single cost of
-/// Sponza's draw (7.6% of its instructions, callgrind, 1080p, one thread).
+/// testing edge by edge and lane by lane does not: on Sponza's many small triangles
+/// the coverage test runs on most quads.
 #[inline(always)]
 fn coverage_bits(e: &[[i64; 4]; 3], t: &SetupTriangle) -> u8 {
     let mut or = [0i64; 4];

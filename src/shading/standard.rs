@@ -7,7 +7,8 @@
 //! ([`SpecularAa`]), evaluated per light on the quad's fine derivatives. Those take
 //! the general path (the matrix-form BRDF of [`crate::shading::brdf`]); a material
 //! with none of them (GGX, isotropic, no filter: every scene file's default) takes the
-//! original path, operation for operation, so its images do not change.
+//! original path, the plain isotropic shader operation for operation (the goldens and
+//! the WGSL port depend on its roundings).
 //!
 //! A material with glints ([`GlintMaterial`]) takes the general path too, with the
 //! glint method's stochastic `D(h)` per light in place of the smooth NDF (from the
@@ -15,8 +16,8 @@
 //! Beckmann visibility. With a specular antialiasing filter as well, the filtered
 //! roughness (computed as for the smooth lobe) gives both the visibility and the
 //! glints' `D_g`, so the glints converge to the filtered smooth lobe
-//! ([`crate::shading::glints::filtered`]); without one the glint methods run as they
-//! always did.
+//! ([`crate::shading::glints::filtered`]); without one each glint method runs on its
+//! own `D_g`.
 //!
 //! A material with a normal map ([`NormalMap`]) takes the general path too: the map,
 //! sampled at the scaled uv with the base colour's sampler, perturbs the normal and the
@@ -37,10 +38,8 @@
 //! both quads' arithmetic then runs in one 256-bit register (the code is generic over
 //! `Lanes`, [`F4`] for one quad, `F8` for two), while what is a quad's own (varyings,
 //! tangent frame, normal map, texture filter, glint cells) runs a quad at a time
-//! (`PerQuad`). The full-screen pass (tokuyoshi21 on every pixel) takes 194 ms raster +
-//! shade on one thread a quad at a time and 88-121 ms in pairs (`quadraster render
-//! --stats --threads 1`, three runs); every lane's bits are those of
-//! [`FragmentShader::shade`] (`tests/quad_pairs.rs`).
+//! (`PerQuad`): a quad alone fills half of an AVX2 register. Every lane's bits are
+//! those of [`FragmentShader::shade`] (`tests/quad_pairs.rs`).
 //!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
@@ -266,7 +265,7 @@ pub struct StandardShader<'a> {
     /// Multiplies every screen-space derivative the shader uses (texture and
     /// normal-map LOD, the NDF filters, the glint footprint): a sample that stands for
     /// a `1/k` pixel stratum has the footprint `1/k`
-    /// ([`crate::render::FrameOptions::footprint_scale`]). 1 leaves every bit as it was.
+    /// ([`crate::render::FrameOptions::footprint_scale`]). 1 gives the unscaled bits.
     pub footprint_scale: f32,
 }
 

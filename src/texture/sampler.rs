@@ -9,10 +9,9 @@
 //! level(s) of a footprint are picked once for its `N` samples, and the `N` samples'
 //! coordinates, weights and texel indices are computed eight at a time in plain arrays,
 //! which LLVM vectorises (exactly: `Repeat` on a power-of-two size is a mask, and
-//! below `2^24` the floor fits an `i32`). On the default scene at 1920x1080 (16x
-//! anisotropic trilinear checker floor), one thread, callgrind: the draw went from
-//! 4270 M instructions to 2532 M (portable) and 1557 M (AVX2); the texture filter had
-//! been half of it. `tests::vectorised_footprint_is_bit_identical` compares the
+//! below `2^24` the floor fits an `i32`): on the default scene (16x anisotropic
+//! trilinear checker floor) the texture filter is a large part of the draw.
+//! `tests::vectorised_footprint_is_bit_identical` compares the
 //! footprint with the one-sample-at-a-time loop for every filter and address mode,
 //! power-of-two and not, and coordinates up to `1e30`.
 
@@ -569,7 +568,7 @@ mod tests {
         }
     }
 
-    /// The footprint loop as it was before the vectorised path: one sample at a time.
+    /// The footprint loop one sample at a time: the scalar model of the vectorised path.
     fn footprint_one_at_a_time(
         t: &Texture,
         s: &Sampler,

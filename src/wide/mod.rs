@@ -15,13 +15,12 @@
 //! (`tests/quad_pairs.rs` checks `shade_pair` against `shade`, the goldens and
 //! `tests/simd_paths.rs` whole frames on every level).
 //!
-//! `F8` is written with AVX intrinsics, not as a `[f32; 8]` whose lane loops LLVM
-//! would vectorise: it did not. Inlined into the long BRDF and filter chains, the
-//! SLP vectoriser gave up past its tree depth and left about half of the arithmetic
-//! instructions scalar (vmulss, vminss): the full-screen pass took 134-137 ms raster +
-//! shade on one thread that way, 88-121 ms with the intrinsics (194 ms before pairs).
-//! Lane-wise conditions are written as compare-and-select ([`Lanes::select`] on a
-//! [`Lanes::gt`] mask) rather than closures with branches, for the same reason.
+//! `F8` is written with AVX intrinsics, not as a `[f32; 8]` left to LLVM's
+//! vectoriser: inlined into the long BRDF and filter chains, the SLP vectoriser gives
+//! up past its tree depth and leaves much of the arithmetic scalar (`vmulss`,
+//! `vminss`), which the intrinsics rule out. Lane-wise conditions are written as
+//! compare-and-select ([`Lanes::select`] on a [`Lanes::gt`] mask) rather than closures
+//! with branches, for the same reason.
 //!
 //! Whatever the lane type, helper functions that need a condition per lane use
 //! [`Lanes::select`]; [`Lanes::map`] and [`Lanes::zip`] (a closure per lane, run
@@ -118,7 +117,7 @@ pub trait Lanes:
     fn max(self, o: Self) -> Self;
     /// `self > c ? self : c`, so `c` where `self` is NaN: `max` against a constant,
     /// one `maxps` (what LLVM emits for `f32::max` when it knows the other operand is
-    /// not NaN, and so what the shading code computed before it was generic).
+    /// not NaN).
     fn at_least(self, c: f32) -> Self;
     /// `self < c ? self : c`, `c` where `self` is NaN: one `minps`.
     fn at_most(self, c: f32) -> Self;

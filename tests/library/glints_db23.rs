@@ -543,10 +543,17 @@ fn authors_count_law_bias() {
         "worst relative mean bias {:+.3} at N {} p {}",
         worst.0, worst.1, worst.2
     );
-    // Measured: +10.0% at N 30, p 0.1; -9.6% at N 2, p 0.3.
-    assert!((0.08..0.12).contains(&worst.0), "{worst:?}");
+    // The moments are a quadrature (no sampling), so the extremes are asserted to the
+    // rounding the module doc of `deliot_belcour23` quotes: +10.0% at N 30, p 0.1;
+    // -9.6% at N 2, p 0.3.
+    assert!((worst.1, worst.2) == (30.0, 0.1), "{worst:?}");
+    assert!((worst.0 - AUTHORS_MEAN_OVERSHOOT).abs() < 5e-4, "{worst:?}");
     let (m, _) = authors_count_moments(2.0, 0.3);
-    assert!((-0.12..-0.08).contains(&(m / 0.6 - 1.0)), "{m}");
+    let under = m / 0.6 - 1.0;
+    assert!(
+        (under - AUTHORS_MEAN_UNDERSHOOT).abs() < 5e-4,
+        "{m}: {under}"
+    );
     // Large N p: about 1/2 - p a lit cell too many (N 1000, p 0.1: +0.40).
     let (m, _) = authors_count_moments(1000.0, 0.1);
     assert!((m - 100.0 - 0.4).abs() < 0.02, "{m}");
@@ -563,6 +570,11 @@ fn authors_count_law_bias() {
         assert!((0.5..0.7).contains(&r), "N {n} p {p}: x{r}");
     }
 }
+
+/// The authors' count law's largest relative mean bias over and under the binomial's
+/// (`authors_count_law_bias`).
+const AUTHORS_MEAN_OVERSHOOT: f64 = 0.100;
+const AUTHORS_MEAN_UNDERSHOOT: f64 = -0.096;
 
 /// `deliot-belcour23`'s per-pixel variance against the binomial of its footprint: one
 /// grid (an isotropic footprint just above a level, where the truncated level puts
@@ -584,6 +596,7 @@ fn published_variance_against_the_binomial() {
     let sigma = DENSITY_RANDOMIZATION as f64;
     let mut report = Vec::new();
     let mut ratios = Vec::new();
+    let mut nps = Vec::new();
     for level in [-12i32, -11, -10, -9, -8, -7] {
         // log2(minor * scale / 2) = level + 0.001.
         let minor = (level as f32 + 0.001).exp2() / (0.5 * SCREEN_SPACE_SCALE);
@@ -605,15 +618,25 @@ fn published_variance_against_the_binomial() {
             median * p,
         ));
         ratios.push(ratio);
+        nps.push(median * p);
     }
     eprintln!("{}", report.join("\n"));
-    // Measured 0.261, 0.540, 1.412, 3.261, 0.708, 0.709 (heavy-tailed: the lognormal
-    // density's rare small N make single cells dominate); each +-30%.
-    let measured = [0.261, 0.540, 1.412, 3.261, 0.708, 0.709];
-    for (r, band) in ratios.iter().zip(measured.map(|m| (0.7 * m, 1.3 * m))) {
-        assert!(*r > band.0 && *r < band.1, "{}", report.join("\n"));
+    // Heavy-tailed (the lognormal density's rare small N make single cells dominate),
+    // but the draws are fixed, so each ratio is asserted to the rounding of the
+    // measured value (docs/glints.md quotes them); so are the ends of the median N p.
+    for (r, m) in ratios.iter().zip(DB23_VARIANCE_RATIOS) {
+        assert!((r - m).abs() < 5e-4, "{r} vs {m}\n{}", report.join("\n"));
     }
+    let (lo, hi) = (nps[0], nps[nps.len() - 1]);
+    assert!((lo - DB23_MEDIAN_NP_LOW).abs() < 5e-4, "{lo}");
+    assert!((hi - DB23_MEDIAN_NP_HIGH).abs() < 0.5, "{hi}");
 }
+
+/// `published_variance_against_the_binomial`'s measured ratios, level by level, and
+/// the median `N p` of its first and last level.
+const DB23_VARIANCE_RATIOS: [f64; 6] = [0.261, 0.540, 1.412, 3.261, 0.708, 0.709];
+const DB23_MEDIAN_NP_LOW: f64 = 0.008;
+const DB23_MEDIAN_NP_HIGH: f64 = 34.0;
 
 /// The authors' truncated level (`(int)` of `log2(minor * scale / 2)`, blended by
 /// `frac`) puts the grid one level too coarse for every negative level and jumps at

@@ -1,6 +1,7 @@
 //! Glints combined with NDF filtering (`shading::glints::filtered`): the filtered lobe
 //! is the glints' `D_g`, so at large footprints the glint image converges to the
-//! filtered smooth image; without a filter every output is what it was.
+//! filtered smooth image; without a filter every output is the unfiltered method's,
+//! bit for bit.
 //!
 //! Run with `--nocapture` to see the measured numbers.
 
@@ -118,9 +119,9 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
     // The filter must matter on this scene for the test to mean anything.
     assert!(filter_gap > 0.05, "{filter_gap}");
     let seeds = 6u32;
-    // `deliot-belcour23` (the authors' count law) is biased high (energy / S_f 1.016 at
-    // 1e7, 1.057 at 1.6e8: bounded in tests/library/glints_db23.rs), so the unbiased
-    // convergence is asserted for the `-stable` variant.
+    // `deliot-belcour23` (the authors' count law) is biased high
+    // (`published_db23_energy_is_biased_high`), so the unbiased convergence is
+    // asserted for the `-stable` variant.
     for (method, base) in [
         (GlintMethod::ZirrKaplanyan16, 1e7f32),
         (GlintMethod::ZirrKaplanyan16Stable, 1e7),
@@ -187,6 +188,38 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
         assert!(to_u < filter_gap / 8.0 && to_f > filter_gap / 2.0);
     }
 }
+
+/// `deliot-belcour23` (the authors' count law, whose mean overshoots the binomial's
+/// where `N p ~ 1`, tests/library/glints_db23.rs) on the filtered sphere: the mean over
+/// 6 seeds of the glint image's energy over the filtered smooth image's, at the
+/// convergence test's base density and 16x it. The draws are fixed, so the ratios are
+/// too: each is asserted to the rounding docs/glints.md quotes (`DB23_ENERGY_*`);
+/// the `-stable` variant's (about 1) fails both.
+#[test]
+fn published_db23_energy_is_biased_high() {
+    let s_f = image(&sphere(None, 0.0, 0, T21));
+    let sum = |i: &Image| i.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
+    for (density, want) in [(1e7f32, DB23_ENERGY_1E7), (1.6e8, DB23_ENERGY_1_6E8)] {
+        let energy: Vec<f64> = (0..6u32)
+            .map(|seed| {
+                let g = image(&sphere(
+                    Some(GlintMethod::DeliotBelcour23),
+                    density,
+                    seed * 7919 + 3,
+                    T21,
+                ));
+                sum(&g) / sum(&s_f)
+            })
+            .collect();
+        let (m, se) = mean_se(&energy);
+        eprintln!("deliot-belcour23 density {density:e}: energy / S_f {m:.5} (SE {se:.5})");
+        assert!((m - want).abs() < 5e-4, "energy / S_f {m} vs {want}");
+    }
+}
+
+/// `published_db23_energy_is_biased_high`'s measured ratios.
+const DB23_ENERGY_1E7: f64 = 1.016;
+const DB23_ENERGY_1_6E8: f64 = 1.057;
 
 /// The interface the filter uses changes nothing when given the method's own `D_g`:
 /// bit for bit on random footprints and half vectors (the goldens check the shaded

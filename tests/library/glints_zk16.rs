@@ -534,9 +534,16 @@ mod published {
             );
             assert!((m - want).abs() < tol, "mean {m} vs {want} (SE {se})");
         }
-        // The push is what separates the mean from D_g.
-        assert!(want > dg * 1.01 && want < dg * 1.03, "{want} vs {dg}");
+        // The push is what separates the mean from D_g. The expectation is computed,
+        // not sampled, so the bound is the rounding of the figure docs/glints.md
+        // quotes (`PUSH_RAISE`); a push of half or twice the cone fails it.
+        let raise = want / dg - 1.0;
+        eprintln!("published expectation: the push raises it {raise:.5} above D_g");
+        assert!((raise - PUSH_RAISE).abs() < 5e-4, "{want} vs {dg}: {raise}");
     }
+
+    /// `mean_d / D_g - 1` on the test material, as measured (docs/glints.md quotes it).
+    const PUSH_RAISE: f64 = 0.019;
 
     /// The variance of one cell's count over the uniform, by quadrature, as the
     /// published draw makes it (normal branch above N p = 5, else the two quantised
@@ -552,6 +559,10 @@ mod published {
         let (m1, m2) = (s1 / k as f64, s2 / k as f64);
         m2 - m1 * m1
     }
+
+    /// The normal branch's variance against `N p (1 - p)`, relative (the module doc
+    /// of `zirr_kaplanyan16` quotes it).
+    const NORMAL_BRANCH_TOL: f64 = 0.01;
 
     #[test]
     fn published_variance_over_seeds_is_the_binomials() {
@@ -604,10 +615,9 @@ mod published {
                 "variance {var} vs {want} (tol {tol})"
             );
             if np > 5.0 {
-                assert!(
-                    (want / binomial_var - 1.0).abs() < 0.01,
-                    "{want} vs {binomial_var}"
-                );
+                let off = want / binomial_var - 1.0;
+                eprintln!("published variance, normal branch: the draw's over N p (1 - p) - 1 = {off:.2e}");
+                assert!(off.abs() < NORMAL_BRANCH_TOL, "{want} vs {binomial_var}");
             }
         }
     }
@@ -731,9 +741,10 @@ mod published {
     /// `scenes/glints/charts/glint_table.md`: reference 1.23x the Beckmann energy).
     /// Measured here on snow's size variation 100 with the test material's density:
     /// 1.57x the pushed expectation at the footprint, 53.2x at a sixteenth of it
-    /// (both heavy-tailed; the draws are fixed, so the figures are too). The bound,
-    /// 10x, is a third of the measured 34x; without the bias (the stable variant's
-    /// lognormal sizes of mean 1) the ratio would be about 1.
+    /// (both heavy-tailed; the draws are fixed, so the figures are too, and each is
+    /// asserted to the rounding docs/glints.md shows: `SIZE_BIAS_AT_FOOTPRINT`,
+    /// `SIZE_BIAS_AT_SIXTEENTH`). Without the bias (the stable variant's lognormal
+    /// sizes of mean 1) both would be about 1.
     #[test]
     fn published_size_variation_mean_grows_as_the_footprint_shrinks() {
         let want = mean_d(&params(1.0, 0));
@@ -760,8 +771,14 @@ mod published {
             "published, size variation 100: mean / pushed expectation {big:.4} (SE {big_se:.4}) \
              at the footprint, {small:.4} (SE {small_se:.4}) at 1/16 of it"
         );
-        assert!(small > 10.0 * big, "{small} vs {big}");
+        assert!((big - SIZE_BIAS_AT_FOOTPRINT).abs() < 0.005, "{big}");
+        assert!((small - SIZE_BIAS_AT_SIXTEENTH).abs() < 0.05, "{small}");
     }
+
+    /// The mean over the pushed expectation with snow's size variation, at the
+    /// footprint and at a sixteenth of it, as measured (deterministic draws).
+    const SIZE_BIAS_AT_FOOTPRINT: f64 = 1.57;
+    const SIZE_BIAS_AT_SIXTEENTH: f64 = 53.2;
 }
 
 /// The published kernel's batched draws (`zirr_kaplanyan16::cells`: one `f64` lane on

@@ -122,8 +122,9 @@
 //!    `m = E[X | X >= 1] = N p / q`,
 //!    `Var[X | X >= 1] = m ((1 - p) - m (1 - q))`; these tend to the paper's
 //!    `((N-1)p, (N-1)p(1-p))` as `q -> 1` and make the mean and variance of the drawn
-//!    count those of the binomial for every `N` and `p` (the paper's form overshoots the
-//!    mean by up to ~25% where `N p ~ 1`). The count is clamped at 0 (not at `N`: an
+//!    count those of the binomial for every `N` and `p` (the paper's form has the mean
+//!    `q (1 + (N-1)p)`, above `N p` for every `N > 1`, relatively most where
+//!    `N p ~ 1`). The count is clamped at 0 (not at `N`: an
 //!    upper clamp biases low where `m ~ N`, e.g. `N ~ 1`), the only bias left
 //!    (measured by the unit tests). A fractional `N < 1` is
 //!    "one microfacet present with probability `N`": `q = N p`, count 1, continuous
@@ -146,11 +147,10 @@
 //! `log1p(-p)` of [`hit_moments`] is taken once a lane for its four grids; the normal
 //! table is fetched once a lane; `floor` and `2^L` use the exact libm-free forms of
 //! the footprint module; the four slope bins' hashes are one structure-of-arrays
-//! `pcg4d`. `tests/library/glint_kernels_exact.rs` pins every output bit against commit
-//! e55dfc0. Callgrind, one pass over the sampled quads of `benches/glints.rs`
-//! (`GLINT_BENCH_ONCE=SCENE/db23`): fullscreen 337.3M instructions, snow_terrain
-//! 445.6M, car_grooves 168.1M. Most of it is hashing, inherent to the method: 5 `pcg4d` a cell,
-//! 60 a lane (over a third of the instructions); libm is under 8%.
+//! `pcg4d`. `tests/library/glint_kernels_exact.rs` pins every output bit by hashes.
+//! What is left is mostly hashing, inherent to the method: 5 `pcg4d` a cell, 60 a
+//! lane (`GLINT_BENCH_ONCE=SCENE/db23` runs one pass of `benches/glints.rs` over its
+//! sampled quads, for callgrind).
 
 mod published;
 pub use published::{
@@ -419,9 +419,9 @@ pub const NORMAL_TABLE_SIZE: usize = 4096;
 /// `NORMAL_TABLE_SIZE` stratified standard normal deviates,
 /// `normal_quantile((i + 1/2) / size)` rescaled to unit variance (the strata cut the
 /// tails beyond 3.67, which lose 0.4% of the variance). A normal deviate is the entry
-/// the top 12 bits of a hash pick: the `erfinv` of 48 deviates a pixel was most of the
-/// cost, and the authors' shader likewise reads precomputed normal deviates from a
-/// texture. Symmetric, so the mean is 0 exactly.
+/// the top 12 bits of a hash pick: an `erfinv` for each of the 48 deviates a pixel
+/// would cost more than the rest of the kernel, and the authors' shader likewise reads
+/// precomputed normal deviates from a texture. Symmetric, so the mean is 0 exactly.
 pub fn normal_table() -> &'static [f32; NORMAL_TABLE_SIZE] {
     static TABLE: std::sync::OnceLock<[f32; NORMAL_TABLE_SIZE]> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
