@@ -73,9 +73,9 @@ const BUCKET_SHIFT: u32 = 16;
 /// everywhere in `[0, 1]` (checked when the table is built), so a bucket holds at
 /// most one: the code is the bucket's first code plus one where `v` is at or past the
 /// next threshold. No branch, no `powf`, 16 KB of codes and 1 KB of thresholds.
-/// A table that searched the thresholds, or ran `powf` near them, in the buckets
-/// holding one would pay that in a large share of the buckets of [0.05, 1]; this one
-/// pays a compare.
+/// A large share of the buckets of [0.05, 1] hold a threshold, so a search or a `powf`
+/// there would run on a large share of the pixels; the compare costs no more than the
+/// lookup.
 pub struct Srgb8Table {
     /// The code of each bucket's first float.
     base: Vec<u8>,

@@ -635,7 +635,7 @@ fn published_variance_against_the_binomial() {
 /// `published_variance_against_the_binomial`'s measured ratios, level by level, and
 /// the median `N p` of its first and last level.
 const DB23_VARIANCE_RATIOS: [f64; 6] = [0.261, 0.540, 1.412, 3.261, 0.708, 0.709];
-const DB23_MEDIAN_NP_LOW: f64 = 0.008;
+const DB23_MEDIAN_NP_LOW: f64 = 0.033;
 const DB23_MEDIAN_NP_HIGH: f64 = 34.0;
 
 /// The authors' truncated level (`(int)` of `log2(minor * scale / 2)`, blended by

@@ -120,7 +120,7 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
     assert!(filter_gap > 0.05, "{filter_gap}");
     let seeds = 6u32;
     // `deliot-belcour23` (the authors' count law) is biased high
-    // (`published_db23_energy_is_biased_high`), so the unbiased convergence is
+    // (`published_db23_energy_on_the_filtered_sphere`), so the unbiased convergence is
     // asserted for the `-stable` variant.
     for (method, base) in [
         (GlintMethod::ZirrKaplanyan16, 1e7f32),
@@ -193,10 +193,11 @@ fn filtered_glints_converge_to_the_filtered_smooth_image() {
 /// where `N p ~ 1`, tests/library/glints_db23.rs) on the filtered sphere: the mean over
 /// 6 seeds of the glint image's energy over the filtered smooth image's, at the
 /// convergence test's base density and 16x it. The draws are fixed, so the ratios are
-/// too: each is asserted to the rounding docs/glints.md quotes (`DB23_ENERGY_*`);
-/// the `-stable` variant's (about 1) fails both.
+/// too: each is asserted to the rounding docs/glints.md quotes (`DB23_ENERGY_*`). The
+/// spread over seeds (SE 0.099 at 1e7, 0.009 at 1.6e8) resolves the bias only at the
+/// higher density, where it is asserted above 5 standard errors.
 #[test]
-fn published_db23_energy_is_biased_high() {
+fn published_db23_energy_on_the_filtered_sphere() {
     let s_f = image(&sphere(None, 0.0, 0, T21));
     let sum = |i: &Image| i.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
     for (density, want) in [(1e7f32, DB23_ENERGY_1E7), (1.6e8, DB23_ENERGY_1_6E8)] {
@@ -214,10 +215,13 @@ fn published_db23_energy_is_biased_high() {
         let (m, se) = mean_se(&energy);
         eprintln!("deliot-belcour23 density {density:e}: energy / S_f {m:.5} (SE {se:.5})");
         assert!((m - want).abs() < 5e-4, "energy / S_f {m} vs {want}");
+        if density > 1e8 {
+            assert!(m - 1.0 > 5.0 * se, "energy / S_f {m} (SE {se})");
+        }
     }
 }
 
-/// `published_db23_energy_is_biased_high`'s measured ratios.
+/// `published_db23_energy_on_the_filtered_sphere`'s measured ratios.
 const DB23_ENERGY_1E7: f64 = 1.016;
 const DB23_ENERGY_1_6E8: f64 = 1.057;
 

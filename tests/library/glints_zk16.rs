@@ -502,7 +502,7 @@ mod published {
 
     /// The expectation of a draw: `mix(pi alpha_m^2 D_g, 1, push) / (pi alpha_m^2)`.
     /// The published search-area push (`cone^2 / (4 dot(l, h) h.z)`, 2.8e-5 here)
-    /// raises it above `D_g` (by 1.9% here): the mean tests compare with it, not D_g.
+    /// raises it above `D_g` (by 2.0% here): the mean tests compare with it, not D_g.
     fn mean_d(p: &GlintParams) -> f64 {
         LaneSetup::new(p, half(), Some(LDH), None).mean_d()
     }
@@ -535,15 +535,15 @@ mod published {
             assert!((m - want).abs() < tol, "mean {m} vs {want} (SE {se})");
         }
         // The push is what separates the mean from D_g. The expectation is computed,
-        // not sampled, so the bound is the rounding of the figure docs/glints.md
-        // quotes (`PUSH_RAISE`); a push of half or twice the cone fails it.
+        // not sampled, so the bound is the rounding of the measured `PUSH_RAISE`
+        // (docs/glints.md quotes it).
         let raise = want / dg - 1.0;
         eprintln!("published expectation: the push raises it {raise:.5} above D_g");
-        assert!((raise - PUSH_RAISE).abs() < 5e-4, "{want} vs {dg}: {raise}");
+        assert!((raise - PUSH_RAISE).abs() < 5e-6, "{want} vs {dg}: {raise}");
     }
 
     /// `mean_d / D_g - 1` on the test material, as measured (docs/glints.md quotes it).
-    const PUSH_RAISE: f64 = 0.019;
+    const PUSH_RAISE: f64 = 0.01968;
 
     /// The variance of one cell's count over the uniform, by quadrature, as the
     /// published draw makes it (normal branch above N p = 5, else the two quantised
@@ -560,9 +560,11 @@ mod published {
         m2 - m1 * m1
     }
 
-    /// The normal branch's variance against `N p (1 - p)`, relative (the module doc
-    /// of `zirr_kaplanyan16` quotes it).
-    const NORMAL_BRANCH_TOL: f64 = 0.01;
+    /// The normal branch's variance (by quadrature) against `N p (1 - p)`, relative:
+    /// measured -2.85e-5 at `N p = 29.45`, the bound 3.5x that (the module doc of
+    /// `zirr_kaplanyan16` quotes it); the example's variance without `sqrt(2)` is off
+    /// by a half.
+    const NORMAL_BRANCH_TOL: f64 = 1e-4;
 
     #[test]
     fn published_variance_over_seeds_is_the_binomials() {

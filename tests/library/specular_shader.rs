@@ -622,6 +622,9 @@ fn general_path_agrees_with_the_original_for_isotropic_ggx() {
             worst = worst.max(rel);
         }
     }
+    eprintln!(
+        "general path vs the default one, isotropic GGX: worst relative difference {worst:.2e}"
+    );
     assert!(worst < 1e-3, "worst relative difference {worst}");
 }
 

@@ -20,7 +20,7 @@
 //! | per-cell probability | `(mr_x mr_y)/(r_x r_y) exp(-|h.xy/h.z/r|^2)/h.z^4` (`= pi alpha_m^2 D_g`) | same (filtered `D_g` times `pi alpha_m^2` under NDF filtering) | oracle; `published_expectation_is_the_pushed_smooth_ndf` |
 //! | search-area push | `mix(pmf, 1, clamp(cone^2/(4 dot(l,h) h.z), 0, 1))`, then `min(pmf, 1)` | same; `dot(l, h)` from [`super::GlintInput::l_dot_h`] (1 when absent) | oracle (planted fault `NoSearchPush`) |
 //! | fractional N | `cN = ceil(N)`, `p *= N / cN` | same | oracle (planted fault `NoCeil`) |
-//! | normal branch | when `N p > 5`, `N p + erfinv(mix(-.999999, .999999, u)) sd`, clamped, unrounded | same with `sqrt(2)` (deviation) | `published_variance_over_seeds_is_the_binomials` (normal case within 1% of `N p (1 - p)`) |
+//! | normal branch | when `N p > 5`, `N p + erfinv(mix(-.999999, .999999, u)) sd`, clamped, unrounded | same with `sqrt(2)` (deviation) | `published_variance_over_seeds_is_the_binomials` (normal case within 0.01% of `N p (1 - p)`) |
 //! | exact branch | inversion at the two powers of 0.9 around `p`, 17 steps then a geometric tail, mixed by `fract(log_0.9 p)` | same, `(1 - p)^N` in `f64` | oracle; variance test (`N p = 1.47`) |
 //! | sizes | `mls = 1 + variation erfinv(mix(-.999, .999, u))`, negatives to `fract(mls)/(1 - mls)`, `sN = max(eN mls, min(1, eN))`, `eN *= mls`, count `~ B(sN, pmf)`, `ratio = min(lN/eN, dynamicRange pmf)` | same (`size_variation = 0`: none) | oracle |
 //! | `D` | `ratio / (pi mr_x mr_y)` (the example's `pmfToBRDF` less the `1/4` and `G` the Cook-Torrance here applies) | same | expectation test |
