@@ -625,7 +625,9 @@ fn general_path_agrees_with_the_original_for_isotropic_ggx() {
     eprintln!(
         "general path vs the default one, isotropic GGX: worst relative difference {worst:.2e}"
     );
-    assert!(worst < 1e-3, "worst relative difference {worst}");
+    // Measured 2.86e-5 (the default path's f32 cancellation near the peak, as against
+    // the oracle); the bound is 3.5x that.
+    assert!(worst < 1e-4, "worst relative difference {worst}");
 }
 
 const TINY: &str = r#"
