@@ -446,39 +446,142 @@ pub struct Glint {
     pub cells_differ: usize,
 }
 
-/// Glint pixels over the smooth-colour tolerance allowed, as a fraction. Model: with
-/// the same inputs the port's draws agree (a flip is then a float tie, far rarer), so
-/// a pixel differs where the two sides' uv footprints fall on different sides of a
-/// cell boundary or a binomial step. The uv differ by the snap shift, [`SNAP`] times a
+/// Glint pixels over the smooth-colour tolerance allowed, as a fraction, by the model
+/// (derived; the cap of every per-scene budget, [`GLINT_BUDGETS`]). Model: with the
+/// same inputs the port's draws agree (a flip is then a float tie, far rarer), so a
+/// pixel differs where the two sides' uv footprints fall on different sides of a cell
+/// boundary or a binomial step. The uv differ by the snap shift, [`SNAP`] times a
 /// reach of at most 2 (px) times the uv gradient. For the kernel as NVIDIA's example
 /// code draws it (level `log2(iso)`, sheared footprint): ZK16 visits 10 to 34 cells a
-/// pixel on average (the port test's "mean cells", 9.6 to 33.7 on scenes/glints at 1/6
-/// size), about 4 cell boundaries per axis over the two levels; the finer grid's cells
-/// are 1/2 to 1 pixel wide, so one of its boundaries is crossed with probability shift / spacing of
-/// at most `2 SNAP / (1/2) = 1/128`, one of the coarser grid's at most `1/256` (an
-/// assumption: finer cells are averaged away by the LOD). So `2 axes * 4 * (1/128 +
-/// 1/256) / 2 = 4.7%`; the budget, 5%, covers the model's worst case with little room
-/// for the binomial steps and the near-clipped triangles whose [`ANCHOR_ULPS`] shift
-/// is larger. (Checks: lavapipe measured 0.004% to 4.131%, crosscheck/README.md's
-/// whole-frame table, from `cargo test -p crosscheck --release --test glints --
-/// --nocapture`. A dropped `sqrt(2)` in the normal quantile puts most glint pixels
-/// over, see the unit tests.)
+/// pixel on average (the port test's "mean cells" on scenes/glints at 1/6 size),
+/// about 4 cell boundaries per axis over the two levels; the finer grid's cells are
+/// 1/2 to 1 pixel wide, so one of its boundaries is crossed with probability shift /
+/// spacing of at most `2 SNAP / (1/2) = 1/128`, one of the coarser grid's at most
+/// `1/256` (an assumption: finer cells are averaged away by the LOD). So `2 axes * 4 *
+/// (1/128 + 1/256) / 2 = 4.7%`, rounded up to 5% for the binomial steps and the
+/// near-clipped triangles whose [`ANCHOR_ULPS`] shift is larger.
 pub const GLINT_OVER_TOL_RATE: f64 = 0.05;
-/// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction. Model: a
-/// differing pixel ([`GLINT_OVER_TOL_RATE`]) moves by about one flake of the N its
-/// footprint reflects, `1/N` of its glint; that exceeds 2 LSB (about 2% of an sRGB
-/// mid-grey) only where N < 50. The budget assumes at most one differing pixel in ten
-/// is that sparse, `0.1 * 5%`; the fraction of sparse pixels is an assumption of the
-/// model, not derived from the presets. (Check: measured at most 0.071%, car_grooves in
-/// crosscheck/README.md's whole-frame table.)
+/// Glint pixels off by more than 1 LSB in 8-bit allowed, as a fraction, by the model
+/// (derived, the cap of the per-scene budgets). Model: a differing pixel
+/// ([`GLINT_OVER_TOL_RATE`]) moves by about one flake of the N its footprint reflects,
+/// `1/N` of its glint; that exceeds 2 LSB (about 2% of an sRGB mid-grey) only where
+/// N < 50. The budget assumes at most one differing pixel in ten is that sparse,
+/// `0.1 * 5%`; the fraction of sparse pixels is an assumption of the model.
 pub const GLINT_LSB_RATE: f64 = 0.005;
 /// Mean absolute colour difference over glint pixels allowed, relative to their mean
-/// colour. Model: a flip is a redraw from the same distribution and moves a pixel by
-/// about one flake, `1/N` of its glint; over all glint pixels the mean is at most the
-/// differing fraction times `1/N`, `5% / 33 = 1.5e-3` for N >= 33 flakes a pixel (an
-/// assumption of the model, as in [`GLINT_LSB_RATE`]). (Check: measured at most
-/// 7.89e-4, car_grooves in crosscheck/README.md's whole-frame table.)
+/// colour, by the model (derived, the cap of the per-scene budgets). Model: a flip is
+/// a redraw from the same distribution and moves a pixel by about one flake, `1/N` of
+/// its glint; over all glint pixels the mean is at most the differing fraction times
+/// `1/N`, `5% / 33 = 1.5e-3` for N >= 33 flakes a pixel (an assumption, as in
+/// [`GLINT_LSB_RATE`]).
 pub const GLINT_MEAN_REL: f64 = 1.5e-3;
+
+/// The three budgets of a scene's glint pixels ([`Report::failures`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GlintBudget {
+    /// Fraction of glint pixels over the smooth-colour tolerance.
+    pub over_tol: f64,
+    /// Fraction off by more than 1 LSB in 8-bit (at least [`COVERAGE_FLOOR`] pixels).
+    pub lsb: f64,
+    /// Mean absolute difference relative to the mean colour.
+    pub mean_rel: f64,
+}
+
+/// The model's budgets, for a glint scene not measured at the size it is rendered at.
+pub const GLINT_MODEL: GlintBudget = GlintBudget {
+    over_tol: GLINT_OVER_TOL_RATE,
+    lsb: GLINT_LSB_RATE,
+    mean_rel: GLINT_MEAN_REL,
+};
+
+/// Per-scene glint budgets at the size the tests render each scene (`scene file`,
+/// width, height): measured on lavapipe (`crosscheck/charts/agreement.md`, the
+/// whole-frame table, from `bash scenes/regenerate.sh crosscheck`), each 4x its
+/// measured value and at most the model's ([`GLINT_MODEL`]; snow_plane's over-tolerance
+/// fraction, 4.131%, leaves the model's 5% at 1.2x, car_grooves's mean 7.89e-4 the
+/// model's 1.5e-3 at 1.9x, default.toml's 5.90e-4 at 2.5x). A fraction measured 0 is
+/// 0 here and the pixel floor ([`COVERAGE_FLOOR`]) decides. A scene's budgets are the
+/// model's at any other size. The planted mistakes of `agreement.md` that pass the
+/// model and fail these are what the tightening buys.
+pub const GLINT_BUDGETS: &[(&str, u32, u32, GlintBudget)] = &[
+    // over 4.131%, off by >1 LSB 0, mean 1.96e-4.
+    (
+        "snow_plane.toml",
+        320,
+        180,
+        GlintBudget {
+            over_tol: 0.05,
+            lsb: 0.0,
+            mean_rel: 8e-4,
+        },
+    ),
+    // over 0.004% (1 px), 0, 1.75e-4.
+    (
+        "brushed_sphere.toml",
+        320,
+        240,
+        GlintBudget {
+            over_tol: 1.5e-4,
+            lsb: 0.0,
+            mean_rel: 7e-4,
+        },
+    ),
+    // over 0.014% (8 px), 0, 1.38e-5.
+    (
+        "snow_terrain.toml",
+        320,
+        180,
+        GlintBudget {
+            over_tol: 5.6e-4,
+            lsb: 0.0,
+            mean_rel: 5.5e-5,
+        },
+    ),
+    // over 0.071% (12 px), 0.071%, 7.89e-4.
+    (
+        "car_grooves.toml",
+        320,
+        180,
+        GlintBudget {
+            over_tol: 2.8e-3,
+            lsb: 2.8e-3,
+            mean_rel: 1.5e-3,
+        },
+    ),
+    // over 0.222% (128 px), 0, 1.23e-5.
+    (
+        "fullscreen.toml",
+        320,
+        180,
+        GlintBudget {
+            over_tol: 8.9e-3,
+            lsb: 0.0,
+            mean_rel: 5e-5,
+        },
+    ),
+    // The glitter sphere: over 0.084% (2 px), 0.084% (2 px), 5.90e-4.
+    (
+        "default.toml",
+        320,
+        240,
+        GlintBudget {
+            over_tol: 3.4e-3,
+            lsb: 3.4e-3,
+            mean_rel: 1.5e-3,
+        },
+    ),
+];
+
+/// The glint budgets of `scene` (a report's name: the file name, then anything after
+/// a space) at `width` x `height`, and whether they were measured there
+/// ([`GLINT_BUDGETS`]) rather than the model's ([`GLINT_MODEL`]).
+pub fn glint_budget(scene: &str, width: u32, height: u32) -> (GlintBudget, bool) {
+    let file = scene.split(' ').next().unwrap_or(scene);
+    GLINT_BUDGETS
+        .iter()
+        .find(|b| b.0 == file && b.1 == width && b.2 == height)
+        .map_or((GLINT_MODEL, false), |b| (b.3, true))
+}
 
 /// Relative sensitivity of the shaded colour to n.h for GGX alpha `alpha`: D = a2 /
 /// (pi t^2) with t = (n.h)^2 (a2 - 1) + 1 >= a2 has d(ln D)/d(n.h) <= 4 / a2; the rest
@@ -859,7 +962,43 @@ pub fn budget(rate: f64, n: usize) -> usize {
     ((rate * n as f64).ceil() as usize).max(COVERAGE_FLOOR)
 }
 
+impl Glint {
+    /// Where these glint pixels exceed `b` (empty when within it).
+    pub fn failures(&self, b: &GlintBudget) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.pixels == 0 {
+            return out;
+        }
+        let allowed = (b.over_tol * self.pixels as f64).ceil() as usize;
+        if self.over_tol > allowed {
+            out.push(format!(
+                "glint colour: {} of {} pixels over the smooth-colour tolerance, allowed {allowed} ({})",
+                self.over_tol, self.pixels, b.over_tol
+            ));
+        }
+        let allowed = budget(b.lsb, self.pixels);
+        if self.off_by_more > allowed {
+            out.push(format!(
+                "glint 8-bit colour: {} of {} pixels off by more than 1 LSB (max {}), allowed {allowed} ({})",
+                self.off_by_more, self.pixels, self.max_lsb, b.lsb
+            ));
+        }
+        if self.mean_abs > b.mean_rel * self.mean_colour {
+            out.push(format!(
+                "glint colour: mean abs difference {:.3e} over {} of the mean colour {:.3e}",
+                self.mean_abs, b.mean_rel, self.mean_colour
+            ));
+        }
+        out
+    }
+}
+
 impl Report {
+    /// This scene's glint budgets and whether they were measured ([`glint_budget`]).
+    pub fn glint_budget(&self) -> (GlintBudget, bool) {
+        glint_budget(&self.scene, self.width, self.height)
+    }
+
     /// Covered pixels, either side.
     pub fn covered(&self) -> usize {
         self.coverage.both + self.coverage.only_quadraster + self.coverage.only_wgpu
@@ -920,26 +1059,8 @@ impl Report {
         }
         let g = &c.glint;
         if g.pixels > 0 {
-            let allowed = (GLINT_OVER_TOL_RATE * g.pixels as f64).ceil() as usize;
-            if g.over_tol > allowed {
-                out.push(format!(
-                    "glint colour: {} of {} pixels over the smooth-colour tolerance, allowed {allowed} ({GLINT_OVER_TOL_RATE})",
-                    g.over_tol, g.pixels
-                ));
-            }
-            let allowed = budget(GLINT_LSB_RATE, g.pixels);
-            if g.off_by_more > allowed {
-                out.push(format!(
-                    "glint 8-bit colour: {} of {} pixels off by more than 1 LSB (max {}), allowed {allowed} ({GLINT_LSB_RATE})",
-                    g.off_by_more, g.pixels, g.max_lsb
-                ));
-            }
-            if g.mean_abs > GLINT_MEAN_REL * g.mean_colour {
-                out.push(format!(
-                    "glint colour: mean abs difference {:.3e} over {GLINT_MEAN_REL} of the mean colour {:.3e}",
-                    g.mean_abs, g.mean_colour
-                ));
-            }
+            let (b, _) = self.glint_budget();
+            out.extend(g.failures(&b));
         }
         out
     }
@@ -1070,29 +1191,35 @@ impl fmt::Display for Report {
         )?;
         let g = &k.glint;
         if g.pixels > 0 {
+            let (b, measured) = self.glint_budget();
             writeln!(
                 f,
-                "Glint colour ({} px): {} ({:.3}%) over the smooth-colour tolerance (allowed {:.1}%); \
-                 mean abs {:.2e} ({:.2e} of the mean colour {:.3e}, allowed {:.0e}), max abs {:.2e}; \
-                 8-bit: max {} LSB, {} off by 1, {} ({:.3}%) off by more (allowed {:.1}%); \
-                 first light: count sum differs at {} px ({:.3}%), cells visited at {}.",
+                "Glint colour ({} px): {} ({:.3}%) over the smooth-colour tolerance (allowed {:.3}%); \
+                 mean abs {:.2e} ({:.2e} of the mean colour {:.3e}, allowed {:.1e}), max abs {:.2e}; \
+                 8-bit: max {} LSB, {} off by 1, {} ({:.3}%) off by more (allowed {:.3}%); \
+                 first light: count sum differs at {} px ({:.3}%), cells visited at {}. Budgets: {}.",
                 g.pixels,
                 g.over_tol,
                 100.0 * g.over_tol as f64 / g.pixels as f64,
-                100.0 * GLINT_OVER_TOL_RATE,
+                100.0 * b.over_tol,
                 g.mean_abs,
                 g.mean_abs / g.mean_colour.max(f64::MIN_POSITIVE),
                 g.mean_colour,
-                GLINT_MEAN_REL,
+                b.mean_rel,
                 g.max_abs,
                 g.max_lsb,
                 g.off_by_one,
                 g.off_by_more,
                 100.0 * g.off_by_more as f64 / g.pixels as f64,
-                100.0 * GLINT_LSB_RATE,
+                100.0 * b.lsb,
                 g.count_differs,
                 100.0 * g.count_differs as f64 / g.pixels as f64,
-                g.cells_differ
+                g.cells_differ,
+                if measured {
+                    "this scene's, measured at this size"
+                } else {
+                    "the model's"
+                }
             )?;
         }
         let fails = self.failures();
@@ -1653,5 +1780,37 @@ mod tests {
         assert!(g.count_differs * 2 > g.pixels, "{g:?}");
         // The smooth pixels of draw 0 still agree.
         assert_eq!(r.colour.over_tol, 0);
+    }
+
+    /// A scene's measured budgets apply at its measured size only; a tenfold
+    /// regression of brushed_sphere's over-tolerance pixels, within the model's 5%,
+    /// fails them.
+    #[test]
+    fn measured_glint_budgets_are_per_scene_and_size() {
+        let (b, measured) = glint_budget("brushed_sphere.toml", 320, 240);
+        assert!(measured);
+        assert_eq!(
+            glint_budget("brushed_sphere.toml", 640, 480),
+            (GLINT_MODEL, false)
+        );
+        assert_eq!(glint_budget("default.toml [kaplanyan16]", 320, 240).1, true);
+        for &(_, _, _, b) in GLINT_BUDGETS {
+            assert!(b.over_tol <= GLINT_MODEL.over_tol);
+            assert!(b.lsb <= GLINT_MODEL.lsb);
+            assert!(b.mean_rel <= GLINT_MODEL.mean_rel);
+        }
+        let g = Glint {
+            pixels: 26684,
+            over_tol: 10,
+            mean_abs: 1.75e-4,
+            mean_colour: 1.0,
+            ..Glint::default()
+        };
+        assert!(g.failures(&GLINT_MODEL).is_empty());
+        let f = g.failures(&b);
+        assert!(
+            f.len() == 1 && f[0].starts_with("glint colour: 10 of"),
+            "{f:?}"
+        );
     }
 }

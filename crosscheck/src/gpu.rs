@@ -479,6 +479,12 @@ fn wait_idle(device: &wgpu::Device) -> Result<(), GpuError> {
 impl GpuContext {
     /// Opens the adapter named by `QUADRASTER_ADAPTER`, else the best real GPU, else a CPU one.
     pub fn new() -> Result<GpuContext, GpuError> {
+        GpuContext::with_shader(SHADER)
+    }
+
+    /// [`GpuContext::new`] with `wgsl` in place of `shader.wgsl` (the same entry points
+    /// and bindings): the planted mistakes of [`crate::agreement`] run through it.
+    pub fn with_shader(wgsl: &str) -> Result<GpuContext, GpuError> {
         let wanted = std::env::var(ADAPTER_ENV)
             .ok()
             .filter(|s| !s.trim().is_empty());
@@ -498,7 +504,7 @@ impl GpuContext {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("crosscheck shader"),
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+            source: wgpu::ShaderSource::Wgsl(wgsl.into()),
         });
         let bind_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("crosscheck bgl"),

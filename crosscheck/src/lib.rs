@@ -1,5 +1,6 @@
 //! Renders quadraster scenes through wgpu so the CPU results can be compared with a real GPU.
 
+pub mod agreement;
 pub mod compare;
 pub mod cpu;
 pub mod frame;

@@ -4,36 +4,14 @@
 
 use std::path::PathBuf;
 
+use crosscheck::agreement::{test_size, MAX_SIZE};
 use crosscheck::gpu::GpuContext;
 use quadraster::shading::specular_aa::SpecularAa;
 
-/// The largest size a scene is rendered at here (its own size if smaller).
-const MAX_SIZE: (u32, u32) = (320, 240);
-
 fn scenes() -> Vec<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("crosscheck sits in the workspace")
-        .join("scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    v.sort();
-    assert!(!v.is_empty(), "no scenes in {}", dir.display());
+    let v = crosscheck::agreement::top_level_scenes().unwrap();
+    assert!(!v.is_empty(), "no top-level scenes");
     v
-}
-
-/// The size `scene` is rendered at: its own, scaled down to fit [`MAX_SIZE`].
-fn test_size(scene: &quadraster::scene::Scene) -> (u32, u32) {
-    let k = (MAX_SIZE.0 as f32 / scene.width as f32)
-        .min(MAX_SIZE.1 as f32 / scene.height as f32)
-        .min(1.0);
-    (
-        (scene.width as f32 * k).round() as u32,
-        (scene.height as f32 * k).round() as u32,
-    )
 }
 
 /// Every specular antialiasing method (the general shading path: the matrix-form
