@@ -1793,7 +1793,7 @@ mod tests {
             glint_budget("brushed_sphere.toml", 640, 480),
             (GLINT_MODEL, false)
         );
-        assert_eq!(glint_budget("default.toml [kaplanyan16]", 320, 240).1, true);
+        assert!(glint_budget("default.toml [kaplanyan16]", 320, 240).1);
         for &(_, _, _, b) in GLINT_BUDGETS {
             assert!(b.over_tol <= GLINT_MODEL.over_tol);
             assert!(b.lsb <= GLINT_MODEL.lsb);
