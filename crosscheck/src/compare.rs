@@ -109,7 +109,8 @@ pub enum Gradient {
 /// extrapolated from the vertices), so a value carries a few ulp of `fwidth * X`, X the
 /// largest window coordinate of its triangle: a triangle clipped at the near plane can
 /// reach 1e6 pixels, where an ulp is 0.06 pixel. a0 takes two rounded products and the
-/// gradient's own rounding, so 4 ulp (checker_plane, X = 1.7e6, shows 0.3 ulp). X comes
+/// gradient's own rounding, so 4 ulp (checker_plane at 320x240 reaches X = 8.31e5,
+/// crosscheck/charts/agreement.md). X comes
 /// from the triangle quadraster drew at that pixel ([`triangle_extent`]).
 pub const ANCHOR_ULPS: f32 = 4.0;
 
