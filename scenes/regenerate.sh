@@ -4,7 +4,7 @@
 #
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
 #   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
-#                                        # stability, reference, normal-map-filters, deferred, crosscheck
+#                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred crosscheck)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -124,6 +124,12 @@ for step in "${steps[@]}"; do
       run_step deferred scenes/specular/charts/deferred/ \
         cargo run --release -p quadraster-lab --example deferred -- \
         --out scenes/specular/charts/deferred ;;
+    deferred-stability)
+      # Each deferred footprint source's flicker beside forward's on the stability
+      # paths (glossy_teapot pan, far_spheres orbit), three filters.
+      run_step deferred-stability "scenes/specular/charts/deferred/stability*" \
+        cargo run --release -p quadraster-lab --example deferred_stability -- \
+        --out scenes/specular/charts/deferred ;;
     crosscheck)
       # quadraster against lavapipe: the top-level scenes, the glint port and frames
       # with their budgets, and the planted mistakes (crosscheck/README.md's tables).
@@ -131,7 +137,7 @@ for step in "${steps[@]}"; do
         cargo run --release -p crosscheck --example agreement -- \
         --out crosscheck/charts/agreement.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, crosscheck)" >&2
+      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac
