@@ -4,7 +4,7 @@
 #
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
 #   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
-#                                        # stability, reference, normal-map-filters
+#                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -12,7 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -107,18 +107,7 @@ for step in "${steps[@]}"; do
         --out "$1" > "$1/glossy_teapot-stability-pan.md"' "$q" "$st"
       run_step "stability far_spheres orbit" "$st/" \
         bash -c '"$0" stability scenes/specular/far_spheres.toml --path orbit --frames 16 \
-        --out "$1" > "$1/far_spheres-stability-orbit.md"' "$q" "$st"
-      # The same paths deferred, each footprint source (the forward references, cached).
-      for src in lighting gbuffer roughness; do
-        run_step "stability glossy_teapot pan deferred $src" "$st/" \
-          bash -c '"$0" stability scenes/specular/glossy_teapot.toml --path pan --frames 16 \
-          --shading deferred --deferred-footprint "$2" \
-          --out "$1" > "$1/glossy_teapot-deferred-$2-stability-pan.md"' "$q" "$st" "$src"
-        run_step "stability far_spheres orbit deferred $src" "$st/" \
-          bash -c '"$0" stability scenes/specular/far_spheres.toml --path orbit --frames 16 \
-          --shading deferred --deferred-footprint "$2" \
-          --out "$1" > "$1/far_spheres-deferred-$2-stability-orbit.md"' "$q" "$st" "$src"
-      done ;;
+        --out "$1" > "$1/far_spheres-stability-orbit.md"' "$q" "$st" ;;
     reference)
       run_step reference scenes/specular/charts/reference_truth.md \
         cargo run --release -p quadraster-lab --example reference_truth -- \
@@ -135,8 +124,20 @@ for step in "${steps[@]}"; do
       run_step deferred scenes/specular/charts/deferred/ \
         cargo run --release -p quadraster-lab --example deferred -- \
         --out scenes/specular/charts/deferred ;;
+    deferred-stability)
+      # Each deferred footprint source's flicker beside forward's on the stability
+      # paths (glossy_teapot pan, far_spheres orbit), three filters.
+      run_step deferred-stability "scenes/specular/charts/deferred/stability*" \
+        cargo run --release -p quadraster-lab --example deferred_stability -- \
+        --out scenes/specular/charts/deferred ;;
+    crosscheck)
+      # quadraster against lavapipe: the top-level scenes, the glint port and frames
+      # with their budgets, and the planted mistakes (crosscheck/README.md's tables).
+      run_step crosscheck crosscheck/charts/agreement.md \
+        cargo run --release -p crosscheck --example agreement -- \
+        --out crosscheck/charts/agreement.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred)" >&2
+      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac
