@@ -288,6 +288,24 @@ fn write_quad<FS: FragmentShader + ?Sized>(
 ) {
     let (live, idx) = (p.quad.live, p.idx);
     let depth = p.quad.depth;
+    if live == LaneMask::ALL && draw.state.blend == Blend::Replace && tile.invocations.is_none() {
+        // The common quad (every lane live, colour replaced, no invocation counts):
+        // its two rows as two slices each, checked once, without a branch per lane.
+        // The values written are those of the loop below.
+        let (r, g, b, a) = (color.x.0, color.y.0, color.z.0, color.w.0);
+        let (top, bottom) = (idx[0], idx[2]);
+        tile.color[top..top + 2]
+            .copy_from_slice(&[[r[0], g[0], b[0], a[0]], [r[1], g[1], b[1], a[1]]]);
+        tile.color[bottom..bottom + 2]
+            .copy_from_slice(&[[r[2], g[2], b[2], a[2]], [r[3], g[3], b[3], a[3]]]);
+        if draw.state.depth_write {
+            tile.depth[top..top + 2].copy_from_slice(&depth.0[..2]);
+            tile.depth[bottom..bottom + 2].copy_from_slice(&depth.0[2..]);
+        }
+        stats.quads_shaded += 1;
+        stats.live_lanes += 4;
+        return;
+    }
     let inside = tile.inside_mask(p.lx, p.ly);
     for l in 0..4 {
         if live.contains(l) {

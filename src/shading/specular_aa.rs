@@ -30,6 +30,8 @@ use super::brdf::{clamp_cross_term, AlphaMatrix, MIN_ALPHA2};
 use super::frame::{normalize_or, orthonormal_basis, slope_space_half_vector};
 use crate::wide::Lanes;
 use crate::wide::{Derivatives, F4, V2, V3};
+#[cfg(target_arch = "x86_64")]
+use crate::wide::{LaneSet, F8};
 
 /// Kaplanyan 2016: the clamp of the footprint rectangle's half extent in slope units,
 /// 0.7 as in NVIDIA's sample code (Falcor) and the 2016 talk's listing. The widening of
@@ -565,14 +567,8 @@ pub fn tokuyoshi21_full<L: Lanes>(
 /// 1e-3 of the singular `-s` (only garbage helper lanes get there when the rest of the
 /// quad is on the other side) falls back to its own branch.
 pub fn quad_tangent_frame(n: V3) -> (V3, V3) {
-    let sum = n.z.0.iter().sum::<f32>();
-    let s = if sum >= 0.0 { 1.0f32 } else { -1.0 };
-    let near_singular = (n.z + s).abs().lt(F4::splat(1e-3));
-    let sv = F4::splat(s);
-    let a = -1.0 / (sv + n.z);
-    let bb = n.x * n.y * a;
-    let t = V3::new(1.0 + sv * n.x * n.x * a, sv * bb, -sv * n.x);
-    let bt = V3::new(bb, sv + n.y * n.y * a, -n.y);
+    let sv = F4::splat(quad_frame_sign(n.z));
+    let (t, bt, near_singular) = frame_with_sign(n, sv);
     if near_singular.is_empty() {
         (t, bt)
     } else {
@@ -582,6 +578,47 @@ pub fn quad_tangent_frame(n: V3) -> (V3, V3) {
             V3::select(near_singular, b0, bt),
         )
     }
+}
+
+/// [`quad_tangent_frame`] of two quads in eight lanes, each quad with its own branch:
+/// lane for lane the same operations. The rare pair with a lane near the singular
+/// branch takes the four-lane path per quad.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn quad_tangent_frame_pair(n: V3<F8>) -> (V3<F8>, V3<F8>) {
+    let (za, zb) = n.z.split();
+    let sv = F8::splat2(quad_frame_sign(za), quad_frame_sign(zb));
+    let (t, bt, near_singular) = frame_with_sign(n, sv);
+    if near_singular.is_empty() {
+        (t, bt)
+    } else {
+        let (na, nb) = n.split();
+        let ((ta, ba), (tb, bb)) = (quad_tangent_frame(na), quad_tangent_frame(nb));
+        (V3::join(ta, tb), V3::join(ba, bb))
+    }
+}
+
+/// The quad's branch of Duff et al.'s basis: the sign of the sum of its lanes' `n.z`.
+#[inline(always)]
+fn quad_frame_sign(z: F4) -> f32 {
+    let sum = z.0.iter().sum::<f32>();
+    if sum >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+/// Duff et al. 2017's basis on the branch `sv` (per lane, +-1), and the lanes within
+/// 1e-3 of its singularity.
+#[inline(always)]
+fn frame_with_sign<L: Lanes>(n: V3<L>, sv: L) -> (V3<L>, V3<L>, L::Mask) {
+    let near_singular = (n.z + sv).abs().lt(L::splat(1e-3));
+    let a = L::splat(-1.0) / (sv + n.z);
+    let bb = n.x * n.y * a;
+    let t = V3::new(L::ONE + sv * n.x * n.x * a, sv * bb, -sv * n.x);
+    let bt = V3::new(bb, sv + n.y * n.y * a, -n.y);
+    (t, bt, near_singular)
 }
 
 /// A tangent frame from a mesh tangent (xyz, not necessarily unit or orthogonal to `n`)

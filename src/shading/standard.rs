@@ -59,8 +59,11 @@ use super::glints::footprint::{Cell, Footprint};
 use super::glints::zirr_kaplanyan16::{self as zk, CellDraw};
 use super::glints::{GlintInput, GlintMaterial, GlintMethod, GlintOutput, GlintParams};
 use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
+#[cfg(target_arch = "x86_64")]
+use super::specular_aa::quad_tangent_frame_pair;
 use super::specular_aa::{
     frame_from_tangent, quad_tangent_frame, scaled, FilterFootprint, NormalSlopes, SpecularAa,
+    KAPLANYAN16_CLAMP,
 };
 use crate::quad::{FragmentShader, Quad};
 use crate::texture::{Sampler, Texture};
@@ -113,6 +116,69 @@ impl Surface<F8> {
             uv: V2::join(a.uv, b.uv),
         }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Surface<F8> {
+    /// Two quads' standard varyings read straight into eight lanes: lane for lane the
+    /// operations of [`Surface::from_quad`] (`a0 + p1 (a1 - a0) + p2 (a2 - a0)`, the
+    /// differences rounded once per quad, then the normalisation), without building
+    /// two four-lane surfaces and joining them through memory, and with the zero-length
+    /// test as a vector mask rather than four packed bits.
+    #[inline(always)]
+    pub(crate) fn from_pair(a: &Quad, b: &Quad) -> Surface<F8> {
+        let (ra, rb) = (standard_rows(a), standard_rows(b));
+        let (p1, p2) = (
+            F8::join(a.bary[1], b.bary[1]),
+            F8::join(a.bary[2], b.bary[2]),
+        );
+        // (A function, not a closure, on lane values: see radiance_general_with.)
+        let v = |i: usize| (&ra, &rb, i);
+        let raw_normal = V3::new(
+            pair_varying(v(varyings::NORMAL), p1, p2),
+            pair_varying(v(varyings::NORMAL + 1), p1, p2),
+            pair_varying(v(varyings::NORMAL + 2), p1, p2),
+        );
+        Surface {
+            position: V3::new(
+                pair_varying(v(varyings::POSITION), p1, p2),
+                pair_varying(v(varyings::POSITION + 1), p1, p2),
+                pair_varying(v(varyings::POSITION + 2), p1, p2),
+            ),
+            normal: normalize_or(raw_normal, V3::splat(Vec3::Z)),
+            raw_normal,
+            uv: V2::new(
+                pair_varying(v(varyings::UV), p1, p2),
+                pair_varying(v(varyings::UV + 1), p1, p2),
+            ),
+        }
+    }
+}
+
+/// A quad's three vertex rows cut to the standard varyings, so that reading them
+/// checks each row's length once.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn standard_rows<'q>(q: &Quad<'q>) -> StandardRows<'q> {
+    let row = |r: &'q [f32]| -> &'q [f32; varyings::COUNT] {
+        r[..varyings::COUNT]
+            .try_into()
+            .expect("a standard draw has its varyings")
+    };
+    [row(q.varyings[0]), row(q.varyings[1]), row(q.varyings[2])]
+}
+
+#[cfg(target_arch = "x86_64")]
+type StandardRows<'q> = [&'q [f32; varyings::COUNT]; 3];
+
+/// Varying `i` of two quads ([`Quad::varying`] on each, lane for lane).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pair_varying((ra, rb, i): (&StandardRows, &StandardRows, usize), p1: F8, p2: F8) -> F8 {
+    let (a0, b0) = (ra[0][i], rb[0][i]);
+    F8::splat2(a0, b0)
+        + p1 * F8::splat2(ra[1][i] - a0, rb[1][i] - b0)
+        + p2 * F8::splat2(ra[2][i] - a0, rb[2][i] - b0)
 }
 
 impl Surface {
@@ -246,6 +312,18 @@ pub(crate) enum Lobe<L = F4> {
     NormalSlopes(NormalSlopes<L>),
     /// The filtered squared alphas stored by the geometry pass, for every light.
     Filtered(AlphaMatrix<L>),
+}
+
+/// The branches of the general path that a material fixes for a whole draw: the NDF
+/// filter, the NDF and the glints. [`StandardShader::radiance_general_with`] reads them
+/// from the material; the specialised pair kernels ([`SmoothPairJob`]) pass each a
+/// constant variant, so that the compiler folds the branches away, as a GPU driver
+/// folds pipeline constants.
+#[derive(Clone, Copy)]
+struct Branches<'g> {
+    specular_aa: SpecularAa,
+    ndf: Ndf,
+    glints: Option<&'g GlintMaterial>,
 }
 
 /// The standard shader with its uniforms.
@@ -423,6 +501,36 @@ impl StandardShader<'_> {
         lobe: Lobe<L>,
         lanes: L::Mask,
     ) -> V3<L> {
+        let m = &self.material;
+        let fixed = Branches {
+            specular_aa: m.specular_aa,
+            ndf: m.ndf,
+            glints: m.glints.as_ref(),
+        };
+        self.radiance_general_fixed(fixed, s, base, t, b, sigma, lobe, lanes)
+    }
+
+    /// [`Self::radiance_general_with`] with the material's branches given: a
+    /// specialised kernel ([`SmoothPairJob`]) passes them as constants, so that each of
+    /// its copies holds one path.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn radiance_general_fixed<L: PerQuad>(
+        &self,
+        fixed: Branches<'_>,
+        s: &Surface<L>,
+        base: V3<L>,
+        t: V3<L>,
+        b: V3<L>,
+        sigma: Option<AlphaMatrix<L>>,
+        lobe: Lobe<L>,
+        lanes: L::Mask,
+    ) -> V3<L> {
+        let Branches {
+            specular_aa,
+            ndf,
+            glints,
+        } = fixed;
         let n = s.normal;
         let v = normalize_or(V3::splat(self.eye) - s.position, n);
         let m = &self.material;
@@ -437,7 +545,7 @@ impl StandardShader<'_> {
         // (No closures on lane values here: a closure is a function of its own, which
         // need not be inlined into the AVX2 kernel, and compiled without AVX it calls
         // every F8 intrinsic out of line.)
-        let glint_uv = if m.glints.is_some() {
+        let glint_uv = if glints.is_some() {
             let sc = m.uv_scale;
             let uv = V2::new(s.uv.x * sc.x, s.uv.y * sc.y);
             let k = self.footprint_scale;
@@ -456,20 +564,20 @@ impl StandardShader<'_> {
             let k = self.footprint_scale;
             let a = match (&sigma, lobe) {
                 (_, Lobe::Filtered(a)) => a,
-                (None, Lobe::Quad) => m.specular_aa.filter_scaled(k, at2, ab2, h, n, t, b),
+                (None, Lobe::Quad) => specular_aa.filter_scaled(k, at2, ab2, h, n, t, b),
                 (Some(sg), Lobe::Quad) => {
                     let a = AlphaMatrix {
                         xx: at2 + sg.xx * 2.0,
                         xy: sg.xy * 2.0,
                         yy: ab2 + sg.yy * 2.0,
                     };
-                    m.specular_aa.filter_matrix_scaled(k, &a, h, n, t, b)
+                    specular_aa.filter_matrix_scaled(k, &a, h, n, t, b)
                 }
                 (None, Lobe::NormalSlopes(dn)) => {
                     let hl = V3::new(h.dot(t), h.dot(b), h.dot(n));
                     let moved = self.half_vector_moved(light, s.position, l, v, h, t, b, n, &dn);
-                    let fp = FilterFootprint::from_normal_slopes(m.specular_aa, hl, &dn, moved);
-                    m.specular_aa.filter_footprint(k, at2, ab2, &fp)
+                    let fp = FilterFootprint::from_normal_slopes(specular_aa, hl, &dn, moved);
+                    specular_aa.filter_footprint(k, at2, ab2, &fp)
                 }
                 (Some(sg), Lobe::NormalSlopes(dn)) => {
                     let a = AlphaMatrix {
@@ -479,13 +587,13 @@ impl StandardShader<'_> {
                     };
                     let hl = V3::new(h.dot(t), h.dot(b), h.dot(n));
                     let moved = self.half_vector_moved(light, s.position, l, v, h, t, b, n, &dn);
-                    let fp = FilterFootprint::from_normal_slopes(m.specular_aa, hl, &dn, moved);
-                    m.specular_aa.filter_matrix_footprint(k, &a, &fp)
+                    let fp = FilterFootprint::from_normal_slopes(specular_aa, hl, &dn, moved);
+                    specular_aa.filter_matrix_footprint(k, &a, &fp)
                 }
             };
             let h_local = (h.dot(t), h.dot(b), ndh);
             let l_local = (l.dot(t), l.dot(b), ndl);
-            let spec = match (&m.glints, glint_uv) {
+            let spec = match (glints, glint_uv) {
                 (Some(g), Some((uv, duv_dx, duv_dy))) => {
                     let input = GlintInput {
                         uv,
@@ -496,15 +604,15 @@ impl StandardShader<'_> {
                     };
                     // The filtered lobe (normal-map variance and NDF filter) is the
                     // glints' D_g (glints::filtered).
-                    let smooth = if m.specular_aa.is_none() && sigma.is_none() {
+                    let smooth = if specular_aa.is_none() && sigma.is_none() {
                         None
                     } else {
-                        Some(filtered_smooth(m.ndf, input.h, &a))
+                        Some(filtered_smooth(ndf, input.h, &a))
                     };
-                    L::glint_d(g, &input, smooth, lanes) * m.ndf.visibility(l_local, v_local, &a)
+                    L::glint_d(g, &input, smooth, lanes) * ndf.visibility(l_local, v_local, &a)
                 }
                 // D and V clamp A once between them (the same bits as d() * visibility()).
-                _ => m.ndf.d_times_visibility(h_local, l_local, v_local, &a),
+                _ => ndf.d_times_visibility(h_local, l_local, v_local, &a),
             };
             let f = V3::new(
                 f_schlick(f0.x, vdh),
@@ -754,6 +862,9 @@ impl FragmentShader for StandardShader<'_> {
             let level = crate::simd::level();
             if level >= crate::simd::SimdLevel::Avx2 {
                 // F8 needs AVX: only made at these levels (crate::wide).
+                if let Some(k) = self.smooth_kernel(a, b) {
+                    return smooth_pair(level, k, self, a, b);
+                }
                 return crate::simd::dispatch(level, PairJob { shader: self, a, b });
             }
         }
@@ -776,10 +887,21 @@ impl crate::simd::Kernel for PairJob<'_, '_, '_> {
     #[inline(always)]
     fn run(self) -> [V4; 2] {
         let (sh, qa, qb) = (self.shader, self.a, self.b);
-        let (sa, sb) = (Surface::from_quad(qa), Surface::from_quad(qb));
-        let c = if sh.material.is_original() {
-            sh.radiance_original(&Surface::join(&sa, &sb))
+        let m = &sh.material;
+        let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
+        let mapped = sh.normal_map.is_some() && m.normal_map.is_some();
+        let c = if m.is_original() {
+            sh.radiance_original(&Surface::from_pair(qa, qb))
+        } else if !mapped && !tangents(qa) && !tangents(qb) {
+            // The frame from the normal and no normal map: the whole quad setup in
+            // eight lanes too (what tangent_frame and normal_mapped do, lane for lane).
+            let s = Surface::from_pair(qa, qb);
+            let (t, b) = quad_tangent_frame_pair(s.normal);
+            let base = sh.base_color_lanes(s.uv);
+            let lanes = PairMask::join(qa.live, qb.live);
+            sh.radiance_general_with(&s, base, t, b, None, Lobe::Quad, lanes)
         } else {
+            let (sa, sb) = (Surface::from_quad(qa), Surface::from_quad(qb));
             let (ta, ba) = StandardShader::tangent_frame(qa, &sa);
             let (tb, bb) = StandardShader::tangent_frame(qb, &sb);
             let (sa, ta, ba, sigma_a) = sh.normal_mapped(&sa, ta, ba);
@@ -803,6 +925,129 @@ impl crate::simd::Kernel for PairJob<'_, '_, '_> {
                 PairMask::join(qa.live, qb.live),
             )
         };
+        let (ca, cb) = c.split();
+        [ca.extend(F4::ONE), cb.extend(F4::ONE)]
+    }
+}
+
+impl StandardShader<'_> {
+    /// The specialised kernel for a pair, where one fits: the general path (not the
+    /// original one), no glints, no normal map, no base-colour texture, and neither
+    /// quad with mesh tangents; its index is the NDF filter's and the NDF's
+    /// ([`smooth_pair`]).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn smooth_kernel(&self, a: &Quad, b: &Quad) -> Option<u8> {
+        let m = &self.material;
+        let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
+        if m.is_original()
+            || m.glints.is_some()
+            || m.normal_map.is_some()
+            || self.base_color_texture.is_some()
+            || tangents(a)
+            || tangents(b)
+        {
+            return None;
+        }
+        let aa = match m.specular_aa {
+            SpecularAa::None => 0,
+            SpecularAa::Kaplanyan16 { .. } => 1,
+            SpecularAa::Tokuyoshi19 => 2,
+            SpecularAa::Tokuyoshi21 {
+                axis_aligned: false,
+            } => 3,
+            SpecularAa::Tokuyoshi21 { axis_aligned: true } => 4,
+            SpecularAa::NormalVariance { .. } => 5,
+        };
+        Some(aa * 2 + (m.ndf == Ndf::Beckmann) as u8)
+    }
+}
+
+/// Runs the specialised kernel `k` ([`StandardShader::smooth_kernel`]) on a pair.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn smooth_pair(
+    level: crate::simd::SimdLevel,
+    k: u8,
+    shader: &StandardShader<'_>,
+    a: &Quad,
+    b: &Quad,
+) -> [V4; 2] {
+    macro_rules! run {
+        ($aa:literal, $beckmann:literal) => {
+            crate::simd::dispatch(level, SmoothPairJob::<$aa, $beckmann> { shader, a, b })
+        };
+    }
+    match k {
+        0 => run!(0, false),
+        1 => run!(0, true),
+        2 => run!(1, false),
+        3 => run!(1, true),
+        4 => run!(2, false),
+        5 => run!(2, true),
+        6 => run!(3, false),
+        7 => run!(3, true),
+        8 => run!(4, false),
+        9 => run!(4, true),
+        10 => run!(5, false),
+        _ => run!(5, true),
+    }
+}
+
+/// [`PairJob`] for one material kind: the general path without glints, normal map,
+/// texture or mesh tangents, with the NDF filter `AA` (the index of
+/// [`StandardShader::smooth_kernel`]) and the NDF (`BECKMANN`) fixed, so that each copy
+/// is compiled for one filter and one NDF and nothing else. The quads' setup runs in
+/// eight lanes as well ([`Surface::from_pair`], [`quad_tangent_frame_pair`]). Its
+/// bits are `PairJob`'s: it runs the same functions with the same values, only with
+/// the branches decided.
+#[cfg(target_arch = "x86_64")]
+struct SmoothPairJob<'s, 'q, 'a, const AA: u8, const BECKMANN: bool> {
+    shader: &'s StandardShader<'a>,
+    a: &'q Quad<'q>,
+    b: &'q Quad<'q>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
+    for SmoothPairJob<'_, '_, '_, AA, BECKMANN>
+{
+    type Output = [V4; 2];
+    #[inline(always)]
+    fn run(self) -> [V4; 2] {
+        let (sh, qa, qb) = (self.shader, self.a, self.b);
+        let aa = sh.material.specular_aa;
+        // The same variant with its parameters, its discriminant a constant.
+        let specular_aa = match AA {
+            0 => SpecularAa::None,
+            1 => SpecularAa::Kaplanyan16 {
+                clamp: match aa {
+                    SpecularAa::Kaplanyan16 { clamp } => clamp,
+                    _ => KAPLANYAN16_CLAMP,
+                },
+            },
+            2 => SpecularAa::Tokuyoshi19,
+            3 => SpecularAa::Tokuyoshi21 {
+                axis_aligned: false,
+            },
+            4 => SpecularAa::Tokuyoshi21 { axis_aligned: true },
+            _ => match aa {
+                SpecularAa::NormalVariance { sigma2, factor } => {
+                    SpecularAa::NormalVariance { sigma2, factor }
+                }
+                _ => SpecularAa::NORMAL_VARIANCE,
+            },
+        };
+        let fixed = Branches {
+            specular_aa,
+            ndf: if BECKMANN { Ndf::Beckmann } else { Ndf::Ggx },
+            glints: None,
+        };
+        let s = Surface::from_pair(qa, qb);
+        let (t, b) = quad_tangent_frame_pair(s.normal);
+        let base = V3::splat(sh.material.base_color);
+        let lanes = PairMask::join(qa.live, qb.live);
+        let c = sh.radiance_general_fixed(fixed, &s, base, t, b, None, Lobe::Quad, lanes);
         let (ca, cb) = c.split();
         [ca.extend(F4::ONE), cb.extend(F4::ONE)]
     }

@@ -40,6 +40,13 @@ impl F8 {
         // SAFETY: see the module docs (F8 exists only under AVX dispatch).
         unsafe { F8(_mm256_set_m128(load4(b), load4(a))) }
     }
+    /// `a` in the first quad's four lanes, `b` in the second's: two quads' uniforms
+    /// without a round trip through memory.
+    #[inline(always)]
+    pub fn splat2(a: f32, b: f32) -> F8 {
+        // SAFETY: see the module docs (F8 exists only under AVX dispatch).
+        unsafe { F8(_mm256_set_m128(_mm_set1_ps(b), _mm_set1_ps(a))) }
+    }
     /// The first and the second quad's values.
     #[inline(always)]
     pub fn split(self) -> (F4, F4) {
