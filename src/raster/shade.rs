@@ -15,6 +15,13 @@
 //! its pixels (the loop flushes it before preparing one at the same position, whose
 //! depth test must see it written), so the order of depth tests and writes at every
 //! pixel is the submission order, as without pairing.
+//!
+//! Per-triangle work stays out of the quad loop: the triangle's three vertex rows are
+//! cut once per triangle and tile ([`super::tile`]) and every quad only copies them. A
+//! quad whose four lanes are live and whose colour replaces the target's (nearly every
+//! quad inside a triangle) is written as two row slices of two pixels, the 4x4
+//! transpose from lanes to RGBA pixels in registers, with no branch per lane; the
+//! values are those of the per-lane loop the other quads take.
 
 use super::setup::SetupTriangle;
 use super::vertex::VertexBuffer;
@@ -179,6 +186,7 @@ impl<'v> QuadSlots<'v> {
         &mut self,
         draw: &DrawState<'v, FS>,
         t: &SetupTriangle,
+        rows: &[&'v [f32]; 3],
         tile: &mut TileTarget<'_>,
         lx: u32,
         ly: u32,
@@ -187,7 +195,7 @@ impl<'v> QuadSlots<'v> {
         stats: &mut QuadStats,
     ) {
         let slot = &mut self.slots[self.held];
-        if !prepare_quad(draw, t, tile, lx, ly, coverage, e, stats, slot) {
+        if !prepare_quad(draw, t, rows, tile, lx, ly, coverage, e, stats, slot) {
             return;
         }
         self.held += 1;
@@ -211,6 +219,7 @@ impl<'v> QuadSlots<'v> {
 fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
+    rows: &[&'v [f32]; 3],
     tile: &TileTarget<'_>,
     lx: u32,
     ly: u32,
@@ -265,15 +274,40 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     q.inv_w = inv_w;
     q.front_facing = t.front_facing;
     q.primitive_id = t.primitive_id;
-    q.varyings = [
-        draw.vertices.row(t.vertex[0]),
-        draw.vertices.row(t.vertex[1]),
-        draw.vertices.row(t.vertex[2]),
-    ];
+    q.varyings = *rows;
     out.lx = lx;
     out.ly = ly;
     out.idx = idx;
     true
+}
+
+/// The four lanes' RGBA pixels of a quad's colour: a 4x4 transpose, in registers
+/// (unpack and move shuffles) where the target has SSE.
+#[inline(always)]
+fn lane_pixels(c: &V4) -> [[f32; 4]; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE is part of x86-64; loads of four f32s from arrays of four, and a
+        // transmute between same-sized plain values.
+        unsafe {
+            let (r, g) = (_mm_loadu_ps(c.x.0.as_ptr()), _mm_loadu_ps(c.y.0.as_ptr()));
+            let (b, a) = (_mm_loadu_ps(c.z.0.as_ptr()), _mm_loadu_ps(c.w.0.as_ptr()));
+            let (rg01, ba01) = (_mm_unpacklo_ps(r, g), _mm_unpacklo_ps(b, a));
+            let (rg23, ba23) = (_mm_unpackhi_ps(r, g), _mm_unpackhi_ps(b, a));
+            std::mem::transmute::<[__m128; 4], [[f32; 4]; 4]>([
+                _mm_movelh_ps(rg01, ba01),
+                _mm_movehl_ps(ba01, rg01),
+                _mm_movelh_ps(rg23, ba23),
+                _mm_movehl_ps(ba23, rg23),
+            ])
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let (r, g, b, a) = (c.x.0, c.y.0, c.z.0, c.w.0);
+        [0, 1, 2, 3].map(|l| [r[l], g[l], b[l], a[l]])
+    }
 }
 
 /// Writes a shaded quad's live lanes (colour, replace or add, and depth if enabled)
@@ -292,12 +326,10 @@ fn write_quad<FS: FragmentShader + ?Sized>(
         // The common quad (every lane live, colour replaced, no invocation counts):
         // its two rows as two slices each, checked once, without a branch per lane.
         // The values written are those of the loop below.
-        let (r, g, b, a) = (color.x.0, color.y.0, color.z.0, color.w.0);
+        let px = lane_pixels(&color);
         let (top, bottom) = (idx[0], idx[2]);
-        tile.color[top..top + 2]
-            .copy_from_slice(&[[r[0], g[0], b[0], a[0]], [r[1], g[1], b[1], a[1]]]);
-        tile.color[bottom..bottom + 2]
-            .copy_from_slice(&[[r[2], g[2], b[2], a[2]], [r[3], g[3], b[3], a[3]]]);
+        tile.color[top..top + 2].copy_from_slice(&px[..2]);
+        tile.color[bottom..bottom + 2].copy_from_slice(&px[2..]);
         if draw.state.depth_write {
             tile.depth[top..top + 2].copy_from_slice(&depth.0[..2]);
             tile.depth[bottom..bottom + 2].copy_from_slice(&depth.0[2..]);

@@ -65,8 +65,8 @@ impl<FS: FragmentShader + ?Sized> crate::simd::Kernel for TileJob<'_, '_, '_, FS
 /// Rasterizes and shades every triangle of one tile's bin. Always inlined, down to the
 /// shader call, so [`crate::simd::dispatch`] compiles the whole loop for its level.
 #[inline(always)]
-pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
-    draw: &DrawState<'_, FS>,
+pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
+    draw: &DrawState<'v, FS>,
     bin: &[u32],
     tile: &mut TileTarget<'_>,
     stats: &mut QuadStats,
@@ -89,11 +89,18 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
         if x0 >= x1 || y0 >= y1 {
             continue;
         }
+        // The triangle's vertex rows, cut once here rather than for every quad.
+        let rows = [
+            draw.vertices.row(t.vertex[0]),
+            draw.vertices.row(t.vertex[1]),
+            draw.vertices.row(t.vertex[2]),
+        ];
         let mut by = y0 & !(BLOCK_SIZE - 1);
         while by < y1 {
             let mut bx = x0 & !(BLOCK_SIZE - 1);
             while bx < x1 {
-                rasterize_block(draw, t, tile, &mut slots, stats, bx, by, (x0, y0, x1, y1));
+                let clip = (x0, y0, x1, y1);
+                rasterize_block(draw, t, &rows, tile, &mut slots, stats, bx, by, clip);
                 bx += BLOCK_SIZE;
             }
             by += BLOCK_SIZE;
@@ -108,6 +115,7 @@ pub(crate) fn rasterize_tile<FS: FragmentShader + ?Sized>(
 fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
     draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
+    rows: &[&'v [f32]; 3],
     tile: &mut TileTarget<'_>,
     slots: &mut QuadSlots<'v>,
     stats: &mut QuadStats,
@@ -153,7 +161,7 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
                 if slots.holds_at(lx, ly) {
                     slots.flush(draw, tile, stats);
                 }
-                slots.push(draw, t, tile, lx, ly, coverage, &e, stats);
+                slots.push(draw, t, rows, tile, lx, ly, coverage, &e, stats);
             }
             qx += 2;
         }

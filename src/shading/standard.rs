@@ -42,6 +42,20 @@
 //! --stats --threads 1`, three runs); every lane's bits are those of
 //! [`FragmentShader::shade`] (`tests/quad_pairs.rs`).
 //!
+//! Where a material fixes the general path's branches for the whole draw (no glints,
+//! no normal map, no base-colour texture, no mesh tangents: the frame from the normal),
+//! a pair runs a kernel specialised for its NDF filter and NDF (`SmoothPairJob`, one
+//! copy per filter and NDF and SIMD level, the branches passed as constants so the
+//! compiler folds them, as a GPU driver folds a pipeline's constants): each copy holds
+//! one path instead of every path, and the quads' setup (varyings, normalisation,
+//! tangent frame) runs in the eight lanes too (`Surface::from_pair`) rather than a
+//! quad at a time with its lane masks packed to bits. Why: a callgrind profile of the
+//! full-screen pass (`examples/frame_profile.rs`) showed the general pair kernel
+//! spending more instructions on that setup and on moving values between the stack
+//! and registers than on the lights. The arithmetic is the same, operation for
+//! operation, so the bits are (`tests/quad_pairs.rs` compares every filter, NDF and
+//! parameter set against [`FragmentShader::shade`]).
+//!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
 //! and Zirr & Kaplanyan 2016 glints (not Deliot & Belcour 2023, not glints with NDF
@@ -63,7 +77,6 @@ use super::normal_map::{perturb_frame, NormalMap, NormalMapParams};
 use super::specular_aa::quad_tangent_frame_pair;
 use super::specular_aa::{
     frame_from_tangent, quad_tangent_frame, scaled, FilterFootprint, NormalSlopes, SpecularAa,
-    KAPLANYAN16_CLAMP,
 };
 use crate::quad::{FragmentShader, Quad};
 use crate::texture::{Sampler, Texture};
@@ -1023,7 +1036,7 @@ impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
             1 => SpecularAa::Kaplanyan16 {
                 clamp: match aa {
                     SpecularAa::Kaplanyan16 { clamp } => clamp,
-                    _ => KAPLANYAN16_CLAMP,
+                    _ => super::specular_aa::KAPLANYAN16_CLAMP,
                 },
             },
             2 => SpecularAa::Tokuyoshi19,
