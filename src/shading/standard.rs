@@ -54,7 +54,8 @@
 //! spending more instructions on that setup and on moving values between the stack
 //! and registers than on the lights. The arithmetic is the same, operation for
 //! operation, so the bits are (`tests/quad_pairs.rs` compares every filter, NDF and
-//! parameter set against [`FragmentShader::shade`]).
+//! parameter set against [`FragmentShader::shade`]). An original material without a
+//! texture gets a kernel of its own the same way (`OriginalPairJob`).
 //!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
@@ -944,14 +945,17 @@ impl crate::simd::Kernel for PairJob<'_, '_, '_> {
 }
 
 impl StandardShader<'_> {
-    /// The specialised kernel for a pair, where one fits: the general path (not the
-    /// original one), no glints, no normal map, no base-colour texture, and neither
-    /// quad with mesh tangents; its index is the NDF filter's and the NDF's
-    /// ([`smooth_pair`]).
+    /// The specialised kernel for a pair, where one fits: the original path without a
+    /// texture ([`OriginalPairJob`]), or the general path with no glints, no normal
+    /// map, no base-colour texture, and neither quad with mesh tangents, whose index
+    /// is the NDF filter's and the NDF's ([`smooth_pair`]).
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn smooth_kernel(&self, a: &Quad, b: &Quad) -> Option<u8> {
         let m = &self.material;
+        if m.is_original() && self.base_color_texture.is_none() {
+            return Some(ORIGINAL_KERNEL);
+        }
         let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
         if m.is_original()
             || m.glints.is_some()
@@ -1003,7 +1007,34 @@ fn smooth_pair(
         8 => run!(4, false),
         9 => run!(4, true),
         10 => run!(5, false),
-        _ => run!(5, true),
+        11 => run!(5, true),
+        _ => crate::simd::dispatch(level, OriginalPairJob { shader, a, b }),
+    }
+}
+
+/// [`StandardShader::smooth_kernel`]'s index of [`OriginalPairJob`].
+#[cfg(target_arch = "x86_64")]
+const ORIGINAL_KERNEL: u8 = 12;
+
+/// [`PairJob`] for an original material without a texture: the original path alone,
+/// in its own small copy (the general pair kernel holds every path, and its registers
+/// spill for all of them).
+#[cfg(target_arch = "x86_64")]
+struct OriginalPairJob<'s, 'q, 'a> {
+    shader: &'s StandardShader<'a>,
+    a: &'q Quad<'q>,
+    b: &'q Quad<'q>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl crate::simd::Kernel for OriginalPairJob<'_, '_, '_> {
+    type Output = [V4; 2];
+    #[inline(always)]
+    fn run(self) -> [V4; 2] {
+        let s = Surface::from_pair(self.a, self.b);
+        let base = V3::splat(self.shader.material.base_color);
+        let (ca, cb) = self.shader.radiance_original_with(&s, base).split();
+        [ca.extend(F4::ONE), cb.extend(F4::ONE)]
     }
 }
 
