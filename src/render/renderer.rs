@@ -15,8 +15,8 @@
 //!   by the frame's last draw, each tile by the worker that drew it, as soon as it is
 //!   drawn and still in cache: no float image and no pass over the target after the
 //!   draws (what a PNG gets), so an 8-bit frame costs what a float one does
-//!   (`scenes/perf/charts/perf.md`, full-screen pass at 1080p: 54.4 ms to RGBA8,
-//!   53.6 ms to a float image);
+//!   (`scenes/perf/charts/perf.md`, full-screen pass at 1080p: 59.1 ms to RGBA8,
+//!   56.8 ms to a float image);
 //! - [`Renderer::render`]: any view as a [`Rendered`] (the debug views, legends).
 //!
 //! [`super::render`] is a `Renderer` used for one frame; the CLI, `crosscheck bench`,

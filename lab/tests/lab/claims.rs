@@ -855,7 +855,9 @@ fn first_sourced_claim(root: &Path, doc: &str) -> Table {
         .expect("claims")
         .iter()
         .filter_map(Value::as_table)
-        .find(|c| !c.contains_key("exempt") && get_str(c, "column").is_some())
+        .find(|c| {
+            !c.contains_key("exempt") && get_str(c, "column").is_some() && c.contains_key("row")
+        })
         .expect("a sourced table claim")
         .clone()
 }
