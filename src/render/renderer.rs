@@ -17,7 +17,9 @@
 //!   draws (what a PNG gets), so an 8-bit frame costs what a float one does
 //!   (`scenes/perf/charts/perf.md`, full-screen pass at 1080p: 59.1 ms to RGBA8,
 //!   56.8 ms to a float image);
-//! - [`Renderer::render`]: any view as a [`Rendered`] (the debug views, legends).
+//! - [`Renderer::render`]: any view as a [`Rendered`] (the debug views, legends); the
+//!   debug views draw into the same kept target and buffers, so a view switch
+//!   allocates no frame either.
 //!
 //! [`super::render`] is a `Renderer` used for one frame; the CLI, `crosscheck bench`,
 //! the cost curves and the criterion benches all call these, so what is timed is what
