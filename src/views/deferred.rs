@@ -114,13 +114,7 @@ pub(crate) fn render(
             }
             for (o, p) in display.pixels.iter_mut().zip(&data.pixels) {
                 if p[3] > 0.0 {
-                    let t = if hi > lo {
-                        (p[0] - lo) / (hi - lo)
-                    } else {
-                        0.0
-                    };
-                    let v = 1.0 - 0.85 * t;
-                    *o = [v, v, v, 1.0];
+                    *o = super::distance_grey(p[0], lo, hi);
                 }
             }
             Ok(display_only(

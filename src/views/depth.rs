@@ -41,13 +41,7 @@ pub(crate) fn render(
     let mut display = Image::new(w, h, [0.0, 0.0, 0.0, 1.0]);
     for (o, p) in display.pixels.iter_mut().zip(&data.pixels) {
         if p[0] < 1.0 {
-            let t = if hi > lo {
-                (lin(p[0]) - lo) / (hi - lo)
-            } else {
-                0.0
-            };
-            let v = 1.0 - 0.85 * t;
-            *o = [v, v, v, 1.0];
+            *o = super::distance_grey(lin(p[0]), lo, hi);
         }
     }
     Ok(display_only(

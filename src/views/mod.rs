@@ -109,6 +109,14 @@ fn draw_kept<'k, 's>(
     Ok((target, stats))
 }
 
+/// The distance views' grey: white at `lo`, dark (0.15) at `hi`, white where the range
+/// is empty.
+fn distance_grey(d: f32, lo: f32, hi: f32) -> [f32; 4] {
+    let t = if hi > lo { (d - lo) / (hi - lo) } else { 0.0 };
+    let v = 1.0 - 0.85 * t;
+    [v, v, v, 1.0]
+}
+
 /// A debug view's result: raw `data`, the `display` image a PNG shows, and the
 /// legend.
 fn display_only(data: Image, display: Image, legend: String, stats: DrawStats) -> Rendered {

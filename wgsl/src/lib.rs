@@ -600,12 +600,12 @@ impl FragmentShader for WgslShader {
 /// A borrowed shader draws too, so a host keeps it (and its errors) after the draw.
 impl FragmentShader for &WgslShader {
     fn shade(&self, quad: &Quad) -> V4 {
-        self.run(quad).0
+        (**self).shade(quad)
     }
     fn shade_kept(&self, quad: &Quad) -> (V4, LaneMask) {
-        self.run(quad)
+        (**self).shade_kept(quad)
     }
     fn shade_pair_kept(&self, a: &Quad, b: &Quad) -> [(V4, LaneMask); 2] {
-        [self.run(a), self.run(b)]
+        (**self).shade_pair_kept(a, b)
     }
 }

@@ -224,22 +224,17 @@ fn chart_and_stability_commands_write_their_files() {
     // 4 unfiltered counts, 7 filters at 1 spp, 7 with 4 spp.
     assert_eq!(points.len(), 18, "{csv}");
 
-    for (path, filter) in [("pan", "box"), ("orbit", "gaussian")] {
+    // `stability` on the small size, 3 frames, 4 spp references, with `extra`.
+    let stability = |path: &'static str, extra: &[&'static str]| {
         let mut args = vec!["stability", scene];
         args.extend(small);
-        args.extend([
-            "--path",
-            path,
-            "--frames",
-            "3",
-            "--reference-spp",
-            "4",
-            "--pixel-filter",
-            filter,
-            "--out",
-            &out_s,
-        ]);
-        let o = run(&args, &cache);
+        args.extend(["--path", path, "--frames", "3", "--reference-spp", "4"]);
+        args.extend(extra);
+        args.extend(["--out", out_s.as_str()]);
+        run(&args, &cache)
+    };
+    for (path, filter) in [("pan", "box"), ("orbit", "gaussian")] {
+        let o = stability(path, &["--pixel-filter", filter]);
         let stdout = text(&o.stdout);
         assert!(
             o.status.success(),
@@ -275,23 +270,10 @@ fn chart_and_stability_commands_write_their_files() {
     // Deferred: its files are named apart, its rows measured against the forward
     // reference, so its unfiltered row (deferred without a filter is forward bit for
     // bit) is forward's.
-    let mut args = vec!["stability", scene];
-    args.extend(small);
-    args.extend([
-        "--path",
+    let o = stability(
         "pan",
-        "--frames",
-        "3",
-        "--reference-spp",
-        "4",
-        "--shading",
-        "deferred",
-        "--deferred-footprint",
-        "gbuffer",
-        "--out",
-        &out_s,
-    ]);
-    let o = run(&args, &cache);
+        &["--shading", "deferred", "--deferred-footprint", "gbuffer"],
+    );
     let stdout = text(&o.stdout);
     assert!(
         o.status.success(),
