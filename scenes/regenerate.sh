@@ -4,7 +4,8 @@
 #
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
 #   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
-#                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck
+#                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck,
+#                                        # crosscheck-deferred
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -12,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -136,8 +137,14 @@ for step in "${steps[@]}"; do
       run_step crosscheck crosscheck/charts/agreement.md \
         cargo run --release -p crosscheck --example agreement -- \
         --out crosscheck/charts/agreement.md ;;
+    crosscheck-deferred)
+      # quadraster's deferred path against its WGSL port: the lighting pass on
+      # quadraster's G-buffer, the whole frame, the planted mistakes (docs/cross-check.md).
+      run_step crosscheck-deferred crosscheck/charts/deferred.md \
+        cargo run --release -p crosscheck --example deferred -- \
+        --out crosscheck/charts/deferred.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck)" >&2
+      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac

@@ -48,7 +48,7 @@ const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const TEXEL_BYTES: u32 = 16;
 /// Per-draw uniforms sit at this stride so one buffer serves all draws via dynamic offsets.
-const DRAW_STRIDE: u64 = 512;
+pub(crate) const DRAW_STRIDE: u64 = 512;
 
 /// GGX/Smith/Schlick material, as quadraster's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -304,8 +304,10 @@ struct DrawUniform {
     has_tangent: u32,
     uv_scale: [f32; 2],
     glint: GlintUniform,
+    // The deferred G-buffer's material index of the draw.
+    material_id: u32,
     // Pads to DRAW_STRIDE.
-    _pad: [u32; 54],
+    _pad: [u32; 53],
 }
 
 /// The WGSL's `g_*` fields: 0 none, 1 Zirr & Kaplanyan 2016, 2 Deliot & Belcour 2023.
@@ -898,7 +900,24 @@ impl GpuContext {
     }
 
     pub(crate) fn prepare(&self, frame: &GpuFrame) -> Result<Prepared, GpuError> {
+        self.prepare_with_materials(frame, None)
+    }
+
+    /// [`Self::prepare`] with each draw's material index in its `Draw` uniform
+    /// (`material_ids[i]` for draw `i`; the deferred geometry pass stores it).
+    pub(crate) fn prepare_with_materials(
+        &self,
+        frame: &GpuFrame,
+        material_ids: Option<&[u32]>,
+    ) -> Result<Prepared, GpuError> {
         let (w, h) = (frame.width, frame.height);
+        if material_ids.is_some_and(|ids| ids.len() != frame.draws.len()) {
+            return Err(GpuError::InvalidFrame(format!(
+                "{} material indices for {} draws",
+                material_ids.map_or(0, |ids| ids.len()),
+                frame.draws.len()
+            )));
+        }
         if w == 0 || h == 0 || w > self.max_texture_dim || h > self.max_texture_dim {
             return Err(GpuError::InvalidFrame(format!(
                 "size {w}x{h} outside 1..={}",
@@ -1007,7 +1026,8 @@ impl GpuContext {
                 has_tangent: !d.tangents.is_empty() as u32,
                 uv_scale: d.material.uv_scale,
                 glint: glint_uniform(d.material.glints.as_ref()),
-                _pad: [0; 54],
+                material_id: material_ids.map_or(0, |ids| ids[i]),
+                _pad: [0; 53],
             });
             if d.indices.is_empty() {
                 continue;

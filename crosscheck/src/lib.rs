@@ -3,6 +3,7 @@
 pub mod agreement;
 pub mod compare;
 pub mod cpu;
+pub mod deferred;
 pub mod frame;
 pub mod gpu;
 pub mod peer;

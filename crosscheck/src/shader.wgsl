@@ -57,6 +57,8 @@ struct Draw {
     g_expm1_sigma2: f32,
     g_dynamic_range: f32,
     g_seed: u32,
+    // The draw's index into the scene's materials (the deferred G-buffer's material).
+    material_id: u32,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
