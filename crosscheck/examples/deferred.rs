@@ -12,7 +12,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crosscheck::deferred::{
-    self, frame_budget, port_budget, DeferredGpu, Row, FRAME_UNASSERTED, PLANTED, SOURCES,
+    self, frame_budget, port_budget, DeferredGpu, Row, DEFERRED_FILTERS, FRAME_UNASSERTED, PLANTED,
+    SOURCES,
 };
 use crosscheck::gpu::GpuContext;
 
@@ -66,42 +67,56 @@ fn run() -> Result<bool, String> {
         gpu.adapter_info()
     );
 
-    let _ = writeln!(w, "## Summary by source\n");
+    let _ = writeln!(w, "## Summary by filter and source\n");
     let _ = writeln!(
         w,
-        "| source | pixels | edge pixels | port: over tol | port: max rel interior | port: max rel edge | frame: over tol | frame: off by >1 LSB | frame: max LSB |"
-    );
-    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|");
-    for source in SOURCES {
-        let rs: Vec<&Row> = rows
-            .iter()
-            .filter(|r| r.source == source.name() && !FRAME_UNASSERTED.contains(&r.scene.as_str()))
-            .collect();
-        let sum = |f: &dyn Fn(&Row) -> usize| rs.iter().map(|r| f(r)).sum::<usize>();
-        let maxf = |f: &dyn Fn(&Row) -> f32| rs.iter().map(|r| f(r)).fold(0.0f32, f32::max);
-        let _ = writeln!(
-            w,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            source.name(),
-            sum(&|r| r.port[0].pixels + r.port[1].pixels),
-            sum(&|r| r.port[1].pixels),
-            sum(&|r| r.port[0].over_tol + r.port[1].over_tol),
-            sci(maxf(&|r| r.port[0].max_rel)),
-            sci(maxf(&|r| r.port[1].max_rel)),
-            sum(&|r| r.frame[0].over_tol + r.frame[1].over_tol),
-            sum(&|r| r.frame[0].off_lsb + r.frame[1].off_lsb),
-            rs.iter()
-                .map(|r| r.frame[0].max_lsb.max(r.frame[1].max_lsb))
-                .max()
-                .unwrap_or(0),
-        );
-    }
-    let _ = writeln!(
-        w,
-        "\nThe summary leaves out {} (measured, not asserted: \
-         `crosscheck::deferred::FRAME_UNASSERTED`); the tables below have every scene.\n",
+        "Port: the lighting pass on quadraster's G-buffer, over every scene. Frame: the \
+         whole frame, over the scenes it is asserted on (all but {}, \
+         `crosscheck::deferred::FRAME_UNASSERTED`). Max rel: the largest relative colour \
+         difference.\n",
         FRAME_UNASSERTED.join(", ")
     );
+    let _ = writeln!(
+        w,
+        "| filter | source | pixels | edge pixels | port: over tol | port: max rel interior | port: max rel edge | frame: material differs | frame: over tol | frame: off by >1 LSB | frame: max LSB |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for aa in DEFERRED_FILTERS {
+        for source in SOURCES {
+            let all: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.source == source.name() && r.filter == aa.name())
+                .collect();
+            let asserted: Vec<&Row> = all
+                .iter()
+                .copied()
+                .filter(|r| !FRAME_UNASSERTED.contains(&r.scene.as_str()))
+                .collect();
+            let sum =
+                |rs: &[&Row], f: &dyn Fn(&Row) -> usize| rs.iter().map(|r| f(r)).sum::<usize>();
+            let maxf = |f: &dyn Fn(&Row) -> f32| all.iter().map(|r| f(r)).fold(0.0f32, f32::max);
+            let _ = writeln!(
+                w,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                aa.name(),
+                source.name(),
+                sum(&all, &|r| r.port[0].pixels + r.port[1].pixels),
+                sum(&all, &|r| r.port[1].pixels),
+                sum(&all, &|r| r.port[0].over_tol + r.port[1].over_tol),
+                sci(maxf(&|r| r.port[0].max_rel)),
+                sci(maxf(&|r| r.port[1].max_rel)),
+                sum(&asserted, &|r| r.coverage),
+                sum(&asserted, &|r| r.frame[0].over_tol + r.frame[1].over_tol),
+                sum(&asserted, &|r| r.frame[0].off_lsb + r.frame[1].off_lsb),
+                asserted
+                    .iter()
+                    .map(|r| r.frame[0].max_lsb.max(r.frame[1].max_lsb))
+                    .max()
+                    .unwrap_or(0),
+            );
+        }
+    }
+    let _ = writeln!(w);
 
     let _ = writeln!(w, "## The lighting pass on quadraster's G-buffer\n");
     let _ = writeln!(
@@ -111,13 +126,13 @@ fn run() -> Result<bool, String> {
     );
     let _ = writeln!(
         w,
-        "| scene | filter | source | interior px | edge px | over tol interior | over tol edge | allowed | max rel interior | max rel edge |"
+        "| scene | filter | source | interior px | edge px | over tol interior | over tol edge | allowed (interior / edge) | max rel interior | max rel edge |"
     );
     let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let _ = writeln!(
             w,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} / {} | {} | {} |",
             r.scene,
             r.filter,
             r.source,
@@ -125,7 +140,8 @@ fn run() -> Result<bool, String> {
             r.port[1].pixels,
             r.port[0].over_tol,
             r.port[1].over_tol,
-            port_budget(r.port[0].pixels.min(r.port[1].pixels)),
+            port_budget(r.port[0].pixels),
+            port_budget(r.port[1].pixels),
             sci(r.port[0].max_rel),
             sci(r.port[1].max_rel),
         );
@@ -136,17 +152,23 @@ fn run() -> Result<bool, String> {
         w,
         "Each side rasterises its own G-buffer. Material differs: pixels whose G-buffer \
          material (or emptiness) differs. Over tol: the port's tolerance plus \
-         `FRAME_REACH * SNAP` times wgpu's forward `fwidthFine` of the colour.\n"
+         `FRAME_REACH * SNAP` times wgpu's forward `fwidthFine` of the colour. G-buffer \
+         normal and footprint: the geometry passes' stored values at interior pixels \
+         (largest normal component difference; largest footprint difference relative to \
+         the texel's largest footprint float), reported only.\n"
     );
     let _ = writeln!(
         w,
-        "| scene | filter | source | covered | material differs | over tol interior | over tol edge | allowed | off by >1 LSB interior | off by >1 LSB edge | max LSB | asserted |"
+        "| scene | filter | source | covered | material differs | over tol interior | over tol edge | allowed | off by >1 LSB interior | off by >1 LSB edge | max LSB | G-buffer normal | G-buffer footprint (rel) | asserted |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        w,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in &rows {
         let _ = writeln!(
             w,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.scene,
             r.filter,
             r.source,
@@ -158,6 +180,8 @@ fn run() -> Result<bool, String> {
             r.frame[0].off_lsb,
             r.frame[1].off_lsb,
             r.frame[0].max_lsb.max(r.frame[1].max_lsb),
+            sci(r.gbuffer_normal),
+            sci(r.gbuffer_footprint),
             if FRAME_UNASSERTED.contains(&r.scene.as_str()) {
                 "no"
             } else {

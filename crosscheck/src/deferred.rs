@@ -476,7 +476,8 @@ impl DeferredGpu {
 /// quadraster's G-buffer in `deferred.wgsl`'s layout (material `m` as `m + 1`, 0 where
 /// nothing was drawn).
 pub fn pack_gbuffer(g: &GBuffer) -> Vec<Vec<[f32; 4]>> {
-    let mut out = vec![Vec::with_capacity((g.width() * g.height()) as usize); TARGETS];
+    let n = (g.width() * g.height()) as usize;
+    let mut out: Vec<Vec<[f32; 4]>> = (0..TARGETS).map(|_| Vec::with_capacity(n)).collect();
     for y in 0..g.height() {
         for x in 0..g.width() {
             let t = g.texel(x, y);
@@ -620,8 +621,8 @@ pub fn port_tolerance(alpha: f32) -> f32 {
 /// The filtered alphas' own error on identical inputs: a filter reads derivatives of
 /// h (`lighting`: differences of two lanes' values, each a few ulp off), or a
 /// footprint rebuilt per lane from stored slopes (`gbuffer`), and D's sensitivity to
-/// alpha is of the order of its sensitivity to n.h (both through `t = (n.h)^2 (a^2 -
-/// 1) + 1`); 4 such inputs a pixel (two lanes, two components) give a factor 4 on the
+/// alpha is of the order of its sensitivity to n.h (both through
+/// `t = (n.h)^2 (a^2 - 1) + 1`); 4 such inputs a pixel (two lanes, two components) give a factor 4 on the
 /// n.h term.
 pub const PORT_FILTER_FACTOR: f32 = 4.0;
 
@@ -640,6 +641,12 @@ pub struct Row {
     /// The whole frame, pixels drawn on both sides with the same material: interior
     /// and edge pixels (by quadraster's quad kinds).
     pub frame: [Split; 2],
+    /// The geometry passes' G-buffers at interior pixels drawn on both sides with the
+    /// same material (reported, not asserted): the largest difference of a stored
+    /// normal component, and of a stored footprint float relative to the texel's
+    /// largest (0 for `lighting`, which stores none).
+    pub gbuffer_normal: f32,
+    pub gbuffer_footprint: f32,
 }
 
 fn split_index(k: QuadKind) -> Option<usize> {
@@ -662,12 +669,11 @@ fn add(s: &mut Split, q: [f32; 4], w: [f32; 4], alpha: f32, shift: f32) {
     }
     let tol = port_tolerance(alpha) * m.max(f32::MIN_POSITIVE) + shift;
     // NaN on either side counts as over.
-    if !(d <= tol) {
+    let nan = (0..3).any(|c| q[c].is_nan() || w[c].is_nan());
+    if nan || d > tol {
         s.over_tol += 1;
     }
-    s.worst = s
-        .worst
-        .max(if d.is_nan() { f32::INFINITY } else { d / tol });
+    s.worst = s.worst.max(if nan { f32::INFINITY } else { d / tol });
     s.max_rel = s.max_rel.max(d / m.max(f32::MIN_POSITIVE));
     if lsb > 1 {
         s.off_lsb += 1;
@@ -685,6 +691,7 @@ pub fn measure(
     let mut port = [Split::default(); 2];
     let mut frame = [Split::default(); 2];
     let (mut coverage, mut covered) = (0, 0);
+    let (mut gbuffer_normal, mut gbuffer_footprint) = (0.0f32, 0.0f32);
     for i in 0..r.quadraster.len() {
         let q = r.quadraster[i];
         let mq = r.gbuffer[0][i][3];
@@ -700,6 +707,23 @@ pub fn measure(
             continue;
         }
         covered += 1;
+        if r.kinds[i] == QuadKind::Interior {
+            let (gq, gw) = (&r.gbuffer, &r.wgpu.gbuffer);
+            for c in 0..3 {
+                gbuffer_normal = gbuffer_normal.max((gq[1][i][c] - gw[1][i][c]).abs());
+            }
+            let foot = |g: &[Vec<[f32; 4]>]| {
+                let (a, b, c, d) = (g[5][i], g[6][i], g[2][i][3], g[3][i][3]);
+                [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], c, d]
+            };
+            let (fq, fw) = (foot(gq), foot(gw));
+            let big = fq.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            if big > 0.0 {
+                for k in 0..fq.len() {
+                    gbuffer_footprint = gbuffer_footprint.max((fq[k] - fw[k]).abs() / big);
+                }
+            }
+        }
         if let Some(k) = split_index(r.kinds[i]) {
             let g = r.fwidth[i];
             let shift = FRAME_REACH * SNAP * g[0].max(g[1]).max(g[2]);
@@ -714,6 +738,8 @@ pub fn measure(
         coverage,
         covered,
         frame,
+        gbuffer_normal,
+        gbuffer_footprint,
     }
 }
 
@@ -745,10 +771,22 @@ pub fn frame_budget(source: &str, covered: usize) -> usize {
 }
 
 impl Row {
-    /// What in this row exceeds its budget (empty when it agrees).
+    /// What in this row exceeds its budget (empty when it agrees): the port's and the
+    /// whole frame's.
     pub fn failures(&self) -> Vec<String> {
+        let mut out = self.port_failures();
+        out.extend(self.frame_failures());
+        out
+    }
+
+    fn name(&self) -> String {
+        format!("{} {} {}", self.scene, self.filter, self.source)
+    }
+
+    /// Where the lighting pass on quadraster's G-buffer exceeds [`port_budget`].
+    pub fn port_failures(&self) -> Vec<String> {
         let mut out = Vec::new();
-        let name = format!("{} {} {}", self.scene, self.filter, self.source);
+        let name = self.name();
         for (k, s) in self.port.iter().enumerate() {
             let allowed = port_budget(s.pixels);
             if s.over_tol > allowed {
@@ -763,6 +801,13 @@ impl Row {
                 ));
             }
         }
+        out
+    }
+
+    /// Where the whole frame exceeds its budgets (none for [`FRAME_UNASSERTED`]).
+    pub fn frame_failures(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let name = self.name();
         let allowed = budget(COVERAGE_RATE, self.covered);
         if self.coverage > allowed && !FRAME_UNASSERTED.contains(&self.scene.as_str()) {
             out.push(format!(
