@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::error::Error;
 use crate::frame::draw_scene_tile;
-use crate::frame::PreparedScene;
+use crate::frame::{MaterialShading, PreparedScene};
 use crate::quad::{FragmentShader, Quad, LANE_OFFSETS};
 use crate::raster::{CullMode, DrawBuffers, PipelineState};
 use crate::scene::Scene;
@@ -113,6 +113,10 @@ pub struct QuadRecord {
     pub specular_aa: &'static str,
     /// The glint method's name, if the material has glints.
     pub glint_method: Option<&'static str>,
+    /// The material's own shader file, if it draws with one (the lanes' colours are
+    /// that shader's; the standard shader's records are absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shader: Option<String>,
     /// Index of the triangle in its draw.
     pub primitive_id: u32,
     /// Counter-clockwise in NDC.
@@ -190,6 +194,9 @@ pub(crate) fn inspect_with(
     cull: CullMode,
 ) -> Result<Report, Error> {
     let scene = ctx.scene;
+    if ctx.has_custom_shaders() {
+        ctx.check_shaders()?;
+    }
     if x >= scene.width || y >= scene.height {
         return Err(crate::error::parameter(
             "pixel",
@@ -237,10 +244,11 @@ pub(crate) fn inspect_with(
             recorder: &recorder,
             object,
             material: ctx.scene.objects[object].material,
-            shader: ctx.standard_shader(ctx.scene.objects[object].material),
+            shader: ctx.material_shader(ctx.scene.objects[object].material),
         },
         buffers,
     )?;
+    ctx.take_shader_errors()?;
     tile.clear_if_pending(); // a scene with no objects
     let i = TileTarget::index(x - x0, y - y0);
     let (mut final_color, final_depth) = (tile.color[i], tile.depth[i]);
@@ -278,7 +286,7 @@ struct Recording<'a, 'r, 's> {
     recorder: &'r Recorder<'r, 's>,
     object: usize,
     material: usize,
-    shader: StandardShader<'a>,
+    shader: MaterialShading<'a>,
 }
 
 impl FragmentShader for Recording<'_, '_, '_> {
@@ -293,6 +301,17 @@ impl FragmentShader for Recording<'_, '_, '_> {
         self.record_if_inspected(b);
         self.shader.shade_pair(a, b)
     }
+    #[inline(always)]
+    fn shade_kept(&self, q: &Quad) -> (V4, crate::quad::LaneMask) {
+        self.record_if_inspected(q);
+        self.shader.shade_kept(q)
+    }
+    #[inline(always)]
+    fn shade_pair_kept(&self, a: &Quad, b: &Quad) -> [(V4, crate::quad::LaneMask); 2] {
+        self.record_if_inspected(a);
+        self.record_if_inspected(b);
+        self.shader.shade_pair_kept(a, b)
+    }
 }
 
 impl Recording<'_, '_, '_> {
@@ -305,8 +324,11 @@ impl Recording<'_, '_, '_> {
 
     #[inline(never)]
     fn record(&self, q: &Quad) {
-        let shader = &self.shader;
         let ctx = self.recorder.ctx;
+        let shader = match &self.shader {
+            MaterialShading::Standard(s) => s,
+            MaterialShading::Custom(c) => return self.record_custom(q, *c),
+        };
         let v = self
             .recorder
             .quantity
@@ -376,6 +398,58 @@ impl Recording<'_, '_, '_> {
                 material: self.material,
                 specular_aa: shader.material.specular_aa.name(),
                 glint_method: shader.material.glints.map(|g| g.method.name()),
+                shader: None,
+                primitive_id: q.primitive_id,
+                front_facing: q.front_facing,
+                lanes,
+            });
+    }
+}
+
+impl Recording<'_, '_, '_> {
+    /// The record of a quad a material's own shader shaded: the surface values and the
+    /// inspected quantity, and that shader's colour of every lane.
+    fn record_custom(&self, q: &Quad, shader: &dyn crate::frame::CustomShader) {
+        let ctx = self.recorder.ctx;
+        let v = self
+            .recorder
+            .quantity
+            .evaluate(q, ctx.camera.eye, ctx.lights.first());
+        let s = Surface::from_quad(q);
+        let c = shader.shade(q);
+        let (dxf, dyf, dxc, dyc) = (v.ddx_fine(), v.ddy_fine(), v.ddx_coarse(), v.ddy_coarse());
+        let lanes = std::array::from_fn(|l| LaneRecord {
+            pixel: (q.x + LANE_OFFSETS[l].0, q.y + LANE_OFFSETS[l].1),
+            covered: q.coverage.contains(l),
+            live: q.live.contains(l),
+            bary: q.bary.map(|b| b.0[l]),
+            bary_linear: q.bary_linear.map(|b| b.0[l]),
+            depth: q.depth.0[l],
+            position: s.position.lane(l).to_array(),
+            normal: s.raw_normal.lane(l).to_array(),
+            uv: s.uv.lane(l).to_array(),
+            quantity: v.0[l],
+            ddx_fine: dxf.0[l],
+            ddy_fine: dyf.0[l],
+            ddx_coarse: dxc.0[l],
+            ddy_coarse: dyc.0[l],
+            color: [c.x.0[l], c.y.0[l], c.z.0[l]],
+            texture_lod: None,
+            glint_cells: Vec::new(),
+            glint_d: None,
+            specular: None,
+        });
+        let m = &ctx.scene.materials[self.material];
+        self.recorder
+            .records
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(QuadRecord {
+                object: self.object,
+                material: self.material,
+                specular_aa: m.specular_aa.name(),
+                glint_method: None,
+                shader: m.shader.as_ref().map(|s| s.path.display().to_string()),
                 primitive_id: q.primitive_id,
                 front_facing: q.front_facing,
                 lanes,
@@ -429,6 +503,9 @@ impl fmt::Display for Report {
                 live.0,
                 (!live).0,
             )?;
+            if let Some(file) = &rec.shader {
+                writeln!(f, "  shaded by {file} (the material's own shader)")?;
+            }
             writeln!(f, "  lane pixel      role     bary (perspective)        depth      uv                    normal (interpolated)")?;
             for (l, lane) in rec.lanes.iter().enumerate() {
                 let role = if lane.live {

@@ -12,8 +12,8 @@ mod renderer;
 
 pub use crate::frame::{
     display_of_radiance, draw_scene, jitter_matrix, load_normal_maps, load_textures,
-    material_sampler, scene_files, shader_lights, FrameOptions, ObjectShader, ObjectVertexShader,
-    PreparedScene, Rendered,
+    material_sampler, scene_files, shader_lights, CustomShader, FrameBindings, FrameOptions,
+    MaterialShading, ObjectShader, ObjectVertexShader, PreparedScene, Rendered, ShaderFactory,
 };
 pub use crate::resolve::PixelLayout;
 pub use renderer::Renderer;

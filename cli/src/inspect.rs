@@ -28,7 +28,8 @@ pub(crate) fn run_inspect(args: &SceneArgs, pixel: &str) -> Result<(), Error> {
     if x >= scene.width || y >= scene.height {
         return Err(bad());
     }
-    let report = quadraster::inspect::inspect(&scene, x, y, quantity, args.cull())?;
+    let ctx = quadraster::render::PreparedScene::with_shaders(&scene, &*crate::SHADERS)?;
+    let report = quadraster::inspect::inspect_prepared(&ctx, x, y, quantity, args.cull())?;
     print!("{report}");
     Ok(())
 }

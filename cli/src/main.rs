@@ -18,6 +18,11 @@ use quadraster_lab::reference::PixelFilter;
 use args::SceneArgs;
 use render::Presentation;
 
+/// The shader factory of scene materials with a WGSL `shader` file: `render`,
+/// `inspect` and `serve` prepare scenes with it.
+pub(crate) static SHADERS: std::sync::LazyLock<quadraster_wgsl::SceneShaders> =
+    std::sync::LazyLock::new(quadraster_wgsl::SceneShaders::default);
+
 #[derive(Parser)]
 #[command(
     name = "quadraster",

@@ -156,7 +156,7 @@ pub(crate) fn run_render(
     };
     let is_exr =
         quadraster::resolve::Format::from_path(output) == Some(quadraster::resolve::Format::Exr);
-    let mut renderer = quadraster::render::Renderer::new(&scene)?;
+    let mut renderer = quadraster::render::Renderer::with_shaders(&scene, &*crate::SHADERS)?;
     if view == View::Color && !is_exr && crop.is_none() && p.zoom == 1 {
         // The PNG of the colour view: the tone map reads the tiled target and writes
         // the 8-bit buffer in one pass (no float image in between).

@@ -495,7 +495,12 @@ fn hash_material(h: &mut Fnv1a64, m: &Material) {
         normal_map,
         normal_map_strength,
         normal_map_filtering,
+        shader,
     } = m;
+    // Only materials with a shader file add to the hash (its bytes are in the files).
+    if let Some(s) = shader {
+        h.str("shader").str(&format!("{s:?}"));
+    }
     // Only materials with a normal map hash it, so every other key stays as it was.
     if let Some(p) = normal_map {
         h.str("normal map")

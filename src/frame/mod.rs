@@ -15,11 +15,13 @@
 //!
 //! [`StandardShader`]: crate::shading::standard::StandardShader
 
+mod custom;
 mod prepared;
 
 use std::collections::HashMap;
 use std::path::PathBuf;
 
+pub use custom::{CustomShader, FrameBindings, MaterialShading, ShaderFactory};
 pub use prepared::{scene_files, PreparedScene};
 
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};

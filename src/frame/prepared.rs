@@ -13,6 +13,7 @@ use std::path::PathBuf;
 
 use glam::Mat4;
 
+use super::custom::{CustomShader, FrameBindings, MaterialShading, ShaderFactory};
 use super::{jitter_matrix, load_normal_maps, load_textures, material_sampler, shader_lights};
 use crate::error::{parameter, Error};
 use crate::scene::{Camera, Scene};
@@ -38,14 +39,19 @@ pub struct PreparedScene<'a> {
     /// The shaders' derivative scale (see [`crate::render::FrameOptions::footprint_scale`]).
     pub footprint_scale: f32,
     files: Vec<PathBuf>,
+    /// The materials' own shaders, by material (empty when prepared without a factory).
+    custom: Vec<Option<Box<dyn CustomShader>>>,
 }
 
 impl<'a> PreparedScene<'a> {
     /// Validates the target size, decodes textures and normal maps, and lists the
     /// scene's files.
+    /// A material with a shader file is not drawn without a factory
+    /// ([`PreparedScene::with_shaders`]): the colour views fail, naming it.
     pub fn new(scene: &'a Scene) -> Result<PreparedScene<'a>, Error> {
         crate::target::Target::check_size(scene.width, scene.height)?;
         Ok(PreparedScene {
+            custom: Vec::new(),
             scene,
             camera: scene.camera,
             lights: shader_lights(scene),
@@ -57,11 +63,97 @@ impl<'a> PreparedScene<'a> {
         })
     }
 
+    /// [`PreparedScene::new`], with `factory` compiling the shader of every material
+    /// that names a shader file ([`crate::scene::Material::shader`]), once.
+    pub fn with_shaders(
+        scene: &'a Scene,
+        factory: &dyn ShaderFactory,
+    ) -> Result<PreparedScene<'a>, Error> {
+        let mut p = PreparedScene::new(scene)?;
+        p.custom = (0..scene.materials.len())
+            .map(|m| {
+                scene.materials[m]
+                    .shader
+                    .as_ref()
+                    .map(|_| factory.build(scene, m))
+                    .transpose()
+            })
+            .collect::<Result<_, _>>()?;
+        p.bind_frame();
+        Ok(p)
+    }
+
+    /// Hands the custom shaders the frame's camera and lights.
+    fn bind_frame(&mut self) {
+        let frame = FrameBindings {
+            eye: self.camera.eye,
+            view_proj: self.view_proj,
+            ambient: self.scene.ambient,
+            lights: &self.lights,
+            size: (self.scene.width, self.scene.height),
+            footprint_scale: self.footprint_scale,
+        };
+        for s in self.custom.iter_mut().flatten() {
+            s.set_frame(&frame);
+        }
+    }
+
+    /// Whether some material draws with its own shader.
+    pub fn has_custom_shaders(&self) -> bool {
+        self.scene.materials.iter().any(|m| m.shader.is_some())
+    }
+
+    /// An error naming the first material with a shader file that has no compiled
+    /// shader (the scene was prepared without a [`ShaderFactory`]).
+    pub fn check_shaders(&self) -> Result<(), Error> {
+        for (i, m) in self.scene.materials.iter().enumerate() {
+            if let (Some(s), None) = (&m.shader, self.custom.get(i).and_then(|c| c.as_ref())) {
+                return Err(s
+                    .error(
+                        &self.scene.source,
+                        "shader",
+                        format!(
+                            "material \"{}\" names the shader file {}, and the scene was prepared \
+                             without a shader factory: the WGSL executor is the crate \
+                             quadraster-wgsl (prepare with Renderer::with_shaders or \
+                             PreparedScene::with_shaders and quadraster_wgsl::SceneShaders)",
+                            m.name,
+                            s.path.display()
+                        ),
+                    )
+                    .into());
+            }
+        }
+        Ok(())
+    }
+
+    /// After a frame's draws: the first error a custom shader ran into, clearing them all.
+    pub fn take_shader_errors(&self) -> Result<(), Error> {
+        let mut first = Ok(());
+        for s in self.custom.iter().flatten() {
+            let r = s.take_error();
+            if first.is_ok() {
+                first = r;
+            }
+        }
+        first
+    }
+
+    /// The fragment shader the colour views draw material `material` with: its own
+    /// shader where it has one and it was compiled, else the standard shader.
+    pub fn material_shader(&self, material: usize) -> MaterialShading<'_> {
+        match self.custom.get(material).and_then(|c| c.as_deref()) {
+            Some(c) => MaterialShading::Custom(c),
+            None => MaterialShading::Standard(self.standard_shader(material)),
+        }
+    }
+
     /// Draws later frames from `camera` (the scene's materials, lights and
     /// textures stay prepared).
     pub fn set_camera(&mut self, camera: Camera) {
         self.camera = camera;
         self.view_proj = camera.view_proj(self.scene.aspect());
+        self.bind_frame();
     }
 
     /// Sets the sub-pixel jitter of the next draws (see
@@ -80,6 +172,7 @@ impl<'a> PreparedScene<'a> {
         } else {
             jitter_matrix(jitter, self.scene.width, self.scene.height) * base
         };
+        self.bind_frame();
         Ok(())
     }
 
@@ -93,6 +186,7 @@ impl<'a> PreparedScene<'a> {
             ));
         }
         self.footprint_scale = scale;
+        self.bind_frame();
         Ok(())
     }
 
@@ -140,13 +234,14 @@ impl<'a> PreparedScene<'a> {
 }
 
 /// The files `scene` was built from: those its loader read ([`Scene::files`]: the
-/// scene file, its meshes, their MTL libraries) and the materials' textures and
-/// normal maps, sorted. Nothing is parsed again.
+/// scene file, its meshes, their MTL libraries) and the materials' textures, normal
+/// maps and shader files, sorted. Nothing is parsed again.
 pub fn scene_files(scene: &Scene) -> Vec<PathBuf> {
     let mut files = scene.files.clone();
     for m in &scene.materials {
         files.extend(m.base_color_texture.iter().cloned());
         files.extend(m.normal_map.iter().cloned());
+        files.extend(m.shader.iter().map(|s| s.path.clone()));
     }
     files.sort();
     files.dedup();

@@ -78,6 +78,20 @@ impl<'s> Renderer<'s> {
         })
     }
 
+    /// [`Renderer::new`], with `factory` compiling the materials' own shader files
+    /// ([`PreparedScene::with_shaders`]).
+    pub fn with_shaders(
+        scene: &'s Scene,
+        factory: &dyn crate::frame::ShaderFactory,
+    ) -> Result<Renderer<'s>, Error> {
+        Ok(Renderer {
+            prepared: PreparedScene::with_shaders(scene, factory)?,
+            target: None,
+            buffers: DrawBuffers::default(),
+            pool: None,
+        })
+    }
+
     /// The prepared scene.
     pub fn prepared(&self) -> &PreparedScene<'s> {
         &self.prepared

@@ -9,6 +9,8 @@
 //!
 //! Colours are linear RGB. Paths are relative to the scene file.
 
+use std::collections::BTreeMap;
+
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -234,6 +236,18 @@ pub struct MaterialFile {
     /// cross moment, a diagonal covariance) or `"none"`. The variance is added to the
     /// roughness before `specular_aa`. Default `"toksvig"`.
     pub normal_map_filtering: Option<NormalMapFilteringName>,
+    /// A fragment shader file, relative to the scene file, that computes the material's
+    /// colour in place of the standard shader: WGSL, run by the host's shader factory
+    /// (`quadraster-wgsl`, which the `quadraster` command registers), reading the
+    /// binding layout of `docs/wgsl.md`. Not with the standard shader's parameters
+    /// (`roughness`, `glints`, `normal_map`...), and forward shading only. Default none.
+    pub shader: Option<Spanned<String>>,
+    /// `shader` only: the members of the shader's material uniform struct, by name:
+    /// numbers for scalars, arrays for vectors, matrix columns and arrays, tables for
+    /// structs (`uniforms = { albedo = [0.8, 0.3, 0.2], cells = 8 }`, or a
+    /// `[materials.uniforms]` table). Checked against the shader's types when the scene
+    /// is prepared. Default: none given (every member must be).
+    pub uniforms: Option<BTreeMap<String, Spanned<toml::Value>>>,
     /// Metalness, 0..=1. Default 0.
     #[serde(default)]
     pub metallic: f32,

@@ -69,6 +69,9 @@ pub struct Material {
     pub metallic: f32,
     /// F0 of the dielectric part, 0..=1.
     pub specular: f32,
+    /// The material's own fragment shader (`shader = "file.wgsl"`), which the host's
+    /// [`crate::render::ShaderFactory`] compiles; the parameters above are then unused.
+    pub shader: Option<super::MaterialShader>,
 }
 
 impl Default for Material {
@@ -92,6 +95,7 @@ impl Default for Material {
             normal_map_filtering: NormalMapFiltering::Toksvig,
             metallic: 0.0,
             specular: 0.04,
+            shader: None,
         }
     }
 }

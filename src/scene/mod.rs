@@ -16,6 +16,7 @@ mod material;
 mod mesh;
 mod obj;
 pub mod primitives;
+mod shader;
 pub mod shading;
 mod triangulate;
 
@@ -31,6 +32,7 @@ pub use light::Light;
 pub use material::{Material, TextureFilter};
 pub use mesh::Mesh;
 pub use obj::{load_obj, load_obj_from_str, ObjPart, MAX_FACE_CORNERS};
+pub use shader::{MaterialShader, ShaderUniform, UniformValue};
 
 use crate::shading::brdf::Ndf;
 use crate::shading::glints::{zirr_kaplanyan16, GlintMaterial, GlintMethod};
@@ -203,7 +205,7 @@ impl Scene {
     }
 
     /// Generates tangents for the meshes whose material needs a tangent frame
-    /// (anisotropic roughness, a normal map); the others stay without, so they pay
+    /// (anisotropic roughness, a normal map, a shader file: its `@location(3)`); the others stay without, so they pay
     /// nothing.
     /// A mesh shared by several objects gets its tangents once and stays shared (the
     /// car of `scenes/perf/` is 17 instances of one wheel: one copy with tangents, not 17).
@@ -214,6 +216,7 @@ impl Scene {
             let m = &self.materials[obj.material];
             let needs = m.anisotropic_roughness.is_some()
                 || m.normal_map.is_some()
+                || m.shader.is_some()
                 || m.glints
                     .is_some_and(|g| g.params.anisotropic_roughness.is_some());
             if needs && obj.mesh.tangents.len() != obj.mesh.positions.len() {
@@ -489,6 +492,17 @@ impl<'a> Builder<'a> {
                 .insert(material.name.clone(), self.materials.len());
             self.materials.push(material);
         }
+        if let (Shading::Deferred(_), Some(i)) = (
+            shading,
+            self.materials.iter().position(|m| m.shader.is_some()),
+        ) {
+            self.at = Some(f.materials[i].span().start);
+            return Err(self.err(
+                format!("materials[{i}].shader"),
+                "a material with a shader file needs shading = \"forward\" (the G-buffer \
+                 holds the standard shader's parameters)",
+            ));
+        }
         if f.lights.len() > MAX_LIGHTS {
             self.at = Some(f.lights[MAX_LIGHTS].span().start);
             return Err(self.err(
@@ -669,8 +683,10 @@ impl<'a> Builder<'a> {
             }
             ndf = Ndf::Beckmann;
         }
+        let shader = self.shader(i, m)?;
         Ok(Material {
             name: m.name.clone(),
+            shader,
             base_color,
             base_color_texture,
             texture_filter: m.texture_filter,
@@ -687,6 +703,82 @@ impl<'a> Builder<'a> {
             metallic: self.check_unit(&p("metallic"), m.metallic)?,
             specular: self.check_unit(&p("specular"), m.specular)?,
         })
+    }
+
+    /// The material's shader file and uniforms: the file must exist, and the standard
+    /// shader's parameters are not given with it (nor `uniforms` without it).
+    fn shader(
+        &self,
+        i: usize,
+        m: &file::MaterialFile,
+    ) -> Result<Option<MaterialShader>, SceneError> {
+        let p = |field: &str| format!("materials[{i}].{field}");
+        let Some(rel) = &m.shader else {
+            if m.uniforms.is_some() {
+                return Err(self.err(p("uniforms"), "is only used with shader = \"...\""));
+            }
+            return Ok(None);
+        };
+        let at = |offset: usize| error::line_column(self.text, offset);
+        let full = self.dir.join(rel.get_ref());
+        if !full.is_file() {
+            let e = SceneError::param(
+                self.source,
+                p("shader"),
+                format!("shader file {} not found", full.display()),
+            );
+            return Err(e.with_offset(self.text, rel.span().start));
+        }
+        let d = Material::default();
+        let standard = [
+            ("base_color", Vec3::from(m.base_color) != d.base_color),
+            ("base_color_texture", m.base_color_texture.is_some()),
+            ("texture_filter", m.texture_filter != d.texture_filter),
+            ("max_anisotropy", m.max_anisotropy != d.max_anisotropy),
+            ("uv_scale", Vec2::from(m.uv_scale) != d.uv_scale),
+            ("roughness", m.roughness.is_some()),
+            ("perceptual_roughness", m.perceptual_roughness.is_some()),
+            ("anisotropic_roughness", m.anisotropic_roughness.is_some()),
+            ("ndf", m.ndf != NdfName::Ggx),
+            ("specular_aa", m.specular_aa != SpecularAaName::None),
+            ("glints", m.glints.is_some()),
+            ("normal_map", m.normal_map.is_some()),
+            ("metallic", m.metallic != d.metallic),
+            ("specular", m.specular != d.specular),
+        ];
+        if let Some((field, _)) = standard.iter().find(|(_, given)| *given) {
+            return Err(self.err(
+                p(field),
+                "is a parameter of the standard shader, unused by a material with a shader \
+                 file (give the shader's own values in uniforms)",
+            ));
+        }
+        let mut uniforms = Vec::new();
+        for (name, v) in m.uniforms.iter().flatten() {
+            let value = shader::uniform_value(v.get_ref()).map_err(|msg| {
+                SceneError::param(self.source, format!("{}.{name}", p("uniforms")), msg)
+                    .with_offset(self.text, v.span().start)
+            })?;
+            uniforms.push((
+                v.span().start,
+                ShaderUniform {
+                    name: name.clone(),
+                    value,
+                    at: (!self.text.is_empty()).then(|| at(v.span().start)),
+                },
+            ));
+        }
+        // In file order (the table is read sorted by name).
+        uniforms.sort_by_key(|(offset, _)| *offset);
+        Ok(Some(MaterialShader {
+            path: full,
+            uniforms: uniforms.into_iter().map(|(_, u)| u).collect(),
+            parameter: format!("materials[{i}]"),
+            at: match (self.at, self.text.is_empty()) {
+                (Some(o), false) => Some(at(o)),
+                _ => None,
+            },
+        }))
     }
 
     /// The material's normal map: its resolved path, strength and filtering; a setting

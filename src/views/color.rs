@@ -2,7 +2,8 @@
 //!
 //! All three draw the materials' standard shader (the concrete
 //! [`crate::shading::standard::StandardShader`], so the per-tile loop is
-//! monomorphized for it) into the renderer's kept target, cleared in place to the
+//! monomorphized for it), or a material's own shader where a scene has one
+//! ([`crate::render::MaterialShading`]), into the renderer's kept target, cleared in place to the
 //! background ([`draw`]). The colour view is the linear radiance itself (its PNG goes
 //! through the tone map). The quad grid darkens alternate 2x2 quads of the tone-mapped
 //! image and draws the 64x64 tile borders in red ([`quad_grid`]). The helper view
@@ -42,17 +43,27 @@ pub(crate) fn draw(
         stats.time_raster_shade += d.time_lighting;
         return Ok(stats);
     }
-    let stats = draw_scene_then(
-        ctx,
-        target,
-        &super::pipeline(opts),
-        |i| ctx.standard_shader(ctx.scene.objects[i].material),
-        DrawOptions {
-            buffers: Some(buffers),
-            progress: opts.progress,
-        },
-        finish,
-    );
+    let draw = DrawOptions {
+        buffers: Some(buffers),
+        progress: opts.progress,
+    };
+    let stats = if ctx.has_custom_shaders() {
+        // Materials with their own shader: one shader type that is either (the
+        // standard-only loop below stays as it is).
+        ctx.check_shaders()?;
+        let material = |i: usize| ctx.material_shader(ctx.scene.objects[i].material);
+        draw_scene_then(ctx, target, &super::pipeline(opts), material, draw, finish)
+            .and_then(|s| ctx.take_shader_errors().map(|()| s))
+    } else {
+        draw_scene_then(
+            ctx,
+            target,
+            &super::pipeline(opts),
+            |i| ctx.standard_shader(ctx.scene.objects[i].material),
+            draw,
+            finish,
+        )
+    };
     target.flush_clear();
     stats
 }

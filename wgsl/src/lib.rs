@@ -34,6 +34,7 @@ mod compile;
 mod error;
 mod machine;
 mod ops;
+mod scene;
 mod shape;
 
 use std::collections::HashMap;
@@ -44,6 +45,9 @@ use std::sync::{Arc, Mutex};
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
 
 pub use error::{Location, WgslError};
+pub use scene::{
+    scene_error, SceneShader, SceneShaders, FRAME_BINDING, MATERIAL_BINDING, MAX_LIGHTS,
+};
 
 use compile::{Compiled, Input, Interp};
 use machine::{run_block, Env, Machine};
@@ -92,6 +96,103 @@ pub struct UniformBinding {
     pub name: String,
     /// Its size in bytes (WGSL `SizeOf` of its type).
     pub size: u32,
+}
+
+/// The scalar type of a uniform value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalarType {
+    /// `f32`.
+    F32,
+    /// `i32`.
+    I32,
+    /// `u32`.
+    U32,
+    /// `bool` (not host-shareable: never in a uniform buffer naga validates).
+    Bool,
+}
+
+/// The type of a uniform value or of one of its fields, as the shader declares it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum UniformType {
+    /// A scalar.
+    Scalar(ScalarType),
+    /// `vecN<T>`.
+    Vector(u32, ScalarType),
+    /// `matCxR<f32>`, column-major.
+    Matrix {
+        /// Columns.
+        cols: u32,
+        /// Rows.
+        rows: u32,
+    },
+    /// `array<T, N>`.
+    Array(Box<UniformType>, u32),
+    /// A struct's members, in declaration order.
+    Struct(Vec<(String, UniformType)>),
+}
+
+impl UniformType {
+    fn of(shape: &Shape) -> UniformType {
+        let scalar = |k: Kind| match k {
+            Kind::F32 => ScalarType::F32,
+            Kind::I32 => ScalarType::I32,
+            Kind::U32 => ScalarType::U32,
+            Kind::Bool => ScalarType::Bool,
+        };
+        match shape {
+            Shape::Scalar(k) => UniformType::Scalar(scalar(*k)),
+            Shape::Vector(n, k) => UniformType::Vector(*n, scalar(*k)),
+            Shape::Matrix { cols, rows } => UniformType::Matrix {
+                cols: *cols,
+                rows: *rows,
+            },
+            Shape::Array { elem, len, .. } => {
+                UniformType::Array(Box::new(UniformType::of(elem)), *len)
+            }
+            Shape::Struct { members, .. } => UniformType::Struct(
+                members
+                    .iter()
+                    .map(|m| {
+                        (
+                            m.name.clone().unwrap_or_default(),
+                            UniformType::of(&m.shape),
+                        )
+                    })
+                    .collect(),
+            ),
+        }
+    }
+}
+
+impl std::fmt::Display for ScalarType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ScalarType::F32 => "f32",
+            ScalarType::I32 => "i32",
+            ScalarType::U32 => "u32",
+            ScalarType::Bool => "bool",
+        })
+    }
+}
+
+/// WGSL's spelling: `vec3<f32>`, `array<mat4x4<f32>, 2>`, `struct { a: f32 }`.
+impl std::fmt::Display for UniformType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UniformType::Scalar(k) => write!(f, "{k}"),
+            UniformType::Vector(n, k) => write!(f, "vec{n}<{k}>"),
+            UniformType::Matrix { cols, rows } => write!(f, "mat{cols}x{rows}<f32>"),
+            UniformType::Array(e, n) => write!(f, "array<{e}, {n}>"),
+            UniformType::Struct(members) => {
+                write!(f, "struct {{ ")?;
+                for (i, (name, t)) in members.iter().enumerate() {
+                    let sep = if i == 0 { "" } else { ", " };
+                    write!(f, "{sep}{name}: {t}")?;
+                }
+                write!(f, " }}")
+            }
+        }
+    }
 }
 
 struct Program {
@@ -377,6 +478,18 @@ impl WgslShader {
     ) -> Result<(), WgslError> {
         let bits: Vec<u32> = v.iter().map(|&x| x as u32).collect();
         self.set_bits(group, binding, path, &bits, Kind::I32)
+    }
+
+    /// The type of the field at `path` of a uniform buffer (`""` for the whole
+    /// variable).
+    pub fn uniform_type(
+        &self,
+        group: u32,
+        binding: u32,
+        path: &str,
+    ) -> Result<UniformType, WgslError> {
+        let i = self.slot(group, binding)?;
+        Ok(UniformType::of(&self.field(i, path)?.1))
     }
 
     /// The byte offset and size of the field at `path` of a uniform buffer.

@@ -135,7 +135,7 @@ impl State {
                 // Kept for the life of the process, like the renderer that borrows it: at
                 // most one per method combination the page offers.
                 let scene: &'static Scene = Box::leak(Box::new(scene));
-                e.insert(Renderer::new(scene)?)
+                e.insert(Renderer::with_shaders(scene, &*crate::SHADERS)?)
             }
         };
         f(renderer)
