@@ -32,6 +32,7 @@ mod scene_errors;
 mod scene_load;
 mod scene_mesh;
 mod scene_robust;
+mod shader_materials;
 mod specular_aa_filters;
 mod specular_scene;
 mod specular_shader;
