@@ -231,6 +231,9 @@ fn no_orphan_goldens() {
     }
     expected.extend(closeups().into_iter().map(|c| c.0.to_string()));
     expected.extend(study_goldens().into_iter().map(|c| c.0));
+    // Checked by wgsl/tests/wgsl/scene_materials.rs (a WGSL material: the library's
+    // tests cannot compile it).
+    expected.push("wgsl-checker".to_string());
     // Checked by tests/library/glint_scenes.rs (talk_scenes_match_their_goldens,
     // elongated_cells_match_their_goldens).
     expected.extend(

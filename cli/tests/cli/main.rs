@@ -13,3 +13,4 @@ mod hostile_cli;
 mod serve_api;
 mod serve_browser;
 mod specular_study;
+mod wgsl_scene;

@@ -6,6 +6,7 @@ mod crosscheck_shader;
 mod derivatives;
 mod docs_example;
 mod errors;
+mod scene_materials;
 mod uniforms;
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4};
