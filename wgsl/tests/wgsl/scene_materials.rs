@@ -280,3 +280,82 @@ fn a_loop_past_its_budget_fails_the_render_at_its_line() {
     );
     assert!(e.starts_with(&want), "{e}");
 }
+
+/// The byte offsets docs/wgsl.md lists for `Frame` (what a wgpu host writing the same
+/// struct uploads), read from the example shader's declaration.
+#[test]
+fn the_documented_frame_offsets() {
+    let src = std::fs::read_to_string(root().join("scenes/wgsl/checker.wgsl")).unwrap();
+    let s = quadraster_wgsl::WgslShader::new("checker.wgsl", &src).unwrap();
+    let (g, b) = quadraster_wgsl::FRAME_BINDING;
+    for (path, want) in [
+        ("", (0, 496)),
+        ("view_proj", (0, 64)),
+        ("eye", (64, 12)),
+        ("light_count", (76, 4)),
+        ("ambient", (80, 12)),
+        ("footprint_scale", (92, 4)),
+        ("viewport", (96, 8)),
+        ("lights", (112, 384)),
+        ("lights[0].position", (112, 12)),
+        ("lights[0].kind", (124, 4)),
+        ("lights[0].direction", (128, 12)),
+        ("lights[0].intensity", (144, 12)),
+        ("lights[1]", (160, 48)),
+    ] {
+        assert_eq!(s.uniform_field(g, b, path).unwrap(), want, "{path}");
+    }
+    assert_eq!(
+        s.uniform_type(g, b, "lights").unwrap().to_string(),
+        format!(
+            "array<struct {{ position: vec3<f32>, kind: u32, direction: vec3<f32>, intensity: vec3<f32> }}, {}>",
+            quadraster_wgsl::MAX_LIGHTS
+        )
+    );
+}
+
+/// docs/wgsl.md's layout block declares the `Light` and `Frame` members the factory
+/// fills, with the types it checks (the example shader's, read through naga).
+#[test]
+fn the_documented_layout_is_the_factorys() {
+    let doc = std::fs::read_to_string(root().join("docs/wgsl.md")).unwrap();
+    let at = doc.find("## Scene materials").expect("the section");
+    let start = doc[at..]
+        .find("```wgsl\nstruct Light")
+        .expect("the layout block")
+        + at;
+    let block = &doc[start..start + doc[start..][3..].find("```").unwrap()];
+    // "name: type," lines of each struct, comments cut.
+    let members = |name: &str| -> Vec<String> {
+        let s = block.find(&format!("struct {name} {{")).unwrap();
+        let body = &block[s..s + block[s..].find("\n}").unwrap()];
+        body.lines()
+            .skip(1)
+            .filter_map(|l| l.split("//").next())
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .map(|l| l.trim_end_matches(',').to_string())
+            .collect()
+    };
+    let src = std::fs::read_to_string(root().join("scenes/wgsl/checker.wgsl")).unwrap();
+    let s = quadraster_wgsl::WgslShader::new("checker.wgsl", &src).unwrap();
+    let (g, b) = quadraster_wgsl::FRAME_BINDING;
+    let listed = |t: quadraster_wgsl::UniformType| -> Vec<String> {
+        let quadraster_wgsl::UniformType::Struct(m) = t else {
+            panic!("a struct")
+        };
+        m.iter().map(|(n, t)| format!("{n}: {t}")).collect()
+    };
+    assert_eq!(
+        members("Light"),
+        listed(s.uniform_type(g, b, "lights[0]").unwrap())
+    );
+    let mut frame = listed(s.uniform_type(g, b, "").unwrap());
+    let lights = frame.pop().unwrap();
+    assert!(lights.starts_with("lights: array<struct"), "{lights}");
+    frame.push(format!(
+        "lights: array<Light, {}>",
+        quadraster_wgsl::MAX_LIGHTS
+    ));
+    assert_eq!(members("Frame"), frame);
+}
