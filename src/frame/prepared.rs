@@ -191,7 +191,7 @@ impl<'a> PreparedScene<'a> {
     }
 
     /// Every file the scene was built from, sorted: the scene file, its meshes, their
-    /// MTL libraries, the materials' textures and normal maps.
+    /// MTL libraries, the materials' textures, normal maps and shader files.
     pub fn files(&self) -> &[PathBuf] {
         &self.files
     }

@@ -15,7 +15,7 @@ use naga::{
 };
 
 use crate::error::{Location, WgslError};
-use crate::machine::{copy_masked, lanes, run_block, Machine, Op, Reg, St};
+use crate::machine::{copy_masked, lanes, run_block, Env, Machine, Op, Reg, St};
 use crate::ops::*;
 use crate::shape::{shape_of, vsize, Kind, Shape};
 
@@ -41,8 +41,23 @@ pub(crate) struct Ptr {
 /// What an expression evaluates to, at compile time.
 #[derive(Clone, Debug)]
 pub(crate) enum Val {
-    Regs { at: u32, shape: Shape },
+    Regs {
+        at: u32,
+        shape: Shape,
+    },
     Ptr(Ptr),
+    /// A texture or sampler: its resource slot.
+    Resource(u32),
+}
+
+/// A texture or sampler the shader reads.
+#[derive(Clone, Debug)]
+pub(crate) struct ResourceSlot {
+    pub group: u32,
+    pub binding: u32,
+    pub name: String,
+    /// A `texture_2d<f32>` (else a `sampler`).
+    pub texture: bool,
 }
 
 /// A function argument's registers.
@@ -120,6 +135,7 @@ pub(crate) struct Compiled {
     /// First register of the `@location(0)` output (4 f32).
     pub output: u32,
     pub uniforms: Vec<UniformSlot>,
+    pub resources: Vec<ResourceSlot>,
     /// The source location of every loop, for the budget's error.
     pub loops: Vec<Option<Location>>,
 }
@@ -145,6 +161,8 @@ pub(crate) struct Compiler<'a> {
     funcs: HashMap<Handle<Function>, Arc<CompiledFn>>,
     uniforms: Vec<UniformSlot>,
     uniform_index: HashMap<Handle<naga::GlobalVariable>, u32>,
+    resources: Vec<ResourceSlot>,
+    resource_index: HashMap<Handle<naga::GlobalVariable>, u32>,
     privates: HashMap<Handle<naga::GlobalVariable>, (u32, Shape)>,
     loops: Vec<Option<Location>>,
 }
@@ -209,6 +227,8 @@ impl<'a> Compiler<'a> {
             funcs: HashMap::new(),
             uniforms: Vec::new(),
             uniform_index: HashMap::new(),
+            resources: Vec::new(),
+            resource_index: HashMap::new(),
             privates: HashMap::new(),
             loops: Vec::new(),
         }
@@ -380,6 +400,7 @@ impl<'a> Compiler<'a> {
             inputs,
             output,
             uniforms: self.uniforms,
+            resources: self.resources,
             loops: self.loops,
         })
     }
@@ -916,6 +937,10 @@ impl<'a> Compiler<'a> {
             Some(Val::Ptr(_)) => {
                 Err(self.unsupported("a pointer used as a value", cx.fun.expressions.get_span(h)))
             }
+            Some(Val::Resource(_)) => Err(self.unsupported(
+                "a texture or sampler used as a value",
+                cx.fun.expressions.get_span(h),
+            )),
             None => Err(self.unsupported(
                 "an expression used before it is computed",
                 cx.fun.expressions.get_span(h),
@@ -944,7 +969,16 @@ impl<'a> Compiler<'a> {
         let val = |cx: &FnCtx<'_>, o: Handle<E>| -> Result<(u32, Shape), Skip> {
             match get(cx, o)? {
                 Val::Regs { at, shape } => Ok((at, shape)),
-                Val::Ptr(_) => Err(Skip::Missing),
+                Val::Ptr(_) | Val::Resource(_) => Err(Skip::Missing),
+            }
+        };
+        let resource = |cx: &FnCtx<'_>, o: Handle<E>| -> Result<u32, Skip> {
+            match get(cx, o)? {
+                Val::Resource(i) => Ok(i),
+                _ => Err(Skip::Error(self.unsupported(
+                    "a texture or sampler that is not a module variable",
+                    span,
+                ))),
             }
         };
         Ok(match cx.fun.expressions[h] {
@@ -1037,6 +1071,11 @@ impl<'a> Compiler<'a> {
                         ..p
                     })
                 }
+                Val::Resource(_) => {
+                    return Err(Skip::Error(
+                        self.unsupported("an index into a texture", span),
+                    ))
+                }
             },
             E::Access { base, index } => {
                 let (ix, is) = val(cx, index)?;
@@ -1091,9 +1130,19 @@ impl<'a> Compiler<'a> {
                             ..p
                         })
                     }
+                    Val::Resource(_) => {
+                        return Err(Skip::Error(
+                            self.unsupported("an index into a texture", span),
+                        ))
+                    }
                 }
             }
             E::FunctionArgument(i) => cx.args[i as usize].clone(),
+            E::GlobalVariable(g)
+                if self.module.global_variables[g].space == naga::AddressSpace::Handle =>
+            {
+                Val::Resource(self.resource(g)?)
+            }
             E::GlobalVariable(g) => Val::Ptr(self.global(g)?),
             E::LocalVariable(l) => {
                 let (at, shape) = cx.locals[l.index()].clone();
@@ -1241,13 +1290,151 @@ impl<'a> Compiler<'a> {
                     }
                 }
             }
-            ref e @ (E::ImageSample { .. } | E::ImageLoad { .. } | E::ImageQuery { .. }) => {
-                return Err(Skip::Error(
-                    self.unsupported(format!("textures ({})", expr_name(e)), span),
-                ))
+            E::ImageSample {
+                image,
+                sampler,
+                gather: None,
+                coordinate,
+                array_index: None,
+                offset: None,
+                level,
+                depth_ref: None,
+                clamp_to_edge: false,
+            } => {
+                let (t, sm) = (resource(cx, image)?, resource(cx, sampler)?);
+                let (uv, _) = val(cx, coordinate)?;
+                let lv = match level {
+                    naga::SampleLevel::Auto => Level::Auto,
+                    naga::SampleLevel::Zero => Level::Zero,
+                    naga::SampleLevel::Exact(e) => Level::Exact(val(cx, e)?.0),
+                    naga::SampleLevel::Bias(e) => Level::Bias(val(cx, e)?.0),
+                    naga::SampleLevel::Gradient { x, y } => {
+                        Level::Grad(val(cx, x)?.0, val(cx, y)?.0)
+                    }
+                };
+                let d = self.alloc(4);
+                ops.push(sample_op(t, sm, uv, lv, d));
+                Val::Regs {
+                    at: d,
+                    shape: Shape::Vector(4, Kind::F32),
+                }
+            }
+            E::ImageLoad {
+                image,
+                coordinate,
+                array_index: None,
+                sample: None,
+                level,
+            } => {
+                let t = resource(cx, image)?;
+                let (c, _) = val(cx, coordinate)?;
+                let lv = level.map(|l| val(cx, l)).transpose()?.map(|v| v.0);
+                let d = self.alloc(4);
+                ops.push(load_op(t, c, lv, d));
+                Val::Regs {
+                    at: d,
+                    shape: Shape::Vector(4, Kind::F32),
+                }
+            }
+            E::ImageQuery { image, query } => {
+                let t = resource(cx, image)? as usize;
+                let tex = move |e: &Env<'_>| match &e.resources[t] {
+                    Some(crate::machine::Resource::Texture(x)) => x.clone(),
+                    _ => unreachable!("a bound texture (checked before the run)"),
+                };
+                match query {
+                    naga::ImageQuery::Size { level } => {
+                        let lv = level.map(|l| val(cx, l)).transpose()?.map(|v| v.0 as usize);
+                        let d = self.alloc(2) as usize;
+                        ops.push(Box::new(move |m, e| {
+                            let x = tex(e);
+                            let top = x.levels() - 1;
+                            let level = lv.map_or([0; 4], |l| m.r[l]);
+                            for l in 0..4 {
+                                let (w, hh) = x.size((level[l] as usize).min(top));
+                                m.r[d][l] = w;
+                                m.r[d + 1][l] = hh;
+                            }
+                        }));
+                        Val::Regs {
+                            at: d as u32,
+                            shape: Shape::Vector(2, Kind::U32),
+                        }
+                    }
+                    naga::ImageQuery::NumLevels => {
+                        let d = self.alloc(1) as usize;
+                        ops.push(Box::new(move |m, e| m.r[d] = [tex(e).levels() as u32; 4]));
+                        Val::Regs {
+                            at: d as u32,
+                            shape: Shape::Scalar(Kind::U32),
+                        }
+                    }
+                    q => {
+                        return Err(Skip::Error(
+                            self.unsupported(format!("this texture query ({q:?})"), span),
+                        ))
+                    }
+                }
+            }
+            ref e @ (E::ImageSample { .. } | E::ImageLoad { .. }) => {
+                return Err(Skip::Error(self.unsupported(
+                    format!(
+                        "{} with an offset, array index, depth reference, gather, sample \
+                         index or textureSampleBaseClampToEdge",
+                        expr_name(e)
+                    ),
+                    span,
+                )))
             }
             ref e => return Err(Skip::Error(self.unsupported(expr_name(e), span))),
         })
+    }
+
+    /// The resource slot of a texture or sampler variable: `texture_2d<f32>` and
+    /// `sampler`; other kinds are refused by name.
+    fn resource(&mut self, g: Handle<naga::GlobalVariable>) -> R<u32> {
+        if let Some(&i) = self.resource_index.get(&g) {
+            return Ok(i);
+        }
+        let gv = &self.module.global_variables[g];
+        let span = self.module.global_variables.get_span(g);
+        let name = gv.name.clone().unwrap_or_default();
+        use naga::{ImageClass as C, ImageDimension as D, ScalarKind as K, TypeInner as T};
+        let texture = match self.module.types[gv.ty].inner {
+            T::Image {
+                dim: D::D2,
+                arrayed: false,
+                class:
+                    C::Sampled {
+                        kind: K::Float,
+                        multi: false,
+                    },
+            } => true,
+            T::Sampler { comparison: false } => false,
+            T::Image { .. } => {
+                return Err(self.unsupported(
+                    format!("textures other than texture_2d<f32> (`{name}`)"),
+                    span,
+                ))
+            }
+            T::Sampler { comparison: true } => {
+                return Err(self.unsupported(format!("comparison samplers (`{name}`)"), span))
+            }
+            _ => return Err(self.unsupported(format!("resource handles (`{name}`)"), span)),
+        };
+        let rb = gv
+            .binding
+            .as_ref()
+            .ok_or_else(|| self.interface("a texture or sampler without binding"))?;
+        self.resources.push(ResourceSlot {
+            group: rb.group,
+            binding: rb.binding,
+            name,
+            texture,
+        });
+        let i = self.resources.len() as u32 - 1;
+        self.resource_index.insert(g, i);
+        Ok(i)
     }
 
     fn global(&mut self, g: Handle<naga::GlobalVariable>) -> R<Ptr> {
@@ -1995,10 +2182,94 @@ fn builtin_name(b: &naga::BuiltIn) -> String {
 }
 
 /// The machine for a program: registers sized and constants written.
+/// Where a sample's level of detail comes from (registers of its operands).
+#[derive(Clone, Copy)]
+enum Level {
+    /// From the coordinate's derivatives across the quad (`textureSample`).
+    Auto,
+    Zero,
+    Exact(u32),
+    Bias(u32),
+    Grad(u32, u32),
+}
+
+fn v2(m: &Machine, at: u32) -> quadraster::quad::V2 {
+    let at = at as usize;
+    quadraster::quad::V2::new(
+        quadraster::quad::F4(m.r[at].map(f)),
+        quadraster::quad::F4(m.r[at + 1].map(f)),
+    )
+}
+
+/// `textureSample*` through the library's sampler ([`quadraster::texture::Texture`]),
+/// with the fine derivatives of the coordinate (the library's `Derivatives`) for the
+/// implicit level of detail, as the standard shader samples its textures. A bias
+/// adds to the isotropic level of the derivatives and samples that level.
+fn sample_op(t: u32, s: u32, uv: u32, level: Level, d: u32) -> Op {
+    use quadraster::quad::{Derivatives, F4};
+    use quadraster::texture::{Sampler, Texture};
+    let (t, s, d) = (t as usize, s as usize, d as usize);
+    Box::new(move |m, e| {
+        let (
+            Some(crate::machine::Resource::Texture(tex)),
+            Some(crate::machine::Resource::Sampler(smp)),
+        ) = (&e.resources[t], &e.resources[s])
+        else {
+            unreachable!("a bound texture and sampler (checked before the run)")
+        };
+        let (tex, smp): (&Texture, &Sampler) = (tex, smp);
+        let p = v2(m, uv);
+        let c = match level {
+            Level::Auto => tex.sample_grad(smp, p, p.ddx_fine(), p.ddy_fine()),
+            Level::Zero => tex.sample_level(smp, p, F4::ZERO),
+            Level::Exact(l) => tex.sample_level(smp, p, F4(m.r[l as usize].map(f))),
+            Level::Bias(bias) => {
+                let lod = tex.lod(smp, p.ddx_fine(), p.ddy_fine()) + F4(m.r[bias as usize].map(f));
+                tex.sample_level(smp, p, lod)
+            }
+            Level::Grad(x, y) => tex.sample_grad(smp, p, v2(m, x), v2(m, y)),
+        };
+        m.r[d] = c.x.0.map(b);
+        m.r[d + 1] = c.y.0.map(b);
+        m.r[d + 2] = c.z.0.map(b);
+        m.r[d + 3] = c.w.0.map(b);
+    })
+}
+
+/// `textureLoad`: the texel at integer coordinates of a level (the base one unless
+/// given); outside the texture, zero (one of the results WGSL allows).
+fn load_op(t: u32, c: u32, level: Option<u32>, d: u32) -> Op {
+    let (t, c, d) = (t as usize, c as usize, d as usize);
+    Box::new(move |m, e| {
+        let Some(crate::machine::Resource::Texture(tex)) = &e.resources[t] else {
+            unreachable!("a bound texture (checked before the run)")
+        };
+        let lv = level.map_or([0; 4], |l| m.r[l as usize]);
+        for l in 0..4 {
+            // Signed or unsigned, a negative coordinate is a huge u32: outside.
+            let (x, y, k) = (m.r[c][l], m.r[c + 1][l], lv[l] as usize);
+            let texel = if k < tex.levels() && {
+                let (w, h) = tex.size(k);
+                x < w && y < h
+            } {
+                tex.fetch(k, x, y)
+            } else {
+                [0.0; 4]
+            };
+            for (i, v) in texel.iter().enumerate() {
+                m.r[d + i][l] = v.to_bits();
+            }
+        }
+    })
+}
+
 pub(crate) fn machine(c: &Compiled, budget: u64) -> Machine {
     let mut m = Machine::new(c.nregs);
     m.budget = budget;
-    let env = crate::machine::Env { uniforms: &[] };
+    let env = crate::machine::Env {
+        uniforms: &[],
+        resources: &[],
+    };
     for op in &c.init {
         op(&mut m, &env);
     }

@@ -221,6 +221,8 @@ thread_local! {
 pub struct WgslShader {
     program: Arc<Program>,
     uniforms: Vec<Vec<u8>>,
+    /// Textures and samplers, by the program's resource slots.
+    resources: Vec<Option<machine::Resource>>,
     /// Varying index per `@location`.
     locations: Vec<Option<usize>>,
     failed: AtomicBool,
@@ -232,6 +234,7 @@ impl Clone for WgslShader {
         WgslShader {
             program: self.program.clone(),
             uniforms: self.uniforms.clone(),
+            resources: self.resources.clone(),
             locations: self.locations.clone(),
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
@@ -351,6 +354,7 @@ impl WgslShader {
             .iter()
             .map(|u| vec![0u8; u.shape.byte_size() as usize])
             .collect();
+        let resources = vec![None; compiled.resources.len()];
         let mut locations = vec![None; 32];
         for (l, v) in STANDARD_LOCATIONS {
             locations[l as usize] = Some(v);
@@ -363,6 +367,7 @@ impl WgslShader {
                 budget: options.iteration_budget,
             }),
             uniforms,
+            resources,
             locations,
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
@@ -383,6 +388,59 @@ impl WgslShader {
                 size: u.shape.byte_size(),
             })
             .collect()
+    }
+
+    /// The textures (`texture_2d<f32>`) and samplers the entry point reads, in the
+    /// order it first reads them: `(group, binding, name, is_texture)`. Each must be
+    /// bound ([`WgslShader::set_texture`], [`WgslShader::set_sampler`]) before a draw.
+    pub fn resource_bindings(&self) -> Vec<(u32, u32, String, bool)> {
+        self.program
+            .compiled
+            .resources
+            .iter()
+            .map(|r| (r.group, r.binding, r.name.clone(), r.texture))
+            .collect()
+    }
+
+    fn resource_slot(&self, group: u32, binding: u32, texture: bool) -> Result<usize, WgslError> {
+        let what = if texture { "texture" } else { "sampler" };
+        self.program
+            .compiled
+            .resources
+            .iter()
+            .position(|r| r.group == group && r.binding == binding && r.texture == texture)
+            .ok_or_else(|| WgslError::Interface {
+                file: self.program.file.clone(),
+                message: format!(
+                    "the entry point reads no {what} at @group({group}) @binding({binding})"
+                ),
+            })
+    }
+
+    /// Binds a `texture_2d<f32>`: the library's texture, its mip chain included (a
+    /// host decodes sRGB or linear as the data needs, [`quadraster::texture::ColorSpace`]).
+    pub fn set_texture(
+        &mut self,
+        group: u32,
+        binding: u32,
+        texture: Arc<quadraster::texture::Texture>,
+    ) -> Result<(), WgslError> {
+        let i = self.resource_slot(group, binding, true)?;
+        self.resources[i] = Some(machine::Resource::Texture(texture));
+        Ok(())
+    }
+
+    /// Binds a `sampler`: the library's sampler state (filter, anisotropy, address
+    /// modes), which `textureSample` and the rest sample through.
+    pub fn set_sampler(
+        &mut self,
+        group: u32,
+        binding: u32,
+        sampler: quadraster::texture::Sampler,
+    ) -> Result<(), WgslError> {
+        let i = self.resource_slot(group, binding, false)?;
+        self.resources[i] = Some(machine::Resource::Sampler(sampler));
+        Ok(())
     }
 
     /// Makes `@location(location)` read the draw's varyings from index `varying` on
@@ -605,6 +663,24 @@ impl WgslShader {
         if self.failed.load(Ordering::Relaxed) {
             return none;
         }
+        if let Some(i) = self.resources.iter().position(Option::is_none) {
+            let r = &self.program.compiled.resources[i];
+            self.failed.store(true, Ordering::Relaxed);
+            let mut e = self.error.lock().unwrap();
+            if e.is_none() {
+                *e = Some(WgslError::Interface {
+                    file: self.program.file.clone(),
+                    message: format!(
+                        "{} `{}` (@group({}) @binding({})) is not bound",
+                        if r.texture { "texture" } else { "sampler" },
+                        r.name,
+                        r.group,
+                        r.binding
+                    ),
+                });
+            }
+            return none;
+        }
         let p = &*self.program;
         let c = &p.compiled;
         let mut m = MACHINES
@@ -615,6 +691,7 @@ impl WgslShader {
             .unwrap_or_else(|| compile::machine(c, p.budget));
         let env = Env {
             uniforms: &self.uniforms,
+            resources: &self.resources,
         };
         m.iters = 0;
         m.abort = None;

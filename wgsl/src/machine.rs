@@ -9,6 +9,16 @@ pub(crate) type Reg = [u32; 4];
 /// program's uniform bindings.
 pub(crate) struct Env<'a> {
     pub uniforms: &'a [Vec<u8>],
+    /// Textures and samplers, in the order of the program's resource bindings (every
+    /// one bound: a run with one missing does not start).
+    pub resources: &'a [Option<Resource>],
+}
+
+/// A bound texture or sampler.
+#[derive(Clone, Debug)]
+pub(crate) enum Resource {
+    Texture(std::sync::Arc<quadraster::texture::Texture>),
+    Sampler(quadraster::texture::Sampler),
 }
 
 /// An expression's work: writes its result registers from its operands'. Runs on

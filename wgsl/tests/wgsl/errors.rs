@@ -64,15 +64,32 @@ fn main() -> @location(0) vec4<f32> {
     assert_eq!(line, 1);
 
     let (f, line) = unsupported(
+        "@group(0) @binding(0) var t: texture_2d_array<f32>;
+@group(0) @binding(1) var s: sampler;
+@fragment
+fn main(@location(0) uv: vec2<f32>) -> @location(0) vec4<f32> {
+    return textureSample(t, s, uv, 0);
+}",
+    );
+    assert!(
+        f.contains("textures other than texture_2d<f32> (`t`)"),
+        "{f}"
+    );
+    assert_eq!(line, 1);
+
+    let (f, line) = unsupported(
         "@group(0) @binding(0) var t: texture_2d<f32>;
 @group(0) @binding(1) var s: sampler;
 @fragment
 fn main(@location(0) uv: vec2<f32>) -> @location(0) vec4<f32> {
-    return textureSample(t, s, uv);
+    return textureGather(0, t, s, uv);
 }",
     );
-    assert!(f.contains("texture"), "{f}");
-    assert!(line == 1 || line == 5, "{line}");
+    assert!(
+        f.contains("textureSample with an offset, array index"),
+        "{f}"
+    );
+    assert_eq!(line, 5);
 
     let (f, _) = unsupported(
         "@fragment

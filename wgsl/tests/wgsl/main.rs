@@ -7,6 +7,7 @@ mod derivatives;
 mod docs_example;
 mod errors;
 mod scene_materials;
+mod textures;
 mod uniforms;
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4};
