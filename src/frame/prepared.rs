@@ -241,7 +241,10 @@ pub fn scene_files(scene: &Scene) -> Vec<PathBuf> {
     for m in &scene.materials {
         files.extend(m.base_color_texture.iter().cloned());
         files.extend(m.normal_map.iter().cloned());
-        files.extend(m.shader.iter().map(|s| s.path.clone()));
+        if let Some(s) = &m.shader {
+            files.push(s.path.clone());
+            files.extend(s.textures.iter().map(|t| t.path.clone()));
+        }
     }
     files.sort();
     files.dedup();

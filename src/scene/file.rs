@@ -240,7 +240,8 @@ pub struct MaterialFile {
     /// colour in place of the standard shader: WGSL, run by the host's shader factory
     /// (`quadraster-wgsl`, which the `quadraster` command registers), reading the
     /// binding layout of `docs/wgsl.md`. Not with the standard shader's parameters
-    /// (`roughness`, `glints`, `normal_map`...), and forward shading only. Default none.
+    /// (`roughness`, `glints`, `normal_map`...; `texture_filter` and `max_anisotropy`
+    /// set its sampler), and forward shading only. Default none.
     pub shader: Option<Spanned<String>>,
     /// `shader` only: the members of the shader's material uniform struct, by name:
     /// numbers for scalars, arrays for vectors, matrix columns and arrays, tables for
@@ -248,12 +249,48 @@ pub struct MaterialFile {
     /// `[materials.uniforms]` table). Checked against the shader's types when the scene
     /// is prepared. Default: none given (every member must be).
     pub uniforms: Option<BTreeMap<String, Spanned<toml::Value>>>,
+    /// `shader` only: images for the shader's `texture_2d<f32>` variables of group 1, by
+    /// variable name: a path (relative to the scene file, decoded sRGB) or
+    /// `{ file = "...", color_space = "linear" }` for data. Sampled with the material's
+    /// `texture_filter` and `max_anisotropy` (the shader's group-1 `sampler`s).
+    /// Default none.
+    pub textures: Option<BTreeMap<String, Spanned<ShaderTextureFile>>>,
     /// Metalness, 0..=1. Default 0.
     #[serde(default)]
     pub metallic: f32,
     /// F0 of the dielectric part, 0..=1. Default 0.04.
     #[serde(default = "default_specular")]
     pub specular: f32,
+}
+
+/// An entry of a shader material's `textures` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a texture is a path or { file = \"...\", color_space = \"srgb\" | \"linear\" }"
+)]
+pub enum ShaderTextureFile {
+    /// `name = "file.png"`: sRGB.
+    Path(String),
+    /// `name = { file = "file.png", color_space = "linear" }`.
+    Table {
+        /// The image file.
+        file: String,
+        /// `"srgb"` (default) or `"linear"`.
+        #[serde(default)]
+        color_space: ColorSpaceName,
+    },
+}
+
+/// `color_space = "..."`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColorSpaceName {
+    /// sRGB-encoded colour.
+    #[default]
+    Srgb,
+    /// Linear data.
+    Linear,
 }
 
 /// `ndf = "..."`.

@@ -32,7 +32,7 @@ pub use light::Light;
 pub use material::{Material, TextureFilter};
 pub use mesh::Mesh;
 pub use obj::{load_obj, load_obj_from_str, ObjPart, MAX_FACE_CORNERS};
-pub use shader::{MaterialShader, ShaderUniform, UniformValue};
+pub use shader::{MaterialShader, ShaderTexture, ShaderUniform, UniformValue};
 
 use crate::shading::brdf::Ndf;
 use crate::shading::glints::{zirr_kaplanyan16, GlintMaterial, GlintMethod};
@@ -714,8 +714,13 @@ impl<'a> Builder<'a> {
     ) -> Result<Option<MaterialShader>, SceneError> {
         let p = |field: &str| format!("materials[{i}].{field}");
         let Some(rel) = &m.shader else {
-            if m.uniforms.is_some() {
-                return Err(self.err(p("uniforms"), "is only used with shader = \"...\""));
+            for (field, given) in [
+                ("uniforms", m.uniforms.is_some()),
+                ("textures", m.textures.is_some()),
+            ] {
+                if given {
+                    return Err(self.err(p(field), "is only used with shader = \"...\""));
+                }
             }
             return Ok(None);
         };
@@ -733,8 +738,6 @@ impl<'a> Builder<'a> {
         let standard = [
             ("base_color", Vec3::from(m.base_color) != d.base_color),
             ("base_color_texture", m.base_color_texture.is_some()),
-            ("texture_filter", m.texture_filter != d.texture_filter),
-            ("max_anisotropy", m.max_anisotropy != d.max_anisotropy),
             ("uv_scale", Vec2::from(m.uv_scale) != d.uv_scale),
             ("roughness", m.roughness.is_some()),
             ("perceptual_roughness", m.perceptual_roughness.is_some()),
@@ -770,9 +773,38 @@ impl<'a> Builder<'a> {
         }
         // In file order (the table is read sorted by name).
         uniforms.sort_by_key(|(offset, _)| *offset);
+        let mut textures = Vec::new();
+        for (name, t) in m.textures.iter().flatten() {
+            let (file, linear) = match t.get_ref() {
+                file::ShaderTextureFile::Path(f) => (f, false),
+                file::ShaderTextureFile::Table { file, color_space } => {
+                    (file, *color_space == file::ColorSpaceName::Linear)
+                }
+            };
+            let full = self.dir.join(file);
+            if !full.is_file() {
+                let e = SceneError::param(
+                    self.source,
+                    format!("{}.{name}", p("textures")),
+                    format!("texture file {} not found", full.display()),
+                );
+                return Err(e.with_offset(self.text, t.span().start));
+            }
+            textures.push((
+                t.span().start,
+                ShaderTexture {
+                    name: name.clone(),
+                    path: full,
+                    linear,
+                    at: (!self.text.is_empty()).then(|| at(t.span().start)),
+                },
+            ));
+        }
+        textures.sort_by_key(|(offset, _)| *offset);
         Ok(Some(MaterialShader {
             path: full,
             uniforms: uniforms.into_iter().map(|(_, u)| u).collect(),
+            textures: textures.into_iter().map(|(_, t)| t).collect(),
             parameter: format!("materials[{i}]"),
             at: match (self.at, self.text.is_empty()) {
                 (Some(o), false) => Some(at(o)),

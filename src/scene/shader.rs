@@ -37,6 +37,20 @@ pub struct ShaderUniform {
     pub at: Option<(usize, usize)>,
 }
 
+/// One entry of a material's `textures` table: an image the shader's
+/// `texture_2d<f32>` of that name reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShaderTexture {
+    /// The shader's texture variable.
+    pub name: String,
+    /// The image, as a path absolute or relative to the working directory.
+    pub path: PathBuf,
+    /// Decoded as linear data (normal maps, masks) instead of sRGB colour.
+    pub linear: bool,
+    /// 1-based line and column of the entry in the scene file.
+    pub at: Option<(usize, usize)>,
+}
+
 /// `shader = "..."` of a material: the file and its uniform values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaterialShader {
@@ -45,6 +59,9 @@ pub struct MaterialShader {
     pub path: PathBuf,
     /// The `uniforms` table, in file order.
     pub uniforms: Vec<ShaderUniform>,
+    /// The `textures` table, in file order (sampled with the material's
+    /// `texture_filter` and `max_anisotropy`).
+    pub textures: Vec<ShaderTexture>,
     /// The scene parameter of the material (`materials[2]`), for errors.
     pub parameter: String,
     /// 1-based line and column of the material's table in the scene file.
@@ -64,6 +81,7 @@ impl MaterialShader {
                     at: None,
                 })
                 .collect(),
+            textures: Vec::new(),
             parameter: "material".into(),
             at: None,
         }
@@ -97,6 +115,24 @@ impl MaterialShader {
                 message,
             ),
             u.at,
+        )
+    }
+
+    /// An error about texture `i`, at its entry's line in `scene_file`.
+    pub fn texture_error(
+        &self,
+        scene_file: &Path,
+        i: usize,
+        message: impl Into<String>,
+    ) -> SceneError {
+        let t = &self.textures[i];
+        place(
+            SceneError::param(
+                scene_file,
+                format!("{}.textures.{}", self.parameter, t.name),
+                message,
+            ),
+            t.at,
         )
     }
 }

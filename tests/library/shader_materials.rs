@@ -104,6 +104,21 @@ fn bad_shader_materials_are_errors_at_their_line() {
             format!("{scene}:12:1: materials[0].uniforms: is only used with shader = \"...\""),
         ),
         (
+            "name = \"m\"\ntextures = { a = \"flat.wgsl\" }",
+            format!("{scene}:12:1: materials[0].textures: is only used with shader = \"...\""),
+        ),
+        (
+            "name = \"m\"\nshader = \"flat.wgsl\"\ntextures = { a = \"none.png\" }",
+            format!(
+                "{scene}:15:18: materials[0].textures.a: texture file {} not found",
+                tmp.join("none.png").display()
+            ),
+        ),
+        (
+            "name = \"m\"\nshader = \"flat.wgsl\"\ntextures = { a = 3 }",
+            format!("{scene}:15:18: a texture is a path or"),
+        ),
+        (
             "name = \"m\"\nshader = \"flat.wgsl\"\nroughness = 0.2",
             format!("{scene}:12:1: materials[0].roughness: is a parameter of the standard shader"),
         ),

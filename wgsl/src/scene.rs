@@ -153,8 +153,86 @@ impl ShaderFactory for SceneShaders {
                 )
                 .into());
         }
+        bind_textures(&mut shader, scene, material)?;
         Ok(Box::new(SceneShader { shader, frame }))
     }
+}
+
+/// Binds the material's `textures` to the shader's group-1 `texture_2d<f32>`s by
+/// variable name, and its sampler (`texture_filter`, `max_anisotropy`, repeating) to
+/// every group-1 `sampler`.
+fn bind_textures(shader: &mut WgslShader, scene: &Scene, material: usize) -> Result<(), Error> {
+    let m = &scene.materials[material];
+    let Some(ms) = &m.shader else { return Ok(()) };
+    let sampler = quadraster::render::material_sampler(m.texture_filter, m.max_anisotropy);
+    let bindings = shader.resource_bindings();
+    let mut used = vec![false; ms.textures.len()];
+    for (g, b, name, is_texture) in &bindings {
+        let what = if *is_texture { "texture" } else { "sampler" };
+        if *g != MATERIAL_BINDING.0 {
+            return Err(interface(
+                &ms.path,
+                format!(
+                    "{what} `{name}` at @group({g}) @binding({b}): a scene material's textures \
+                     and samplers are in @group(1) (docs/wgsl.md)"
+                ),
+            ));
+        }
+        if !is_texture {
+            shader
+                .set_sampler(*g, *b, sampler)
+                .map_err(|e| Error::Scene(scene_error(&e)))?;
+            continue;
+        }
+        let Some(i) = ms.textures.iter().position(|t| t.name == *name) else {
+            return Err(ms
+                .error(
+                    &scene.source,
+                    "textures",
+                    format!(
+                        "{} reads the texture `{name}` (@group({g}) @binding({b})), which the \
+                         material's textures table does not give",
+                        ms.path.display()
+                    ),
+                )
+                .into());
+        };
+        let t = &ms.textures[i];
+        let space = if t.linear {
+            quadraster::texture::ColorSpace::Linear
+        } else {
+            quadraster::texture::ColorSpace::Srgb
+        };
+        let tex = quadraster::texture::Texture::load(&t.path, space)?;
+        shader
+            .set_texture(*g, *b, std::sync::Arc::new(tex))
+            .map_err(|e| Error::Scene(scene_error(&e)))?;
+        used[i] = true;
+    }
+    if let Some(i) = used.iter().position(|u| !u) {
+        let read: Vec<&str> = bindings
+            .iter()
+            .filter(|r| r.3)
+            .map(|r| r.2.as_str())
+            .collect();
+        return Err(ms
+            .texture_error(
+                &scene.source,
+                i,
+                format!(
+                    "{} reads no texture_2d<f32> named `{}` (it reads: {})",
+                    ms.path.display(),
+                    ms.textures[i].name,
+                    if read.is_empty() {
+                        "none".to_string()
+                    } else {
+                        read.join(", ")
+                    }
+                ),
+            )
+            .into());
+    }
+    Ok(())
 }
 
 /// The `Frame` members the shader declares, checked against the layout.

@@ -359,3 +359,88 @@ fn the_documented_layout_is_the_factorys() {
     ));
     assert_eq!(members("Frame"), frame);
 }
+
+const TEXTURED: &str = "
+@group(1) @binding(1) var albedo: texture_2d<f32>;
+@group(1) @binding(2) var samp: sampler;
+@fragment
+fn main(@location(2) uv: vec2<f32>) -> @location(0) vec4<f32> {
+    return textureSample(albedo, samp, uv * 4.0);
+}";
+
+#[test]
+fn a_materials_textures_bind_to_the_shaders_by_name() {
+    let png = root().join("scenes/textures/checker.png");
+    let render = |filter: &str| {
+        let f = Files::new(
+            &format!("tex-{filter}"),
+            TEXTURED,
+            &format!(
+                "texture_filter = \"{filter}\"\ntextures = {{ albedo = {:?} }}",
+                png.display().to_string()
+            ),
+            1,
+        );
+        let mut scene = quadraster::scene::load(&f.scene()).unwrap_or_else(|e| panic!("{e}"));
+        (scene.width, scene.height) = (64, 48);
+        assert!(quadraster::render::scene_files(&scene).contains(&png));
+        let one = render_rgb(&scene, 1);
+        assert!(one == render_rgb(&scene, 2), "1 and 2 threads differ");
+        one
+    };
+    let nearest = render("nearest");
+    let mut colours: Vec<[u8; 3]> = nearest.pixels().map(|p| p.0).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    assert!(colours.len() > 2, "the texture's cells: {colours:?}");
+    // The material's filter is the shader's sampler.
+    assert!(nearest != render("trilinear"));
+}
+
+#[test]
+fn texture_errors_name_the_entry_or_the_variable() {
+    let png = root()
+        .join("scenes/textures/checker.png")
+        .display()
+        .to_string();
+    let f = Files::new(
+        "tex-missing",
+        TEXTURED,
+        "textures = { albedo = \"none.png\" }",
+        1,
+    );
+    let scene = f.scene().display().to_string();
+    let e = quadraster::scene::load(&f.scene()).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&format!(
+            "{scene}:17:23: materials[0].textures.albedo: texture file"
+        )),
+        "{e}"
+    );
+    let f = Files::new(
+        "tex-unknown",
+        TEXTURED,
+        &format!("textures = {{ albedo = {png:?}, rough = {png:?} }}"),
+        1,
+    );
+    let e = f.error();
+    assert!(e.contains(":17:"), "{e}");
+    assert!(e.contains("materials[0].textures.rough: "), "{e}");
+    assert!(
+        e.contains("reads no texture_2d<f32> named `rough` (it reads: albedo)"),
+        "{e}"
+    );
+    let f = Files::new("tex-none", TEXTURED, "", 1);
+    assert!(f
+        .error()
+        .contains("reads the texture `albedo` (@group(1) @binding(1)), which the material's textures table does not give"));
+    let f = Files::new(
+        "tex-group",
+        &TEXTURED.replace("@group(1) @binding(1)", "@group(0) @binding(1)"),
+        &format!("textures = {{ albedo = {png:?} }}"),
+        1,
+    );
+    assert!(f
+        .error()
+        .contains("texture `albedo` at @group(0) @binding(1)"));
+}
