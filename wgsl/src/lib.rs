@@ -34,6 +34,7 @@ mod compile;
 mod error;
 mod machine;
 mod ops;
+mod scene;
 mod shape;
 
 use std::collections::HashMap;
@@ -44,6 +45,9 @@ use std::sync::{Arc, Mutex};
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
 
 pub use error::{Location, WgslError};
+pub use scene::{
+    scene_error, SceneShader, SceneShaders, FRAME_BINDING, MATERIAL_BINDING, MAX_LIGHTS,
+};
 
 use compile::{Compiled, Input, Interp};
 use machine::{run_block, Env, Machine};
@@ -94,6 +98,103 @@ pub struct UniformBinding {
     pub size: u32,
 }
 
+/// The scalar type of a uniform value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScalarType {
+    /// `f32`.
+    F32,
+    /// `i32`.
+    I32,
+    /// `u32`.
+    U32,
+    /// `bool` (not host-shareable: never in a uniform buffer naga validates).
+    Bool,
+}
+
+/// The type of a uniform value or of one of its fields, as the shader declares it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum UniformType {
+    /// A scalar.
+    Scalar(ScalarType),
+    /// `vecN<T>`.
+    Vector(u32, ScalarType),
+    /// `matCxR<f32>`, column-major.
+    Matrix {
+        /// Columns.
+        cols: u32,
+        /// Rows.
+        rows: u32,
+    },
+    /// `array<T, N>`.
+    Array(Box<UniformType>, u32),
+    /// A struct's members, in declaration order.
+    Struct(Vec<(String, UniformType)>),
+}
+
+impl UniformType {
+    fn of(shape: &Shape) -> UniformType {
+        let scalar = |k: Kind| match k {
+            Kind::F32 => ScalarType::F32,
+            Kind::I32 => ScalarType::I32,
+            Kind::U32 => ScalarType::U32,
+            Kind::Bool => ScalarType::Bool,
+        };
+        match shape {
+            Shape::Scalar(k) => UniformType::Scalar(scalar(*k)),
+            Shape::Vector(n, k) => UniformType::Vector(*n, scalar(*k)),
+            Shape::Matrix { cols, rows } => UniformType::Matrix {
+                cols: *cols,
+                rows: *rows,
+            },
+            Shape::Array { elem, len, .. } => {
+                UniformType::Array(Box::new(UniformType::of(elem)), *len)
+            }
+            Shape::Struct { members, .. } => UniformType::Struct(
+                members
+                    .iter()
+                    .map(|m| {
+                        (
+                            m.name.clone().unwrap_or_default(),
+                            UniformType::of(&m.shape),
+                        )
+                    })
+                    .collect(),
+            ),
+        }
+    }
+}
+
+impl std::fmt::Display for ScalarType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ScalarType::F32 => "f32",
+            ScalarType::I32 => "i32",
+            ScalarType::U32 => "u32",
+            ScalarType::Bool => "bool",
+        })
+    }
+}
+
+/// WGSL's spelling: `vec3<f32>`, `array<mat4x4<f32>, 2>`, `struct { a: f32 }`.
+impl std::fmt::Display for UniformType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UniformType::Scalar(k) => write!(f, "{k}"),
+            UniformType::Vector(n, k) => write!(f, "vec{n}<{k}>"),
+            UniformType::Matrix { cols, rows } => write!(f, "mat{cols}x{rows}<f32>"),
+            UniformType::Array(e, n) => write!(f, "array<{e}, {n}>"),
+            UniformType::Struct(members) => {
+                write!(f, "struct {{ ")?;
+                for (i, (name, t)) in members.iter().enumerate() {
+                    let sep = if i == 0 { "" } else { ", " };
+                    write!(f, "{sep}{name}: {t}")?;
+                }
+                write!(f, " }}")
+            }
+        }
+    }
+}
+
 struct Program {
     /// Unique per compiled program: keys the per-thread machines.
     id: u64,
@@ -120,6 +221,8 @@ thread_local! {
 pub struct WgslShader {
     program: Arc<Program>,
     uniforms: Vec<Vec<u8>>,
+    /// Textures and samplers, by the program's resource slots.
+    resources: Vec<Option<machine::Resource>>,
     /// Varying index per `@location`.
     locations: Vec<Option<usize>>,
     failed: AtomicBool,
@@ -131,6 +234,7 @@ impl Clone for WgslShader {
         WgslShader {
             program: self.program.clone(),
             uniforms: self.uniforms.clone(),
+            resources: self.resources.clone(),
             locations: self.locations.clone(),
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
@@ -250,6 +354,7 @@ impl WgslShader {
             .iter()
             .map(|u| vec![0u8; u.shape.byte_size() as usize])
             .collect();
+        let resources = vec![None; compiled.resources.len()];
         let mut locations = vec![None; 32];
         for (l, v) in STANDARD_LOCATIONS {
             locations[l as usize] = Some(v);
@@ -262,6 +367,7 @@ impl WgslShader {
                 budget: options.iteration_budget,
             }),
             uniforms,
+            resources,
             locations,
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
@@ -282,6 +388,59 @@ impl WgslShader {
                 size: u.shape.byte_size(),
             })
             .collect()
+    }
+
+    /// The textures (`texture_2d<f32>`) and samplers the entry point reads, in the
+    /// order it first reads them: `(group, binding, name, is_texture)`. Each must be
+    /// bound ([`WgslShader::set_texture`], [`WgslShader::set_sampler`]) before a draw.
+    pub fn resource_bindings(&self) -> Vec<(u32, u32, String, bool)> {
+        self.program
+            .compiled
+            .resources
+            .iter()
+            .map(|r| (r.group, r.binding, r.name.clone(), r.texture))
+            .collect()
+    }
+
+    fn resource_slot(&self, group: u32, binding: u32, texture: bool) -> Result<usize, WgslError> {
+        let what = if texture { "texture" } else { "sampler" };
+        self.program
+            .compiled
+            .resources
+            .iter()
+            .position(|r| r.group == group && r.binding == binding && r.texture == texture)
+            .ok_or_else(|| WgslError::Interface {
+                file: self.program.file.clone(),
+                message: format!(
+                    "the entry point reads no {what} at @group({group}) @binding({binding})"
+                ),
+            })
+    }
+
+    /// Binds a `texture_2d<f32>`: the library's texture, its mip chain included (a
+    /// host decodes sRGB or linear as the data needs, [`quadraster::texture::ColorSpace`]).
+    pub fn set_texture(
+        &mut self,
+        group: u32,
+        binding: u32,
+        texture: Arc<quadraster::texture::Texture>,
+    ) -> Result<(), WgslError> {
+        let i = self.resource_slot(group, binding, true)?;
+        self.resources[i] = Some(machine::Resource::Texture(texture));
+        Ok(())
+    }
+
+    /// Binds a `sampler`: the library's sampler state (filter, anisotropy, address
+    /// modes), which `textureSample` and the rest sample through.
+    pub fn set_sampler(
+        &mut self,
+        group: u32,
+        binding: u32,
+        sampler: quadraster::texture::Sampler,
+    ) -> Result<(), WgslError> {
+        let i = self.resource_slot(group, binding, false)?;
+        self.resources[i] = Some(machine::Resource::Sampler(sampler));
+        Ok(())
     }
 
     /// Makes `@location(location)` read the draw's varyings from index `varying` on
@@ -377,6 +536,18 @@ impl WgslShader {
     ) -> Result<(), WgslError> {
         let bits: Vec<u32> = v.iter().map(|&x| x as u32).collect();
         self.set_bits(group, binding, path, &bits, Kind::I32)
+    }
+
+    /// The type of the field at `path` of a uniform buffer (`""` for the whole
+    /// variable).
+    pub fn uniform_type(
+        &self,
+        group: u32,
+        binding: u32,
+        path: &str,
+    ) -> Result<UniformType, WgslError> {
+        let i = self.slot(group, binding)?;
+        Ok(UniformType::of(&self.field(i, path)?.1))
     }
 
     /// The byte offset and size of the field at `path` of a uniform buffer.
@@ -492,6 +663,24 @@ impl WgslShader {
         if self.failed.load(Ordering::Relaxed) {
             return none;
         }
+        if let Some(i) = self.resources.iter().position(Option::is_none) {
+            let r = &self.program.compiled.resources[i];
+            self.failed.store(true, Ordering::Relaxed);
+            let mut e = self.error.lock().unwrap();
+            if e.is_none() {
+                *e = Some(WgslError::Interface {
+                    file: self.program.file.clone(),
+                    message: format!(
+                        "{} `{}` (@group({}) @binding({})) is not bound",
+                        if r.texture { "texture" } else { "sampler" },
+                        r.name,
+                        r.group,
+                        r.binding
+                    ),
+                });
+            }
+            return none;
+        }
         let p = &*self.program;
         let c = &p.compiled;
         let mut m = MACHINES
@@ -502,6 +691,7 @@ impl WgslShader {
             .unwrap_or_else(|| compile::machine(c, p.budget));
         let env = Env {
             uniforms: &self.uniforms,
+            resources: &self.resources,
         };
         m.iters = 0;
         m.abort = None;

@@ -6,6 +6,8 @@ mod crosscheck_shader;
 mod derivatives;
 mod docs_example;
 mod errors;
+mod scene_materials;
+mod textures;
 mod uniforms;
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4};
