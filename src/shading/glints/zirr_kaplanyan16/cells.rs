@@ -26,10 +26,12 @@ use std::marker::PhantomData;
 
 use super::draws::{binomial_interp, cell_d, normal_count, sizes, takes_normal};
 use super::published::{
-    lane_plan, rounded_index, uniforms_soa, walk_cells, LanePlan, MaterialPlan, ZirrKaplanyan16,
+    lane_plan, rounded_index, uniforms_soa, LanePlan, MaterialPlan, ZirrKaplanyan16, MAX_COLUMNS,
     MAX_ITERATIONS,
 };
 use super::vmath::Real;
+use super::MAX_EXPECTED;
+use crate::shading::glints::footprint::pow2_f64;
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::simd::{self, Kernel, SimdLevel};
 use crate::wide::{LaneMask, F4};
@@ -101,6 +103,90 @@ impl Batch {
         })
     }
 
+    /// Buffers lane `l`'s cells in the example's order (finer grid first, columns
+    /// along the long axis, rows across), the operations of `walk_cells` for each,
+    /// so the same cells and bits; sets the lane's grid weights and returns the cells.
+    ///
+    /// A column's band holds at most two rows (`floor(c / size) size` is within a
+    /// cell below its centre `c`, so the third row starts past `c + size`), so a
+    /// column is straight-line code: both rows written, `len` advanced by the rows
+    /// inside (a prefix). Two grids of [`MAX_COLUMNS`] columns of two rows stay
+    /// under [`MAX_ITERATIONS`], which the walk therefore need not test.
+    #[inline(always)]
+    fn walk<R: Real>(&mut self, plan: &LanePlan, l: usize, grid_weight: &mut [f64; 8]) -> u32 {
+        // f64::max(x, 0) where the sign of a zero does not matter (here: each is
+        // subtracted from 1 or multiplied into a coverage that is, exactly as there).
+        #[inline(always)]
+        fn pos(x: f64) -> f64 {
+            if 0.0 < x {
+                x
+            } else {
+                0.0
+            }
+        }
+        const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
+        let fp = &plan.fp;
+        let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
+        let uvb = [fp.tex[0] - 0.5 * fp.aacb[0], fp.tex[1] - 0.5 * fp.aacb[1]];
+        let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
+        let (tl, ts, skew) = (fp.tex[la], fp.tex[sa], fp.skew);
+        let lower = R::floor1(fp.level);
+        let start = self.len;
+        for g in 0..2 {
+            let mip = lower as i32 + g as i32;
+            let gw = 1.0 - (mip as f64 - fp.level).abs();
+            if gw <= 0.0 {
+                continue;
+            }
+            let s = (2 * l + g) as u8;
+            grid_weight[s as usize] = gw;
+            let size = pow2_f64(mip);
+            let inv = pow2_f64(-mip);
+            let bg = (uvb[la] + 0.5 * size).min(tl);
+            let eg = (uve[la] - 0.5 * size).max(tl);
+            let first = R::floor1(bg * inv);
+            let expected0 = (plan.density * size * size).min(MAX_EXPECTED as f64);
+            let end = eg + size - first * size;
+            for column in 0..MAX_COLUMNS {
+                if !((column as f64) * size < end) {
+                    break;
+                }
+                let il = first + column as f64;
+                let x = il * size;
+                let c = ts + skew * (x - tl);
+                let wl = pos(1.0 - pos((bg - x) * inv)) * pos(1.0 - pos((x - eg) * inv));
+                let is0 = R::floor1(c * inv);
+                let is1 = is0 + 1.0;
+                let (y0, y1) = (is0 * size, is1 * size);
+                let cs = c + size;
+                debug_assert!(!((is1 + 1.0) * size < cs));
+                let rows = (y0 < cs) as usize + (y0 < cs && y1 < cs) as usize;
+                let ws = |y: f64| pos(1.0 - pos((c - y) * inv)) * pos(1.0 - pos((y - c) * inv));
+                let rl = rounded_index(il as i64);
+                let (r0, r1) = (rounded_index(is0 as i64), rounded_index(is1 as i64));
+                let ((x0, y0i), (x1, y1i)) = if la == 0 {
+                    ((rl, r0), (rl, r1))
+                } else {
+                    ((r0, rl), (r1, rl))
+                };
+                // j + 1 < CAP: a lane buffers at most 2 MAX_COLUMNS 2 cells.
+                let j = self.len.min(CAP - 2);
+                self.rx[j] = x0;
+                self.rx[j + 1] = x1;
+                self.ry[j] = y0i;
+                self.ry[j + 1] = y1i;
+                self.expected0[j] = expected0;
+                self.expected0[j + 1] = expected0;
+                self.coverage[j] = wl * ws(y0);
+                self.coverage[j + 1] = wl * ws(y1);
+                self.slot[j] = s;
+                self.slot[j + 1] = s;
+                self.len += rows;
+            }
+        }
+        (self.len - start) as u32
+    }
+
     /// Hashes the buffered cells, [`HASH_LANES`] at a time, into `var_u` and `u`.
     #[inline(always)]
     fn hash(&mut self, seed: u32) {
@@ -132,7 +218,7 @@ impl Batch {
     /// approximation's, then the inversion's), so that a batch computes one branch,
     /// not both: each lane's operations are those of `draw`, so the bits are.
     #[inline(always)]
-    fn flush<R: Real>(&mut self, variation: f64) -> [f64; 8] {
+    fn flush<R: Real>(&mut self, variation: f64) -> ([f64; 8], [f64; 8]) {
         let n = self.len.min(CAP);
         let end = n.div_ceil(R::LANES) * R::LANES;
         // Pad the last batch with draws that take no branch of note (p = 0).
@@ -165,7 +251,26 @@ impl Batch {
             nn += to_normal as usize;
             ni += !to_normal as usize;
         }
+        // A quad whose cells all take one branch runs it in place, without the gathers.
+        if nn == 0 || ni == 0 {
+            for i in (0..end).step_by(R::LANES) {
+                let (u, t, p) = (
+                    R::load(&self.u, i),
+                    R::load(&self.trials, i),
+                    R::load(&self.pmf, i),
+                );
+                let c = if ni == 0 {
+                    normal_count(u, t, p)
+                } else {
+                    binomial_interp(u, t, p, R::splat(0.0).lt(R::splat(0.0)))
+                };
+                c.store(&mut self.count, i);
+            }
+        }
         for (is_normal, len) in [(true, nn), (false, ni)] {
+            if nn == 0 || ni == 0 {
+                break;
+            }
             for k in (0..len).step_by(R::LANES) {
                 let list = if is_normal {
                     &self.normal
@@ -196,6 +301,7 @@ impl Batch {
             }
         }
         let mut reflection = [0.0f64; 8];
+        let mut weight = [0.0f64; 8];
         let mut d = [0.0f64; 16];
         for i in (0..end).step_by(R::LANES) {
             cell_d(
@@ -206,10 +312,12 @@ impl Batch {
             )
             .store(&mut d, 0);
             for k in 0..R::LANES.min(n - i) {
-                reflection[self.slot[i + k] as usize & 7] += self.coverage[i + k] * d[k];
+                let s = self.slot[i + k] as usize & 7;
+                reflection[s] += self.coverage[i + k] * d[k];
+                weight[s] += self.coverage[i + k];
             }
         }
-        reflection
+        (reflection, weight)
     }
 }
 
@@ -300,7 +408,6 @@ fn evaluate_in<R: Real>(
     b.len = 0;
     let variation = params.size_variation as f64;
     let material = MaterialPlan::new(params);
-    let mut weight = [0.0f64; 8];
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
     #[allow(clippy::needless_range_loop)]
@@ -327,23 +434,7 @@ fn evaluate_in<R: Real>(
             }
         };
         let start = b.len;
-        let iter = walk_cells::<R>(
-            &plan,
-            #[inline(always)]
-            |g, gw, expected0, coverage, _level, ix, iy| {
-                // j < CAP: a lane walks at most MAX_ITERATIONS cells.
-                let j = b.len.min(CAP - 1);
-                let s = 2 * l + g;
-                b.rx[j] = rounded_index(ix);
-                b.ry[j] = rounded_index(iy);
-                b.expected0[j] = expected0;
-                b.coverage[j] = coverage;
-                b.slot[j] = s as u8;
-                b.len += 1;
-                weight[s] += coverage;
-                grid_weight[s] = gw;
-            },
-        );
+        let iter = b.walk::<R>(&plan, l, &mut grid_weight);
         debug_assert!(iter <= MAX_ITERATIONS);
         let setup = plan.setup;
         let r = start..b.len.min(CAP);
@@ -357,7 +448,7 @@ fn evaluate_in<R: Real>(
         walked[l] = true;
     }
     b.hash(params.seed);
-    let reflection = b.flush::<R>(variation);
+    let (reflection, weight) = b.flush::<R>(variation);
     for (l, &w) in walked.iter().enumerate() {
         if w {
             out.d.0[l] = super::published::lane_d(

@@ -335,8 +335,20 @@ mod avx2 {
     //! Safety: the intrinsics need AVX2 at run time. `V4` is private to the crate and
     //! used only inside the kernel that [`crate::simd::dispatch`] runs at `Avx2` or
     //! above (`super::super::cells`), so none runs on a CPU without AVX2.
+    use super::super::log_table::{A as LN_A, B as LN_B, LN2, T};
     use super::Real;
     use std::arch::x86_64::*;
+
+    /// [`T`] as doubles, for the gathers.
+    static LOG_TABLE: [[f64; 2]; 128] = {
+        let mut t = [[0.0; 2]; 128];
+        let mut i = 0;
+        while i < 128 {
+            t[i] = [f64::from_bits(T[i][0]), f64::from_bits(T[i][1])];
+            i += 1;
+        }
+        t
+    };
     use std::ops::{Add, Div, Mul, Sub};
 
     /// Four `f64` lanes in one AVX register.
@@ -461,9 +473,95 @@ mod avx2 {
         }
         #[inline(always)]
         fn ln_libm(self) -> V4 {
-            let mut a = [0.0f64; 4];
-            self.store(&mut a, 0);
-            V4::load(&a.map(f64::ln), 0)
+            // glibc's `__ieee754_log_fma` (ARM optimized-routines' `log` compiled
+            // with FMA contraction), operation for operation and with its fusions, so
+            // the same bits as `f64::ln` on glibc 2.28+ with FMA (the Avx2 level has
+            // it); lanes outside the positive normals go to libm itself.
+            unsafe {
+                let x = self.0;
+                let normal = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(x, _mm256_set1_pd(f64::MIN_POSITIVE)),
+                    _mm256_cmp_pd::<_CMP_LE_OQ>(x, _mm256_set1_pd(f64::MAX)),
+                );
+                if _mm256_movemask_pd(normal) != 0xF {
+                    let mut a = [0.0f64; 4];
+                    self.store(&mut a, 0);
+                    return V4::load(&a.map(f64::ln), 0);
+                }
+                let c = |b: u64| _mm256_set1_pd(f64::from_bits(b));
+                let fma = |a, b, c| _mm256_fmadd_pd(a, b, c);
+                let one = _mm256_set1_pd(1.0);
+                // Away from 1: x = 2^k z, z near the centre c of one of 128
+                // intervals, ln x = k ln 2 + ln c + log1p(z / c - 1).
+                let ix = _mm256_castpd_si256(x);
+                let tmp = _mm256_sub_epi64(ix, _mm256_set1_epi64x(0x3fe6_0000_0000_0000));
+                let idx = _mm256_and_si256(_mm256_srli_epi64::<44>(tmp), _mm256_set1_epi64x(0xfe));
+                // k = tmp >> 52 (arithmetic), as a double: (k + 2048) | bits(2^52).
+                let kb = _mm256_srli_epi64::<52>(_mm256_add_epi64(
+                    tmp,
+                    _mm256_set1_epi64x(0x8000_0000_0000_0000u64 as i64),
+                ));
+                let two52 = _mm256_set1_pd(super::TWO52);
+                let kd = _mm256_sub_pd(
+                    _mm256_sub_pd(
+                        _mm256_castsi256_pd(_mm256_or_si256(kb, _mm256_castpd_si256(two52))),
+                        two52,
+                    ),
+                    _mm256_set1_pd(2048.0),
+                );
+                let z = _mm256_castsi256_pd(_mm256_sub_epi64(
+                    ix,
+                    _mm256_and_si256(tmp, _mm256_set1_epi64x(0xfff0_0000_0000_0000u64 as i64)),
+                ));
+                let t = LOG_TABLE.as_ptr() as *const f64;
+                let invc = _mm256_i64gather_pd::<8>(t, idx);
+                let logc = _mm256_i64gather_pd::<8>(t.add(1), idx);
+                let a = |k: usize| c(LN_A[k]);
+                let w = fma(kd, c(LN2[0]), logc);
+                let r = fma(z, invc, _mm256_set1_pd(-1.0));
+                let a12 = fma(r, a(2), a(1));
+                let hi = _mm256_add_pd(r, w);
+                let r2 = _mm256_mul_pd(r, r);
+                let lo = _mm256_add_pd(_mm256_sub_pd(w, hi), r);
+                let lo = fma(kd, c(LN2[1]), lo);
+                let r3 = _mm256_mul_pd(r, r2);
+                let a34 = fma(r, a(4), a(3));
+                let lo = fma(r2, a(0), lo);
+                let p = fma(a34, r2, a12);
+                let far = _mm256_add_pd(fma(r3, p, lo), hi);
+                // Near 1 (x in [1 - 2^-4, 1 + 0x1.09p-4)): log1p(r) directly, its
+                // leading r - r^2 / 2 in two parts.
+                let near = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(x, _mm256_set1_pd(0.9375)),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(x, _mm256_set1_pd(1.064_697_265_625)),
+                );
+                if _mm256_movemask_pd(near) == 0 {
+                    return V4(far);
+                }
+                let b = |k: usize| c(LN_B[k]);
+                let r = _mm256_sub_pd(x, one);
+                let p2 = fma(r, b(2), b(1));
+                let p5 = fma(r, b(5), b(4));
+                let p8 = fma(r, b(8), b(7));
+                let r2 = _mm256_mul_pd(r, r);
+                let p2 = fma(r2, b(3), p2);
+                let p5 = fma(r2, b(6), p5);
+                let r3 = _mm256_mul_pd(r, r2);
+                let p8 = fma(r2, b(9), p8);
+                let p8 = fma(r3, b(10), p8);
+                let p8 = fma(p8, r3, p5);
+                let p8 = fma(p8, r3, p2);
+                let s27 = _mm256_set1_pd(134_217_728.0);
+                let t = fma(r, s27, r);
+                let rhi = _mm256_fnmadd_pd(s27, r, t);
+                let rhi2 = _mm256_mul_pd(rhi, rhi);
+                let rlo = _mm256_sub_pd(r, rhi);
+                let hi = fma(rhi2, b(0), r);
+                let lo = fma(rhi2, b(0), _mm256_sub_pd(r, hi));
+                let lo = fma(_mm256_mul_pd(b(0), rlo), _mm256_add_pd(r, rhi), lo);
+                let close = _mm256_add_pd(hi, fma(p8, r3, lo));
+                V4(_mm256_blendv_pd(far, close, near))
+            }
         }
         #[inline(always)]
         fn gather_rows(t: &[[f64; 4]], i: V4) -> [V4; 4] {
@@ -679,6 +777,63 @@ mod tests {
         assert!(exp(f64::NAN).is_nan());
         assert_eq!(exp(-1000.0), 0.0);
         assert!(exp(-744.0) > 0.0);
+    }
+
+    /// The vector `ln_libm` transcribes glibc's FMA `log`: equal to `f64::ln` on every
+    /// argument the size draw's `erfinv` can take (all `2^24` uniforms) and on
+    /// arguments over the whole range, near 1 and at the special values.
+    #[cfg(all(target_arch = "x86_64", target_os = "linux", target_env = "gnu"))]
+    #[test]
+    #[cfg_attr(
+        not(quadraster_host_avx2),
+        ignore = "needs AVX2, which the build host lacks"
+    )]
+    fn avx2_ln_libm_equals_glibc_bit_for_bit() {
+        if !crate::simd::SimdLevel::Avx2.is_supported() {
+            panic!("built on a host with AVX2, run on a CPU without it");
+        }
+        let mut xs = Vec::with_capacity((1 << 24) + 400_000);
+        for k in 0..1u32 << 24 {
+            let v = k as f64 * (1.0 / 16_777_216.0);
+            let x = -0.999 + 1.998 * v;
+            xs.push((1.0 - x) * (1.0 + x));
+        }
+        let mut s = 5u64;
+        for i in 0..400_000 {
+            let u = rng(&mut s);
+            xs.push(match i % 5 {
+                0 => (u * 1400.0 - 700.0).exp(),
+                1 => 0.9 + 0.2 * u,
+                2 => 1.0 + (u - 0.5) * 1e-9,
+                3 => u * 1e-310,
+                _ => [
+                    0.0,
+                    -0.0,
+                    -1.0,
+                    1.0,
+                    f64::NAN,
+                    f64::INFINITY,
+                    f64::MAX,
+                    0.9375,
+                ][i / 5 % 8],
+            });
+        }
+        while xs.len() % 4 != 0 {
+            xs.push(1.0);
+        }
+        let mut out = [0.0f64; 4];
+        let mut bad = 0u32;
+        for i in (0..xs.len()).step_by(4) {
+            V4::load(&xs, i).ln_libm().store(&mut out, 0);
+            for k in 0..4 {
+                let want = xs[i + k].ln();
+                if want.to_bits() != out[k].to_bits() && !(want.is_nan() && out[k].is_nan()) {
+                    bad += 1;
+                    assert!(bad < 10, "ln({:e}): {want:e} vs {:e}", xs[i + k], out[k]);
+                }
+            }
+        }
+        assert_eq!(bad, 0);
     }
 
     #[cfg(target_arch = "x86_64")]
