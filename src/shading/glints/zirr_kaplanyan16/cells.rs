@@ -232,6 +232,8 @@ impl Batch {
             self.count[j] = 0.0;
         }
         let variation = R::splat(variation);
+        // The cells of the normal branch, counted (the padding takes neither: N = 0).
+        let mut nn = 0usize;
         for i in (0..end).step_by(R::LANES) {
             let (_, t, e) = sizes(
                 R::load(&self.var_u, i),
@@ -240,16 +242,20 @@ impl Batch {
             );
             t.store(&mut self.trials, i);
             e.store(&mut self.expected, i);
+            nn += R::bits(takes_normal(t, R::load(&self.pmf, i))).count_ones() as usize;
         }
-        // The cells of each branch, in walk order (branch-free: write both lists,
-        // advance one).
-        let (mut nn, mut ni) = (0usize, 0usize);
-        for j in 0..n {
-            let to_normal = takes_normal::<f64>(self.trials[j], self.pmf[j]);
-            self.normal[nn] = j as u16;
-            self.inversion[ni] = j as u16;
-            nn += to_normal as usize;
-            ni += !to_normal as usize;
+        let mut ni = n - nn;
+        if nn != 0 && ni != 0 {
+            // The cells of each branch, in walk order (branch-free: write both lists,
+            // advance one).
+            (nn, ni) = (0, 0);
+            for j in 0..n {
+                let to_normal = takes_normal::<f64>(self.trials[j], self.pmf[j]);
+                self.normal[nn] = j as u16;
+                self.inversion[ni] = j as u16;
+                nn += to_normal as usize;
+                ni += !to_normal as usize;
+            }
         }
         // A quad whose cells all take one branch runs it in place, without the gathers.
         if nn == 0 || ni == 0 {

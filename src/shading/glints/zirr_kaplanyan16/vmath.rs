@@ -51,6 +51,8 @@ pub(crate) trait Real:
     fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     fn any(m: Self::Mask) -> bool;
     fn all(m: Self::Mask) -> bool;
+    /// Lane `k`'s flag in bit `k`.
+    fn bits(m: Self::Mask) -> u32;
     fn to_bits(self) -> Self::Bits;
     fn from_bits(b: Self::Bits) -> Self;
     fn bits_add(b: Self::Bits, c: u64) -> Self::Bits;
@@ -150,6 +152,10 @@ impl Real for f64 {
     #[inline(always)]
     fn any(m: bool) -> bool {
         m
+    }
+    #[inline(always)]
+    fn bits(m: bool) -> u32 {
+        m as u32
     }
     #[inline(always)]
     fn all(m: bool) -> bool {
@@ -274,6 +280,10 @@ impl<R: Real> Real for Pair<R> {
     #[inline(always)]
     fn any(m: Self::Mask) -> bool {
         R::any(m.0) || R::any(m.1)
+    }
+    #[inline(always)]
+    fn bits(m: Self::Mask) -> u32 {
+        R::bits(m.0) | R::bits(m.1) << R::LANES
     }
     #[inline(always)]
     fn all(m: Self::Mask) -> bool {
@@ -436,6 +446,10 @@ mod avx2 {
             unsafe { _mm256_movemask_pd(m) != 0 }
         }
         #[inline(always)]
+        fn bits(m: __m256d) -> u32 {
+            unsafe { _mm256_movemask_pd(m) as u32 }
+        }
+        #[inline(always)]
         fn all(m: __m256d) -> bool {
             unsafe { _mm256_movemask_pd(m) == 0xF }
         }
@@ -565,24 +579,20 @@ mod avx2 {
         }
         #[inline(always)]
         fn gather_rows(t: &[[f64; 4]], i: V4) -> [V4; 4] {
-            let mut idx = [0.0f64; 4];
-            i.store(&mut idx, 0);
-            // Four row loads and a 4x4 transpose (one row a register).
-            let row = |k: usize| {
-                let r = t.get(idx[k] as usize).copied().unwrap_or([0.0; 4]);
-                unsafe { _mm256_loadu_pd(r.as_ptr()) }
-            };
-            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+            if t.is_empty() {
+                return [V4::splat(0.0); 4];
+            }
             unsafe {
-                let t0 = _mm256_unpacklo_pd(r0, r1); // r0[0] r1[0] r0[2] r1[2]
-                let t1 = _mm256_unpackhi_pd(r0, r1); // r0[1] r1[1] r0[3] r1[3]
-                let t2 = _mm256_unpacklo_pd(r2, r3);
-                let t3 = _mm256_unpackhi_pd(r2, r3);
+                // Clamped into the table (NaN: 0), so that every gathered address is in it.
+                let last = _mm256_set1_pd((t.len() - 1) as f64);
+                let k = _mm256_min_pd(_mm256_max_pd(i.0, _mm256_setzero_pd()), last);
+                let k = _mm_slli_epi32::<2>(_mm256_cvttpd_epi32(k));
+                let base = t.as_ptr() as *const f64;
                 [
-                    V4(_mm256_permute2f128_pd::<0x20>(t0, t2)),
-                    V4(_mm256_permute2f128_pd::<0x20>(t1, t3)),
-                    V4(_mm256_permute2f128_pd::<0x31>(t0, t2)),
-                    V4(_mm256_permute2f128_pd::<0x31>(t1, t3)),
+                    V4(_mm256_i32gather_pd::<8>(base, k)),
+                    V4(_mm256_i32gather_pd::<8>(base.add(1), k)),
+                    V4(_mm256_i32gather_pd::<8>(base.add(2), k)),
+                    V4(_mm256_i32gather_pd::<8>(base.add(3), k)),
                 ]
             }
         }
