@@ -24,7 +24,7 @@
 
 use std::marker::PhantomData;
 
-use super::draws::{binomial_interp, cell_d, normal_count, sizes, takes_normal};
+use super::draws::{approx_binomial, cell_d, sizes};
 use super::published::{
     lane_plan, rounded_index, uniforms_soa, LanePlan, MaterialPlan, ZirrKaplanyan16, MAX_COLUMNS,
     MAX_ITERATIONS,
@@ -70,8 +70,6 @@ struct Batch {
     trials: [f64; LEN],
     expected: [f64; LEN],
     count: [f64; LEN],
-    normal: [u16; LEN],
-    inversion: [u16; LEN],
     len: usize,
 }
 
@@ -97,8 +95,6 @@ impl Batch {
             trials: [0.0; LEN],
             expected: [0.0; LEN],
             count: [0.0; LEN],
-            normal: [0; LEN],
-            inversion: [0; LEN],
             len: 0,
         })
     }
@@ -123,6 +119,15 @@ impl Batch {
             } else {
                 0.0
             }
+        }
+        /// `rounded_index(v as i64)` of an integer-valued `|v| < SMALL`: `v + (v < 0)`
+        /// exact in `f64`, its low 32 bits those of the sum with `1.5 2^52` (whose unit
+        /// in the last place is 1), without the saturating conversion.
+        const SMALL: f64 = (1u64 << 50) as f64;
+        #[inline(always)]
+        fn small_index(v: f64) -> i32 {
+            let a = v + if v < 0.0 { 1.0 } else { 0.0 };
+            (a + 6_755_399_441_055_744.0).to_bits() as u32 as i32
         }
         const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
         let fp = &plan.fp;
@@ -162,8 +167,12 @@ impl Batch {
                 debug_assert!(!((is1 + 1.0) * size < cs));
                 let rows = (y0 < cs) as usize + (y0 < cs && y1 < cs) as usize;
                 let ws = |y: f64| pos(1.0 - pos((c - y) * inv)) * pos(1.0 - pos((y - c) * inv));
-                let rl = rounded_index(il as i64);
-                let (r0, r1) = (rounded_index(is0 as i64), rounded_index(is1 as i64));
+                let (rl, r0, r1) = if il.abs() < SMALL && is0.abs() < SMALL {
+                    (small_index(il), small_index(is0), small_index(is1))
+                } else {
+                    let r = |v: f64| rounded_index(v as i64);
+                    (r(il), r(is0), r(is1))
+                };
                 let ((x0, y0i), (x1, y1i)) = if la == 0 {
                     ((rl, r0), (rl, r1))
                 } else {
@@ -232,8 +241,6 @@ impl Batch {
             self.count[j] = 0.0;
         }
         let variation = R::splat(variation);
-        // The cells of the normal branch, counted (the padding takes neither: N = 0).
-        let mut nn = 0usize;
         for i in (0..end).step_by(R::LANES) {
             let (_, t, e) = sizes(
                 R::load(&self.var_u, i),
@@ -242,69 +249,16 @@ impl Batch {
             );
             t.store(&mut self.trials, i);
             e.store(&mut self.expected, i);
-            nn += R::bits(takes_normal(t, R::load(&self.pmf, i))).count_ones() as usize;
         }
-        let mut ni = n - nn;
-        if nn != 0 && ni != 0 {
-            // The cells of each branch, in walk order (branch-free: write both lists,
-            // advance one).
-            (nn, ni) = (0, 0);
-            for j in 0..n {
-                let to_normal = takes_normal::<f64>(self.trials[j], self.pmf[j]);
-                self.normal[nn] = j as u16;
-                self.inversion[ni] = j as u16;
-                nn += to_normal as usize;
-                ni += !to_normal as usize;
-            }
-        }
-        // A quad whose cells all take one branch runs it in place, without the gathers.
-        if nn == 0 || ni == 0 {
-            for i in (0..end).step_by(R::LANES) {
-                let (u, t, p) = (
-                    R::load(&self.u, i),
-                    R::load(&self.trials, i),
-                    R::load(&self.pmf, i),
-                );
-                let c = if ni == 0 {
-                    normal_count(u, t, p)
-                } else {
-                    binomial_interp(u, t, p, R::splat(0.0).lt(R::splat(0.0)))
-                };
-                c.store(&mut self.count, i);
-            }
-        }
-        for (is_normal, len) in [(true, nn), (false, ni)] {
-            if nn == 0 || ni == 0 {
-                break;
-            }
-            for k in (0..len).step_by(R::LANES) {
-                let list = if is_normal {
-                    &self.normal
-                } else {
-                    &self.inversion
-                };
-                let m = R::LANES.min(len - k);
-                // Gather a batch (padding: p = 0, no trials: no branch of note).
-                let mut g = [[0.0f64; 16]; 3];
-                for q in 0..m {
-                    let j = list[k + q] as usize;
-                    g[0][q] = self.u[j];
-                    g[1][q] = self.trials[j];
-                    g[2][q] = self.pmf[j];
-                }
-                let (gu, gn, gp) = (R::load(&g[0], 0), R::load(&g[1], 0), R::load(&g[2], 0));
-                let c = if is_normal {
-                    normal_count(gu, gn, gp)
-                } else {
-                    binomial_interp(gu, gn, gp, R::splat(0.0).lt(R::splat(0.0)))
-                };
-                let mut out = [0.0f64; 16];
-                c.store(&mut out, 0);
-                for q in 0..m {
-                    let j = list[k + q] as usize;
-                    self.count[j] = out[q];
-                }
-            }
+        // The counts, a batch of consecutive cells at a time: each branch where any
+        // lane takes it (the inversion with the normal lanes done from the start).
+        for i in (0..end).step_by(R::LANES) {
+            approx_binomial(
+                R::load(&self.u, i),
+                R::load(&self.trials, i),
+                R::load(&self.pmf, i),
+            )
+            .store(&mut self.count, i);
         }
         let mut reflection = [0.0f64; 8];
         let mut weight = [0.0f64; 8];

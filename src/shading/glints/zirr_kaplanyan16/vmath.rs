@@ -51,8 +51,6 @@ pub(crate) trait Real:
     fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     fn any(m: Self::Mask) -> bool;
     fn all(m: Self::Mask) -> bool;
-    /// Lane `k`'s flag in bit `k`.
-    fn bits(m: Self::Mask) -> u32;
     fn to_bits(self) -> Self::Bits;
     fn from_bits(b: Self::Bits) -> Self;
     fn bits_add(b: Self::Bits, c: u64) -> Self::Bits;
@@ -152,10 +150,6 @@ impl Real for f64 {
     #[inline(always)]
     fn any(m: bool) -> bool {
         m
-    }
-    #[inline(always)]
-    fn bits(m: bool) -> u32 {
-        m as u32
     }
     #[inline(always)]
     fn all(m: bool) -> bool {
@@ -280,10 +274,6 @@ impl<R: Real> Real for Pair<R> {
     #[inline(always)]
     fn any(m: Self::Mask) -> bool {
         R::any(m.0) || R::any(m.1)
-    }
-    #[inline(always)]
-    fn bits(m: Self::Mask) -> u32 {
-        R::bits(m.0) | R::bits(m.1) << R::LANES
     }
     #[inline(always)]
     fn all(m: Self::Mask) -> bool {
@@ -444,10 +434,6 @@ mod avx2 {
         #[inline(always)]
         fn any(m: __m256d) -> bool {
             unsafe { _mm256_movemask_pd(m) != 0 }
-        }
-        #[inline(always)]
-        fn bits(m: __m256d) -> u32 {
-            unsafe { _mm256_movemask_pd(m) as u32 }
         }
         #[inline(always)]
         fn all(m: __m256d) -> bool {
