@@ -2,18 +2,23 @@
 //! across the quad's cells.
 //!
 //! A quad is evaluated in phases, each over all the quad's cells at once: the walk
-//! (scalar, per lane: the grid, the coverage weights, the rounded indices) fills a
-//! fixed buffer in the example's order; the hashes (the multilevel ids, the three
+//! (per lane, a column at a time in straight-line code: a column's band holds at most
+//! two rows, both are written and the buffer's length advances by those inside) fills
+//! a fixed buffer in the example's order with the rounded indices, the coverage
+//! weights and the grid's expected count; the hashes (the multilevel ids, the three
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
 //! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
-//! AVX2: two registers of four `f64`); the counts over the cells of each branch
-//! apart, gathered into batches (the normal approximation's, then the inversion's),
-//! so that a batch pays for one branch, not both; then the `D`s, summed per lane and
-//! grid in the walk's order. The binomial's inversion loop runs until every lane of
-//! a batch has its count (a mask of the lanes still drawing), at most
-//! [`EXACT_STEPS`]` + 1` steps; the bracket's `ln(1 - p)` and odds come from a
-//! table of the quantised probabilities (`super::draws`), and the `erfinv`'s second
-//! polynomial is computed where any lane needs it and selected.
+//! AVX2: two registers of four `f64`); the counts over the same batches of consecutive
+//! cells (`approx_binomial`: the normal approximation where any lane of the batch
+//! takes it, the inversion where any does not, with the normal lanes done from its
+//! start); then the `D`s and the coverage weights, summed per lane and grid in the
+//! walk's order. The binomial's inversion loop runs until every lane of a batch has
+//! its count (a mask of the lanes still drawing), at most `EXACT_STEPS + 1` steps; the
+//! bracket's `ln(1 - p)` and odds come from a table of the quantised probabilities
+//! (`super::draws`, read with AVX2 gathers), and the `erfinv`'s second polynomial is
+//! computed where any lane needs it and selected. The size `erfinv`'s `ln` has libm's
+//! bits: on AVX2 a transcription of glibc's FMA `log` (`super::vmath`), on the portable
+//! level libm itself.
 //!
 //! Instructions and nanoseconds a cell: `scenes/glints/charts/zk16_cells.md`
 //! (`lab/examples/zk16_cells.rs`).

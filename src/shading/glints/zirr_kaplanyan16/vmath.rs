@@ -5,8 +5,12 @@
 //! order and rounds to the same bits.
 //!
 //! No operation is fused: LLVM never contracts `a * b + c` (Rust sets no fast-math
-//! flags), and the vector forms use no FMA intrinsic. Comparisons are ordered and
-//! quiet (false with a NaN), as `<` on `f64`; `floor`, `ceil` and `sqrt` are exact.
+//! flags), and the vector forms use no FMA intrinsic, except [`Real::ln_libm`] on
+//! AVX2: glibc's `log` as its FMA build computes it (ARM's optimized-routines
+//! algorithm, a 128-interval table and its fusions, `super::log_table`), so that its
+//! lanes have the bits of `f64::ln`, the scalar form, on glibc 2.28+ (checked on every
+//! argument the size `erfinv` can take). Comparisons are ordered and quiet (false with
+//! a NaN), as `<` on `f64`; `floor`, `ceil` and `sqrt` are exact.
 //!
 //! `ln` and `ln_1p` follow the reduction of fdlibm's `e_log.c` and `s_log1p.c` (Sun
 //! Microsystems; `x = 2^k (1 + f)`, `s = f / (2 + f)`, a degree-14 odd minimax
@@ -58,9 +62,9 @@ pub(crate) trait Real:
     fn bits_or(b: Self::Bits, c: u64) -> Self::Bits;
     fn bits_shl52(b: Self::Bits) -> Self::Bits;
     fn bits_shr52(b: Self::Bits) -> Self::Bits;
-    /// `ln` lane by lane through the platform's libm (`f64::ln`): for the one place
-    /// where the published formula amplifies a last-bit difference (see
-    /// `super::cells::erfinv`).
+    /// `ln` with libm's bits (`f64::ln`; on AVX2 glibc's FMA `log` transcribed, libm
+    /// itself for lanes outside the positive normals): for the one place where the
+    /// published formula amplifies a last-bit difference (see `super::draws::erfinv`).
     fn ln_libm(self) -> Self;
     /// The rows `t[i]` of the integer-valued lanes `i` (each in `0..t.len()`, the
     /// caller's bound), transposed: column `c` holds `t[i][c]` lane by lane.
