@@ -1,5 +1,5 @@
 //! The coefficients and table of the `log` of ARM's optimized-routines (Szabolcs
-//! Nagy, 2018, MIT licence), which glibc ships since 2.28 (`e_log.c`,
+//! Nagy, 2018, MIT licence), which glibc ships (`e_log.c`,
 //! `e_log_data.c`), as bit patterns: `LN2` (`ln 2` high and low), `A` (the
 //! polynomial of `log1p(r) - r` away from 1), `B` (the one near 1) and `T`, the 128
 //! intervals' `(1 / c, ln c)`. Read by [`super::vmath`]'s vector `ln_libm`.

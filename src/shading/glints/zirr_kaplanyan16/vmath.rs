@@ -8,7 +8,7 @@
 //! flags), and the vector forms use no FMA intrinsic, except [`Real::ln_libm`] on
 //! AVX2: glibc's `log` as its FMA build computes it (ARM's optimized-routines
 //! algorithm, a 128-interval table and its fusions, `super::log_table`), so that its
-//! lanes have the bits of `f64::ln`, the scalar form, on glibc 2.28+ (checked on every
+//! lanes have the bits of `f64::ln`, the scalar form, on glibc (checked on every
 //! argument the size `erfinv` can take). Comparisons are ordered and quiet (false with
 //! a NaN), as `<` on `f64`; `floor`, `ceil` and `sqrt` are exact.
 //!
@@ -479,7 +479,7 @@ mod avx2 {
         fn ln_libm(self) -> V4 {
             // glibc's `__ieee754_log_fma` (ARM optimized-routines' `log` compiled
             // with FMA contraction), operation for operation and with its fusions, so
-            // the same bits as `f64::ln` on glibc 2.28+ with FMA (the Avx2 level has
+            // the same bits as `f64::ln` on glibc with FMA (the Avx2 level has
             // it); lanes outside the positive normals go to libm itself.
             unsafe {
                 let x = self.0;
