@@ -113,6 +113,8 @@ impl Batch {
     /// column is straight-line code: both rows written, `len` advanced by the rows
     /// inside (a prefix). Two grids of [`MAX_COLUMNS`] columns of two rows stay
     /// under [`MAX_ITERATIONS`], which the walk therefore need not test.
+    // The negated comparisons are the example's loop conditions: a NaN ends the walk.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     #[inline(always)]
     fn walk<R: Real>(&mut self, plan: &LanePlan, l: usize, grid_weight: &mut [f64; 8]) -> u32 {
         // f64::max(x, 0) where the sign of a zero does not matter (here: each is
@@ -276,9 +278,9 @@ impl Batch {
                 R::load(&self.to_d, i),
             )
             .store(&mut d, 0);
-            for k in 0..R::LANES.min(n - i) {
+            for (k, &dk) in d[..R::LANES.min(n - i)].iter().enumerate() {
                 let s = self.slot[i + k] as usize & 7;
-                reflection[s] += self.coverage[i + k] * d[k];
+                reflection[s] += self.coverage[i + k] * dk;
                 weight[s] += self.coverage[i + k];
             }
         }
