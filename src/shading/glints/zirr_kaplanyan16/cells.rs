@@ -278,9 +278,10 @@ impl Batch {
                 R::load(&self.to_d, i),
             )
             .store(&mut d, 0);
-            for (k, &dk) in d[..R::LANES.min(n - i)].iter().enumerate() {
+            #[allow(clippy::needless_range_loop)]
+            for k in 0..R::LANES.min(n - i) {
                 let s = self.slot[i + k] as usize & 7;
-                reflection[s] += self.coverage[i + k] * dk;
+                reflection[s] += self.coverage[i + k] * d[k];
                 weight[s] += self.coverage[i + k];
             }
         }
