@@ -2,18 +2,23 @@
 //! across the quad's cells.
 //!
 //! A quad is evaluated in phases, each over all the quad's cells at once: the walk
-//! (scalar, per lane: the grid, the coverage weights, the rounded indices) fills a
-//! fixed buffer in the example's order; the hashes (the multilevel ids, the three
+//! (per lane, a column at a time in straight-line code: a column's band holds at most
+//! two rows, both are written and the buffer's length advances by those inside) fills
+//! a fixed buffer in the example's order with the rounded indices, the coverage
+//! weights and the grid's expected count; the hashes (the multilevel ids, the three
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
 //! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
-//! AVX2: two registers of four `f64`); the counts over the cells of each branch
-//! apart, gathered into batches (the normal approximation's, then the inversion's),
-//! so that a batch pays for one branch, not both; then the `D`s, summed per lane and
-//! grid in the walk's order. The binomial's inversion loop runs until every lane of
-//! a batch has its count (a mask of the lanes still drawing), at most
-//! [`EXACT_STEPS`]` + 1` steps; the bracket's `ln(1 - p)` and odds come from a
-//! table of the quantised probabilities (`super::draws`), and the `erfinv`'s second
-//! polynomial is computed where any lane needs it and selected.
+//! AVX2: two registers of four `f64`); the counts over the same batches of consecutive
+//! cells (`approx_binomial`: the normal approximation where any lane of the batch
+//! takes it, the inversion where any does not, with the normal lanes done from its
+//! start); then the `D`s and the coverage weights, summed per lane and grid in the
+//! walk's order. The binomial's inversion loop runs until every lane of a batch has
+//! its count (a mask of the lanes still drawing), at most `EXACT_STEPS + 1` steps; the
+//! bracket's `ln(1 - p)` and odds come from a table of the quantised probabilities
+//! (`super::draws`, read with AVX2 gathers), and the `erfinv`'s second polynomial is
+//! computed where any lane needs it and selected. The size `erfinv`'s `ln` has libm's
+//! bits: on AVX2 a transcription of glibc's FMA `log` (`super::vmath`), on the portable
+//! level libm itself.
 //!
 //! Instructions and nanoseconds a cell: `scenes/glints/charts/zk16_cells.md`
 //! (`lab/examples/zk16_cells.rs`).
@@ -24,12 +29,14 @@
 
 use std::marker::PhantomData;
 
-use super::draws::{binomial_interp, cell_d, normal_count, sizes, takes_normal};
+use super::draws::{approx_binomial, cell_d, sizes};
 use super::published::{
-    lane_plan, rounded_index, uniforms_soa, walk_cells, LanePlan, MaterialPlan, ZirrKaplanyan16,
+    lane_plan, rounded_index, uniforms_soa, LanePlan, MaterialPlan, ZirrKaplanyan16, MAX_COLUMNS,
     MAX_ITERATIONS,
 };
 use super::vmath::Real;
+use super::MAX_EXPECTED;
+use crate::shading::glints::footprint::pow2_f64;
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::simd::{self, Kernel, SimdLevel};
 use crate::wide::{LaneMask, F4};
@@ -68,8 +75,6 @@ struct Batch {
     trials: [f64; LEN],
     expected: [f64; LEN],
     count: [f64; LEN],
-    normal: [u16; LEN],
-    inversion: [u16; LEN],
     len: usize,
 }
 
@@ -95,10 +100,107 @@ impl Batch {
             trials: [0.0; LEN],
             expected: [0.0; LEN],
             count: [0.0; LEN],
-            normal: [0; LEN],
-            inversion: [0; LEN],
             len: 0,
         })
+    }
+
+    /// Buffers lane `l`'s cells in the example's order (finer grid first, columns
+    /// along the long axis, rows across), the operations of `walk_cells` for each,
+    /// so the same cells and bits; sets the lane's grid weights and returns the cells.
+    ///
+    /// A column's band holds at most two rows (`floor(c / size) size` is within a
+    /// cell below its centre `c`, so the third row starts past `c + size`), so a
+    /// column is straight-line code: both rows written, `len` advanced by the rows
+    /// inside (a prefix). Two grids of [`MAX_COLUMNS`] columns of two rows stay
+    /// under [`MAX_ITERATIONS`], which the walk therefore need not test.
+    // The negated comparisons are the example's loop conditions: a NaN ends the walk.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    #[inline(always)]
+    fn walk<R: Real>(&mut self, plan: &LanePlan, l: usize, grid_weight: &mut [f64; 8]) -> u32 {
+        // f64::max(x, 0) where the sign of a zero does not matter (here: each is
+        // subtracted from 1 or multiplied into a coverage that is, exactly as there).
+        #[inline(always)]
+        fn pos(x: f64) -> f64 {
+            if 0.0 < x {
+                x
+            } else {
+                0.0
+            }
+        }
+        /// `rounded_index(v as i64)` of an integer-valued `|v| < SMALL`: `v + (v < 0)`
+        /// exact in `f64`, its low 32 bits those of the sum with `1.5 2^52` (whose unit
+        /// in the last place is 1), without the saturating conversion.
+        const SMALL: f64 = (1u64 << 50) as f64;
+        #[inline(always)]
+        fn small_index(v: f64) -> i32 {
+            let a = v + if v < 0.0 { 1.0 } else { 0.0 };
+            (a + 6_755_399_441_055_744.0).to_bits() as u32 as i32
+        }
+        const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
+        let fp = &plan.fp;
+        let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
+        let uvb = [fp.tex[0] - 0.5 * fp.aacb[0], fp.tex[1] - 0.5 * fp.aacb[1]];
+        let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
+        let (tl, ts, skew) = (fp.tex[la], fp.tex[sa], fp.skew);
+        let lower = R::floor1(fp.level);
+        let start = self.len;
+        for g in 0..2 {
+            let mip = lower as i32 + g as i32;
+            let gw = 1.0 - (mip as f64 - fp.level).abs();
+            if gw <= 0.0 {
+                continue;
+            }
+            let s = (2 * l + g) as u8;
+            grid_weight[s as usize] = gw;
+            let size = pow2_f64(mip);
+            let inv = pow2_f64(-mip);
+            let bg = (uvb[la] + 0.5 * size).min(tl);
+            let eg = (uve[la] - 0.5 * size).max(tl);
+            let first = R::floor1(bg * inv);
+            let expected0 = (plan.density * size * size).min(MAX_EXPECTED as f64);
+            let end = eg + size - first * size;
+            for column in 0..MAX_COLUMNS {
+                if !((column as f64) * size < end) {
+                    break;
+                }
+                let il = first + column as f64;
+                let x = il * size;
+                let c = ts + skew * (x - tl);
+                let wl = pos(1.0 - pos((bg - x) * inv)) * pos(1.0 - pos((x - eg) * inv));
+                let is0 = R::floor1(c * inv);
+                let is1 = is0 + 1.0;
+                let (y0, y1) = (is0 * size, is1 * size);
+                let cs = c + size;
+                debug_assert!(!((is1 + 1.0) * size < cs));
+                let rows = (y0 < cs) as usize + (y0 < cs && y1 < cs) as usize;
+                let ws = |y: f64| pos(1.0 - pos((c - y) * inv)) * pos(1.0 - pos((y - c) * inv));
+                let (rl, r0, r1) = if il.abs() < SMALL && is0.abs() < SMALL {
+                    (small_index(il), small_index(is0), small_index(is1))
+                } else {
+                    let r = |v: f64| rounded_index(v as i64);
+                    (r(il), r(is0), r(is1))
+                };
+                let ((x0, y0i), (x1, y1i)) = if la == 0 {
+                    ((rl, r0), (rl, r1))
+                } else {
+                    ((r0, rl), (r1, rl))
+                };
+                // j + 1 < CAP: a lane buffers at most 2 MAX_COLUMNS 2 cells.
+                let j = self.len.min(CAP - 2);
+                self.rx[j] = x0;
+                self.rx[j + 1] = x1;
+                self.ry[j] = y0i;
+                self.ry[j + 1] = y1i;
+                self.expected0[j] = expected0;
+                self.expected0[j + 1] = expected0;
+                self.coverage[j] = wl * ws(y0);
+                self.coverage[j + 1] = wl * ws(y1);
+                self.slot[j] = s;
+                self.slot[j + 1] = s;
+                self.len += rows;
+            }
+        }
+        (self.len - start) as u32
     }
 
     /// Hashes the buffered cells, [`HASH_LANES`] at a time, into `var_u` and `u`.
@@ -132,7 +234,7 @@ impl Batch {
     /// approximation's, then the inversion's), so that a batch computes one branch,
     /// not both: each lane's operations are those of `draw`, so the bits are.
     #[inline(always)]
-    fn flush<R: Real>(&mut self, variation: f64) -> [f64; 8] {
+    fn flush<R: Real>(&mut self, variation: f64) -> ([f64; 8], [f64; 8]) {
         let n = self.len.min(CAP);
         let end = n.div_ceil(R::LANES) * R::LANES;
         // Pad the last batch with draws that take no branch of note (p = 0).
@@ -155,47 +257,18 @@ impl Batch {
             t.store(&mut self.trials, i);
             e.store(&mut self.expected, i);
         }
-        // The cells of each branch, in walk order (branch-free: write both lists,
-        // advance one).
-        let (mut nn, mut ni) = (0usize, 0usize);
-        for j in 0..n {
-            let to_normal = takes_normal::<f64>(self.trials[j], self.pmf[j]);
-            self.normal[nn] = j as u16;
-            self.inversion[ni] = j as u16;
-            nn += to_normal as usize;
-            ni += !to_normal as usize;
-        }
-        for (is_normal, len) in [(true, nn), (false, ni)] {
-            for k in (0..len).step_by(R::LANES) {
-                let list = if is_normal {
-                    &self.normal
-                } else {
-                    &self.inversion
-                };
-                let m = R::LANES.min(len - k);
-                // Gather a batch (padding: p = 0, no trials: no branch of note).
-                let mut g = [[0.0f64; 16]; 3];
-                for q in 0..m {
-                    let j = list[k + q] as usize;
-                    g[0][q] = self.u[j];
-                    g[1][q] = self.trials[j];
-                    g[2][q] = self.pmf[j];
-                }
-                let (gu, gn, gp) = (R::load(&g[0], 0), R::load(&g[1], 0), R::load(&g[2], 0));
-                let c = if is_normal {
-                    normal_count(gu, gn, gp)
-                } else {
-                    binomial_interp(gu, gn, gp, R::splat(0.0).lt(R::splat(0.0)))
-                };
-                let mut out = [0.0f64; 16];
-                c.store(&mut out, 0);
-                for q in 0..m {
-                    let j = list[k + q] as usize;
-                    self.count[j] = out[q];
-                }
-            }
+        // The counts, a batch of consecutive cells at a time: each branch where any
+        // lane takes it (the inversion with the normal lanes done from the start).
+        for i in (0..end).step_by(R::LANES) {
+            approx_binomial(
+                R::load(&self.u, i),
+                R::load(&self.trials, i),
+                R::load(&self.pmf, i),
+            )
+            .store(&mut self.count, i);
         }
         let mut reflection = [0.0f64; 8];
+        let mut weight = [0.0f64; 8];
         let mut d = [0.0f64; 16];
         for i in (0..end).step_by(R::LANES) {
             cell_d(
@@ -205,11 +278,14 @@ impl Batch {
                 R::load(&self.to_d, i),
             )
             .store(&mut d, 0);
+            #[allow(clippy::needless_range_loop)]
             for k in 0..R::LANES.min(n - i) {
-                reflection[self.slot[i + k] as usize & 7] += self.coverage[i + k] * d[k];
+                let s = self.slot[i + k] as usize & 7;
+                reflection[s] += self.coverage[i + k] * d[k];
+                weight[s] += self.coverage[i + k];
             }
         }
-        reflection
+        (reflection, weight)
     }
 }
 
@@ -300,7 +376,6 @@ fn evaluate_in<R: Real>(
     b.len = 0;
     let variation = params.size_variation as f64;
     let material = MaterialPlan::new(params);
-    let mut weight = [0.0f64; 8];
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
     #[allow(clippy::needless_range_loop)]
@@ -327,23 +402,7 @@ fn evaluate_in<R: Real>(
             }
         };
         let start = b.len;
-        let iter = walk_cells::<R>(
-            &plan,
-            #[inline(always)]
-            |g, gw, expected0, coverage, _level, ix, iy| {
-                // j < CAP: a lane walks at most MAX_ITERATIONS cells.
-                let j = b.len.min(CAP - 1);
-                let s = 2 * l + g;
-                b.rx[j] = rounded_index(ix);
-                b.ry[j] = rounded_index(iy);
-                b.expected0[j] = expected0;
-                b.coverage[j] = coverage;
-                b.slot[j] = s as u8;
-                b.len += 1;
-                weight[s] += coverage;
-                grid_weight[s] = gw;
-            },
-        );
+        let iter = b.walk::<R>(&plan, l, &mut grid_weight);
         debug_assert!(iter <= MAX_ITERATIONS);
         let setup = plan.setup;
         let r = start..b.len.min(CAP);
@@ -357,7 +416,7 @@ fn evaluate_in<R: Real>(
         walked[l] = true;
     }
     b.hash(params.seed);
-    let reflection = b.flush::<R>(variation);
+    let (reflection, weight) = b.flush::<R>(variation);
     for (l, &w) in walked.iter().enumerate() {
         if w {
             out.d.0[l] = super::published::lane_d(
