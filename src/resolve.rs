@@ -194,13 +194,7 @@ pub fn to_rgb8(img: &Image, encoding: Encoding) -> image::RgbImage {
     match encoding {
         Encoding::Radiance { exposure } => {
             let table = srgb8_table();
-            rows.for_each(|(o, p)| {
-                for (o, p) in o.chunks_exact_mut(3).zip(p) {
-                    for c in 0..3 {
-                        o[c] = table.tone_map(p[c], exposure);
-                    }
-                }
-            })
+            rows.for_each(|(o, p)| tone_map_row(table, PixelLayout::Rgb8, p, o, exposure))
         }
         Encoding::Display => rows.for_each(|(o, p)| {
             for (o, p) in o.chunks_exact_mut(3).zip(p) {
@@ -292,31 +286,257 @@ impl<'a> Srgb8Sink<'a> {
             // SAFETY: in bounds (checked above); the tile's row `y` is written by this
             // worker only (see the Sync impl).
             let dst = unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), n * ch) };
-            let e = self.exposure;
-            match self.layout {
-                PixelLayout::Rgba8 => {
-                    for (o, p) in dst.chunks_exact_mut(4).zip(src) {
-                        let t = self.table;
-                        o.copy_from_slice(&[
-                            t.tone_map(p[0], e),
-                            t.tone_map(p[1], e),
-                            t.tone_map(p[2], e),
-                            255,
-                        ]);
-                    }
+            tone_map_row(self.table, self.layout, src, dst, self.exposure);
+        }
+    }
+}
+
+/// The documented tone map of a row of pixels into `dst` (`layout`'s bytes a pixel,
+/// alpha 255): [`Srgb8Table::tone_map`] on every channel, eight pixels at a time at
+/// [`crate::simd::SimdLevel::Avx2`] and above ([`avx2`]), with the same bytes.
+#[inline]
+pub(crate) fn tone_map_row(
+    table: &Srgb8Table,
+    layout: PixelLayout,
+    src: &[[f32; 4]],
+    dst: &mut [u8],
+    exposure: f32,
+) {
+    let ch = layout.channels();
+    assert_eq!(dst.len(), src.len() * ch);
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::level() >= crate::simd::SimdLevel::Avx2 {
+        // SAFETY: the level was detected (AVX2 and FMA among its features).
+        done = unsafe { avx2::tone_map_row(table, layout, src, dst, exposure) };
+    }
+    let (src, dst) = (&src[done..], &mut dst[done * ch..]);
+    let t = table;
+    let e = exposure;
+    match layout {
+        PixelLayout::Rgba8 => {
+            for (o, p) in dst.chunks_exact_mut(4).zip(src) {
+                o.copy_from_slice(&[
+                    t.tone_map(p[0], e),
+                    t.tone_map(p[1], e),
+                    t.tone_map(p[2], e),
+                    255,
+                ]);
+            }
+        }
+        PixelLayout::Rgb8 => {
+            for (o, p) in dst.chunks_exact_mut(3).zip(src) {
+                o.copy_from_slice(&[
+                    t.tone_map(p[0], e),
+                    t.tone_map(p[1], e),
+                    t.tone_map(p[2], e),
+                ]);
+            }
+        }
+    }
+}
+
+/// The tone map eight pixels at a time in AVX2, exactly [`Srgb8Table::tone_map`]'s
+/// codes without its two table reads a channel (gathers measured slower on AMD).
+///
+/// The linear segment (`v <= 0.0031308`) is the documented arithmetic itself,
+/// `(v * 12.92) * 255 + 0.5` truncated, operation for operation. On the power segment
+/// `y = (1.055 v^(1/2.4) - 0.055) 255 + 0.5` is approximated: `v = m 2^e`, `m^(5/12)`
+/// by a degree-7 Chebyshev fit on `[1, 2)` (relative error 3.5e-8 before f32
+/// rounding) and `2^(5e/12)` from a ten-entry table. The approximation is within
+/// [`avx2::Y_ERROR`] of the documented `y` (as `powf` computes it) everywhere on the
+/// segment (`tests::avx2_error_bound` measures it on a dense stride of floats, the
+/// error being a smooth curve plus a few ulps of rounding), so where its fraction is
+/// farther than [`avx2::NEAR`] (4x that) from an integer, its truncation is the
+/// documented code; the lanes that are nearer (about 0.4% of them) take
+/// [`Srgb8Table::encode`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::{PixelLayout, Srgb8Table};
+    use std::arch::x86_64::*;
+
+    /// Bound on |approximated y - documented y| on the power segment, in code units
+    /// (`tests::avx2_error_bound` measures the largest).
+    pub(crate) const Y_ERROR: f32 = 2.5e-4;
+    /// Lanes whose approximated `y` lies within this of an integer take the table.
+    pub(crate) const NEAR: f32 = 4.0 * Y_ERROR;
+
+    /// `m^(5/12)` on `[1, 2)` in `t = 2m - 3`, Chebyshev-fitted, highest power first.
+    const POW_FIT: [f32; 8] = [
+        1.149_400_3e-5,
+        -4.286_558e-5,
+        1.435_515_3e-4,
+        -6.016_229_6e-4,
+        2.812_993_8e-3,
+        -1.598_917e-2,
+        0.164_451_88,
+        1.184_053_6,
+    ];
+
+    /// `y` approximated on eight clamped values (`[0, 1]`, sign bit clear), truncated
+    /// to codes, and the mask of the lanes nearer than [`NEAR`] to a code boundary.
+    #[inline(always)]
+    unsafe fn codes(v: __m256) -> (__m256i, i32) {
+        let lin = _mm256_cmp_ps::<_CMP_LE_OQ>(v, _mm256_set1_ps(0.003_130_8));
+        let y_lin = _mm256_add_ps(
+            _mm256_mul_ps(
+                _mm256_mul_ps(v, _mm256_set1_ps(12.92)),
+                _mm256_set1_ps(255.0),
+            ),
+            _mm256_set1_ps(0.5),
+        );
+        let y = _mm256_blendv_ps(y_power(v), y_lin, lin);
+        let k = _mm256_cvttps_epi32(y);
+        let fr = _mm256_sub_ps(y, _mm256_cvtepi32_ps(k));
+        let near = _mm256_andnot_ps(
+            lin,
+            _mm256_or_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(fr, _mm256_set1_ps(NEAR)),
+                _mm256_cmp_ps::<_CMP_GT_OQ>(fr, _mm256_set1_ps(1.0 - NEAR)),
+            ),
+        );
+        (k, _mm256_movemask_ps(near))
+    }
+
+    /// The power segment's `y` approximated (see the module doc), for `v` in
+    /// `(0.0031308, 1]`.
+    #[inline(always)]
+    unsafe fn y_power(v: __m256) -> __m256 {
+        let bits = _mm256_castps_si256(v);
+        // e + 9 (0..=9 on the power segment: v > 0.0031308 > 2^-9).
+        let idx = _mm256_sub_epi32(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(127 - 9));
+        let m = _mm256_castsi256_ps(_mm256_or_si256(
+            _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
+            _mm256_set1_epi32(0x3f80_0000),
+        ));
+        let t = _mm256_fmsub_ps(m, _mm256_set1_ps(2.0), _mm256_set1_ps(3.0));
+        let mut p = _mm256_set1_ps(POW_FIT[0]);
+        for c in &POW_FIT[1..] {
+            p = _mm256_fmadd_ps(p, t, _mm256_set1_ps(*c));
+        }
+        // 2^(5e/12), e = idx - 9.
+        let lo = _mm256_setr_ps(
+            0.074_325_446,
+            0.099_212_57,
+            0.132_432_89,
+            0.176_776_7,
+            0.235_968_58,
+            0.314_980_26,
+            0.420_448_2,
+            0.561_231,
+        );
+        let hi = _mm256_setr_ps(0.749_153_5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
+        let scale = _mm256_blendv_ps(
+            _mm256_permutevar8x32_ps(lo, idx),
+            _mm256_permutevar8x32_ps(hi, idx),
+            _mm256_castsi256_ps(_mm256_cmpgt_epi32(idx, _mm256_set1_epi32(7))),
+        );
+        _mm256_fmadd_ps(
+            _mm256_mul_ps(p, scale),
+            _mm256_set1_ps(1.055 * 255.0),
+            _mm256_set1_ps(0.5 - 0.055 * 255.0),
+        )
+    }
+
+    /// `max(0)`, `min(1)` and the sign bit cleared, as [`Srgb8Table::tone_map`].
+    #[inline(always)]
+    unsafe fn clamped(x: __m256, exposure: __m256) -> __m256 {
+        // max_ps returns its second operand for a NaN: 0, as Rust's max.
+        let v = _mm256_min_ps(
+            _mm256_max_ps(_mm256_mul_ps(x, exposure), _mm256_setzero_ps()),
+            _mm256_set1_ps(1.0),
+        );
+        _mm256_and_ps(v, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)))
+    }
+
+    /// Eight pixels' codes as RGBA bytes (alpha 255) in pixel order, and for each of
+    /// the four registers (two pixels each) its near mask and clamped values.
+    #[inline(always)]
+    unsafe fn eight(table: &Srgb8Table, px: &[[f32; 4]], exposure: __m256) -> [u8; 32] {
+        let p = px.as_ptr() as *const f32;
+        let mut v = [_mm256_setzero_ps(); 4];
+        let mut k = [_mm256_setzero_si256(); 4];
+        let mut near = 0i32;
+        for j in 0..4 {
+            v[j] = clamped(_mm256_loadu_ps(p.add(8 * j)), exposure);
+            let (kj, nj) = codes(v[j]);
+            k[j] = kj;
+            // Alpha lanes (3 and 7) are replaced by 255.
+            near |= (nj & 0x77) << (8 * j);
+        }
+        // packus interleaves the 128-bit halves: dwords px0 px2 px4 px6 | px1 px3 px5 px7.
+        let b = _mm256_packus_epi16(
+            _mm256_packus_epi32(k[0], k[1]),
+            _mm256_packus_epi32(k[2], k[3]),
+        );
+        let b = _mm256_permutevar8x32_epi32(b, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+        let b = _mm256_or_si256(b, _mm256_set1_epi32(0xff00_0000u32 as i32));
+        let mut out = [0u8; 32];
+        _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, b);
+        if near != 0 {
+            let mut vals = [0f32; 32];
+            for j in 0..4 {
+                _mm256_storeu_ps(vals.as_mut_ptr().add(8 * j), v[j]);
+            }
+            let mut m = near as u32;
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                // Register j's lane l is pixel 2j + l / 4, channel l % 4: the same
+                // byte of `out`.
+                out[lane] = table.encode(vals[lane]);
+            }
+        }
+        out
+    }
+
+    /// Tone-maps the longest multiple of eight pixels of `src` into `dst`; returns how
+    /// many pixels it did.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) unsafe fn tone_map_row(
+        table: &Srgb8Table,
+        layout: PixelLayout,
+        src: &[[f32; 4]],
+        dst: &mut [u8],
+        exposure: f32,
+    ) -> usize {
+        let e = _mm256_set1_ps(exposure);
+        let n = src.len() / 8 * 8;
+        match layout {
+            PixelLayout::Rgba8 => {
+                for (o, p) in dst.chunks_exact_mut(32).zip(src[..n].chunks_exact(8)) {
+                    o.copy_from_slice(&eight(table, p, e));
                 }
-                PixelLayout::Rgb8 => {
-                    for (o, p) in dst.chunks_exact_mut(3).zip(src) {
-                        let t = self.table;
-                        o.copy_from_slice(&[
-                            t.tone_map(p[0], e),
-                            t.tone_map(p[1], e),
-                            t.tone_map(p[2], e),
-                        ]);
+            }
+            PixelLayout::Rgb8 => {
+                for (o, p) in dst.chunks_exact_mut(24).zip(src[..n].chunks_exact(8)) {
+                    let b = eight(table, p, e);
+                    for (o, b) in o.chunks_exact_mut(3).zip(b.chunks_exact(4)) {
+                        o.copy_from_slice(&b[..3]);
                     }
                 }
             }
         }
+        n
+    }
+
+    /// The approximated `y` of one value on the power segment and the documented
+    /// one, as `powf` computes it (for the error-bound test).
+    #[cfg(test)]
+    pub(crate) fn y_both(v: f32) -> (f32, f32) {
+        let mut out = [0f32; 8];
+        // SAFETY: the tests call it only where the AVX2 level was detected.
+        unsafe { store_y(v, &mut out) };
+        (out[0], super::linear_to_srgb(v) * 255.0 + 0.5)
+    }
+
+    #[cfg(test)]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn store_y(v: f32, out: &mut [f32; 8]) {
+        _mm256_storeu_ps(out.as_mut_ptr(), y_power(_mm256_set1_ps(v)));
     }
 }
 
@@ -442,6 +662,92 @@ mod tests {
                     tone_map_8bit_direct(x, e),
                     "{x:e} x {e}"
                 );
+            }
+        }
+    }
+
+    /// The AVX2 tone map's approximation of `y` stays within `Y_ERROR` of the
+    /// documented one on the power segment: every 13th float of `(0.0031308, 1]`
+    /// (80 million, the error a smooth curve plus rounding), and the largest is
+    /// printed.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_error_bound() {
+        if crate::simd::level() < crate::simd::SimdLevel::Avx2 {
+            return;
+        }
+        let (lo, hi) = (0.003_130_8f32.to_bits() + 1, 1.0f32.to_bits());
+        let mut worst = 0.0f32;
+        for b in (lo..=hi).step_by(13).chain([hi]) {
+            let (a, d) = avx2::y_both(f32::from_bits(b));
+            worst = worst.max((a - d).abs());
+        }
+        eprintln!("largest |approximated y - documented y|: {worst:e} code units");
+        assert!(worst <= avx2::Y_ERROR, "{worst:e}");
+    }
+
+    /// The row tone map (AVX2 where the CPU has it) gives the scalar table's bytes on
+    /// both layouts, on values around every code threshold, specials and exposures.
+    #[test]
+    fn row_tone_map_is_the_table_bit_for_bit() {
+        let table = srgb8_table();
+        let mut vals: Vec<f32> = vec![
+            0.0,
+            -0.0,
+            1.0,
+            0.5029,
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -3.0,
+            5.0,
+            0.003_130_8,
+            1e-40,
+            f32::MIN_POSITIVE,
+        ];
+        for k in 1..256 {
+            let t = table.thresholds[k];
+            for d in 0..64u32 {
+                vals.push(f32::from_bits(t.saturating_sub(d)));
+                vals.push(f32::from_bits(t + d));
+            }
+        }
+        let mut h = 7u32;
+        for _ in 0..200_000 {
+            h = h.wrapping_mul(747796405).wrapping_add(2891336453);
+            vals.push(f32::from_bits(h));
+            vals.push((h >> 8) as f32 / (1u32 << 24) as f32);
+        }
+        let px: Vec<[f32; 4]> = vals
+            .chunks(3)
+            .map(|c| {
+                [
+                    c[0],
+                    *c.get(1).unwrap_or(&0.2),
+                    *c.get(2).unwrap_or(&0.7),
+                    1.0,
+                ]
+            })
+            .collect();
+        for layout in [PixelLayout::Rgba8, PixelLayout::Rgb8] {
+            for e in [1.0f32, 0.37, 4.0] {
+                let ch = layout.channels();
+                let mut got = vec![0u8; px.len() * ch];
+                tone_map_row(table, layout, &px, &mut got, e);
+                for (i, p) in px.iter().enumerate() {
+                    for c in 0..3 {
+                        assert_eq!(
+                            got[i * ch + c],
+                            table.tone_map(p[c], e),
+                            "{:e} x {e} ({layout:?})",
+                            p[c]
+                        );
+                    }
+                    if ch == 4 {
+                        assert_eq!(got[i * 4 + 3], 255);
+                    }
+                }
             }
         }
     }

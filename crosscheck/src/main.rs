@@ -46,8 +46,9 @@ struct BenchArgs {
     /// Scene files (with --table: added after the table's).
     scenes: Vec<PathBuf>,
     /// The twelve scenes of the talk's table (scenes/perf/*.toml, in its order; the
-    /// full-screen pass without and with glints), then the top-level scenes
-    /// (scenes/*.toml).
+    /// full-screen pass without and with glints), issue 25's two (k16_plane,
+    /// dress_k16), then the top-level scenes (scenes/*.toml); and the inspector
+    /// clicks on every committed scene (--clicks).
     #[arg(long)]
     table: bool,
     #[arg(long, default_value_t = 1920)]
@@ -60,13 +61,18 @@ struct BenchArgs {
     /// Write perf.md and perf.csv here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// With --table: inspector clicks per committed scene (scenes/**/*.toml, each at
+    /// its own size) for the slowest-click criterion; 0 skips them.
+    #[arg(long, default_value_t = 10)]
+    clicks: usize,
 }
 
 /// The top-level scenes, after the talk's table in `--table`.
 const TOP_LEVEL: [&str; 4] = ["default", "checker_plane", "spheres", "teapot"];
 
-/// The talk's table (GTX 980, 1080p, anisotropy 16x), each scene isotropic then grazing.
-const TABLE: [&str; 12] = [
+/// The talk's table (GTX 980, 1080p, anisotropy 16x), each scene isotropic then grazing;
+/// then issue 25's one-light Kaplanyan 2016 plane and 100k-triangle mesh.
+const TABLE: [&str; 14] = [
     "fullscreen",
     "fullscreen_grazing",
     "fullscreen_glints",
@@ -79,6 +85,8 @@ const TABLE: [&str; 12] = [
     "car_grooves_grazing",
     "sponza",
     "sponza_grazing",
+    "k16_plane",
+    "dress_k16",
 ];
 
 fn main() -> ExitCode {
@@ -300,13 +308,13 @@ fn cpu_model() -> String {
 
 fn bench(args: BenchArgs) -> Result<ExitCode, String> {
     let mut scenes: Vec<PathBuf> = Vec::new();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    // Shown relative to the working directory where it is inside it.
+    let root = match (root.canonicalize(), std::env::current_dir()) {
+        (Ok(d), Ok(cwd)) => d.strip_prefix(&cwd).map(Path::to_path_buf).unwrap_or(d),
+        _ => root,
+    };
     if args.table {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
-        // Shown relative to the working directory where it is inside it.
-        let root = match (root.canonicalize(), std::env::current_dir()) {
-            (Ok(d), Ok(cwd)) => d.strip_prefix(&cwd).map(Path::to_path_buf).unwrap_or(d),
-            _ => root,
-        };
         scenes.extend(
             TABLE
                 .iter()
@@ -382,7 +390,22 @@ fn bench(args: BenchArgs) -> Result<ExitCode, String> {
         );
         rows.push(r);
     }
-    let md = perf::markdown(&rows, &header);
+    let mut clicks = Vec::new();
+    if args.table && args.clicks > 0 {
+        for p in perf::scene_files(&root)? {
+            let c = perf::click_latency(&p, args.clicks)?;
+            println!(
+                "click {} {}x{}: median {:.2} ms, max {:.2} ms",
+                c.path.display(),
+                c.width,
+                c.height,
+                c.median_ms,
+                c.max_ms
+            );
+            clicks.push(c);
+        }
+    }
+    let md = perf::markdown(&rows, &clicks, &header);
     println!("\n{md}");
     if let Some(dir) = &args.out {
         perf::write_atomically(&dir.join("perf.md"), &md)?;

@@ -17,8 +17,11 @@
 //!
 //! **How we know it is lean**: [`PeerShader::Minimal`] is a hand-written WGSL of the
 //! full-screen scene's model alone (`peer_minimal.wgsl`: no branches, no guards, two
-//! lights unrolled). `crosscheck bench` times both on `scenes/perf/fullscreen.toml`
-//! and reports `specialised / minimal`; the peer counts as lean within 1.2x.
+//! lights unrolled), [`PeerShader::MinimalK16`] one of the one-light Kaplanyan 2016
+//! scenes' model (`peer_minimal_k16.wgsl`, every material, light and camera value a
+//! pipeline constant). `crosscheck bench` times them on their scenes
+//! (`scenes/perf/fullscreen*.toml`, `k16_plane.toml`, `dress_k16.toml`) and reports
+//! `specialised / minimal`; the peer counts as lean within 1.2x.
 
 use std::time::{Duration, Instant};
 
@@ -27,6 +30,7 @@ use crate::gpu::{
 };
 
 const MINIMAL: &str = include_str!("peer_minimal.wgsl");
+const MINIMAL_K16: &str = include_str!("peer_minimal_k16.wgsl");
 
 /// The colour target of a peer frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,6 +64,61 @@ pub enum PeerShader {
     Specialised,
     /// `peer_minimal.wgsl`: the full-screen scene's model by hand (that scene only).
     Minimal,
+    /// `peer_minimal_k16.wgsl`: one directional light, GGX with Kaplanyan 2016
+    /// filtering, Smith and Schlick, by hand, its values pipeline constants (frames
+    /// of that model only: [`minimal_k16_constants`] says why another is refused).
+    MinimalK16,
+}
+
+/// The pipeline constants of `peer_minimal_k16.wgsl` for `frame`'s draw `draw`: the
+/// camera, the one directional light, the ambient and the material; an error where
+/// the frame is not that shader's model.
+pub fn minimal_k16_constants(
+    frame: &GpuFrame,
+    draw: usize,
+) -> Result<Vec<(&'static str, f64)>, GpuError> {
+    let not = |why: &str| Err(GpuError::InvalidFrame(format!("minimal K16 shader: {why}")));
+    let (dir, color, intensity) = match frame.lights.as_slice() {
+        [crate::gpu::GpuLight::Directional {
+            direction,
+            color,
+            intensity,
+        }] => (*direction, *color, *intensity),
+        _ => return not("the frame must have exactly one directional light"),
+    };
+    let m = &frame.draws[draw].material;
+    let clamp = match m.specular_aa {
+        crate::gpu::GpuSpecularAa::Kaplanyan16 { clamp } if m.general => clamp,
+        _ => return not("the material must be the general path with kaplanyan16"),
+    };
+    if m.ndf != GpuNdf::Ggx || m.glints.is_some() || !frame.draws[draw].tangents.is_empty() {
+        return not("the material must be GGX without glints or mesh tangents");
+    }
+    let len = dir.iter().map(|c| (*c as f64).powi(2)).sum::<f64>().sqrt();
+    let l = dir.map(|c| -(c as f64) / len);
+    let e = color.map(|c| c as f64 * intensity as f64);
+    Ok(vec![
+        ("EYE_X", frame.eye[0] as f64),
+        ("EYE_Y", frame.eye[1] as f64),
+        ("EYE_Z", frame.eye[2] as f64),
+        ("L_X", l[0]),
+        ("L_Y", l[1]),
+        ("L_Z", l[2]),
+        ("E_R", e[0]),
+        ("E_G", e[1]),
+        ("E_B", e[2]),
+        ("BASE_R", m.base_color[0] as f64),
+        ("BASE_G", m.base_color[1] as f64),
+        ("BASE_B", m.base_color[2] as f64),
+        ("AMBIENT_R", frame.ambient[0] as f64),
+        ("AMBIENT_G", frame.ambient[1] as f64),
+        ("AMBIENT_B", frame.ambient[2] as f64),
+        ("METALLIC", m.metallic as f64),
+        ("SPECULAR", m.specular as f64),
+        ("ALPHA2_T", m.alpha2[0] as f64),
+        ("ALPHA2_B", m.alpha2[1] as f64),
+        ("K16_CLAMP", clamp as f64),
+    ])
 }
 
 /// A frame uploaded once, with its pipelines and target, drawn again and again.
@@ -93,6 +152,7 @@ impl GpuContext {
                         match shader {
                             PeerShader::Specialised => SHADER,
                             PeerShader::Minimal => MINIMAL,
+                            PeerShader::MinimalK16 => MINIMAL_K16,
                         }
                         .into(),
                     ),
@@ -108,6 +168,11 @@ impl GpuContext {
             let mut pipelines = Vec::with_capacity(prep.meshes.len());
             for mesh in &prep.meshes {
                 let m = &frame.draws[mesh.draw].material;
+                let mut k16 = Vec::new();
+                if shader == PeerShader::MinimalK16 {
+                    k16 = minimal_k16_constants(frame, mesh.draw)?;
+                    k16.extend([("TONEMAP", tonemap), ("EXPOSURE", exposure as f64)]);
+                }
                 let (method, _, _) = specular_aa_uniform(m.specular_aa);
                 let glint = m.glints.map_or(0.0, |g| match g.method {
                     quadraster::shading::glints::GlintMethod::ZirrKaplanyan16Stable => 1.0,
@@ -136,6 +201,7 @@ impl GpuContext {
                 let (constants, entry): (&[(&str, f64)], _) = match shader {
                     PeerShader::Specialised => (&specialised, "fs_peer"),
                     PeerShader::Minimal => (&minimal, "fs_main"),
+                    PeerShader::MinimalK16 => (&k16, "fs_main"),
                 };
                 pipelines.push(self.peer_pipeline(
                     &module,
@@ -210,10 +276,10 @@ impl GpuContext {
             layout_of(8, &UV),
             layout_of(16, &TANGENT),
         ];
-        // The minimal shader reads positions and normals only.
+        // The minimal shaders read positions and normals only.
         let buffers = match shader {
             PeerShader::Specialised => &all[..],
-            PeerShader::Minimal => &all[..2],
+            PeerShader::Minimal | PeerShader::MinimalK16 => &all[..2],
         };
         self.device
             .create_render_pipeline(&wgpu::RenderPipelineDescriptor {

@@ -258,6 +258,17 @@ pub fn constant_frame(
     .map_err(|e| e.to_string())
 }
 
+/// The hand-written minimal shader of a scene's model, for the scenes that have one:
+/// the full-screen Tokuyoshi 2021 plane's (`fullscreen*.toml`), and the one-light
+/// Kaplanyan 2016 model's (`k16_plane.toml`, `dress_k16.toml`, issue 25's scenes).
+pub fn minimal_shader(path: &Path) -> Option<PeerShader> {
+    match path.file_stem()?.to_str()? {
+        "fullscreen" | "fullscreen_grazing" => Some(PeerShader::Minimal),
+        "k16_plane" | "dress_k16" => Some(PeerShader::MinimalK16),
+        _ => None,
+    }
+}
+
 /// The view a scene file is for: `grazing` when its stem ends in `_grazing`.
 pub fn view_of(path: &Path) -> (&'static str, String) {
     let stem = path
@@ -288,8 +299,12 @@ pub struct Row {
     /// The peer into `rgba8unorm-srgb`, and into `rgba32float`.
     pub peer8_ms: f64,
     pub peerf_ms: f64,
-    /// The minimal hand-written shader (full-screen scene only), 8-bit and float.
+    /// The minimal hand-written shader ([`minimal_shader`]'s scenes only), 8-bit and
+    /// float.
     pub minimal_ms: Option<(f64, f64)>,
+    /// One-shot `render::render` + `resolve::to_rgb8` ([`minimal_shader`]'s scenes
+    /// only).
+    pub one_shot_ms: Option<f64>,
     /// Why the two sides did not do the same work; `None`: they did.
     pub not_same: Option<String>,
     pub vertex_ms: f64,
@@ -361,9 +376,7 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
     let e = |e: quadraster::Error| e.to_string();
     let g = |e: crosscheck::gpu::GpuError| e.to_string();
     let (w, h) = (scene.width as usize, scene.height as usize);
-    let fullscreen = path
-        .file_stem()
-        .is_some_and(|s| s == "fullscreen" || s == "fullscreen_grazing");
+    let minimal = minimal_shader(path);
 
     // The renderer a host keeps, and what its first frame made.
     let before = live_bytes();
@@ -410,12 +423,9 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
         )
         .map_err(g)?,
     ];
-    if fullscreen {
+    if let Some(shader) = minimal {
         for t in [PeerTarget::Rgba8Srgb, PeerTarget::Rgba32Float] {
-            peers.push(
-                gpu.peer_frame(&gframe, PeerShader::Minimal, t, 1.0)
-                    .map_err(g)?,
-            );
+            peers.push(gpu.peer_frame(&gframe, shader, t, 1.0).map_err(g)?);
         }
     }
     for p in &peers {
@@ -430,10 +440,32 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
     let mut heap = HeapUse::default();
     let mut faults = 0u64;
     let mut stats = DrawStats::default();
-    let sides = 3 + peers.len();
+    let mut one_shot = Vec::with_capacity(n);
+    // The one-shot frame on the scenes with a minimal shader (issue 25's scenes).
+    let one_shot_side = minimal.is_some() as usize;
+    let sides = 3 + one_shot_side + peers.len();
     for round in 0..n {
         for k in 0..sides {
-            match (round + k) % sides {
+            let side = (round + k) % sides;
+            // After the three quadraster sides: the one-shot frame, then the peers.
+            let side = if side < 3 || one_shot_side == 0 {
+                side
+            } else if side == 3 {
+                usize::MAX
+            } else {
+                side - 1
+            };
+            match side {
+                usize::MAX => {
+                    // What a golden test or a CLI render pays: prepare, draw, tone map.
+                    let t = Instant::now();
+                    let r = render::render(&scene, &o).map_err(e)?;
+                    std::hint::black_box(resolve::to_rgb8(
+                        &r.data,
+                        Encoding::Radiance { exposure: 1.0 },
+                    ));
+                    one_shot.push(t.elapsed());
+                }
                 0 => {
                     let mark = HeapMark::now();
                     let f0 = minor_faults();
@@ -484,7 +516,8 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
         qf_ms: median_ms(&qf),
         peer8_ms: median_ms(&peer_times[0]),
         peerf_ms: median_ms(&peer_times[1]),
-        minimal_ms: fullscreen.then(|| (median_ms(&peer_times[2]), median_ms(&peer_times[3]))),
+        minimal_ms: minimal.map(|_| (median_ms(&peer_times[2]), median_ms(&peer_times[3]))),
+        one_shot_ms: (!one_shot.is_empty()).then(|| median_ms(&one_shot)),
         not_same,
         vertex_ms: median_ms(&stages[0]),
         setup_ms: median_ms(&stages[1]),
@@ -500,6 +533,84 @@ pub fn bench_scene(gpu: &GpuContext, path: &Path, opts: &BenchOptions) -> Result
     })
 }
 
+/// One committed scene's inspector clicks: a kept renderer (as `quadraster serve`
+/// keeps one) draws the colour frame once at the scene's own size (textures, glints
+/// and all), then `clicks` calls of `Renderer::inspect` (the browser inspector's
+/// `/api/pixel`) at pixels spread over the image, each timed around the call and its
+/// final colour checked bit for bit against the frame's pixel.
+#[derive(Clone, Debug)]
+pub struct ClickRow {
+    pub path: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub median_ms: f64,
+    pub max_ms: f64,
+}
+
+/// Times [`ClickRow`]'s clicks on the scene at `path` (the clicks of
+/// `lab/examples/latency.rs`: a 5-column grid of cell centres, moved a few pixels
+/// each so they fall on both quad parities).
+pub fn click_latency(path: &Path, clicks: usize) -> Result<ClickRow, String> {
+    let at = |e: quadraster::Error| format!("{}: {e}", path.display());
+    let scene = quadraster::scene::load(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut renderer = Renderer::new(&scene).map_err(at)?;
+    let mut img = Image::new(1, 1, [0.0; 4]);
+    renderer
+        .render_into(&RenderOptions::default(), &mut img)
+        .map_err(at)?;
+    let (w, h) = (scene.width, scene.height);
+    let clicks = clicks.max(1);
+    let (cols, rows) = (5u32, clicks.div_ceil(5) as u32);
+    let mut times = Vec::with_capacity(clicks);
+    for i in 0..clicks as u32 {
+        let (c, r) = (i % cols, i / cols);
+        let x = ((2 * c + 1) * w / (2 * cols) + 3 * i) % w;
+        let y = ((2 * r + 1) * h / (2 * rows) + 5 * i) % h;
+        let t = Instant::now();
+        let report = renderer
+            .inspect(
+                x,
+                y,
+                quadraster::views::Quantity::UvX,
+                quadraster::raster::CullMode::None,
+                None,
+            )
+            .map_err(at)?;
+        times.push(t.elapsed());
+        if report.final_color.map(f32::to_bits) != img.get(x, y).map(f32::to_bits) {
+            return Err(format!(
+                "{} at ({x}, {y}): the click's colour differs from the frame's",
+                path.display()
+            ));
+        }
+    }
+    Ok(ClickRow {
+        path: path.to_path_buf(),
+        width: w,
+        height: h,
+        median_ms: median_ms(&times),
+        max_ms: times.iter().max().map_or(0.0, |d| d.as_secs_f64() * 1e3),
+    })
+}
+
+/// Every `.toml` under `dir`, sorted (the committed scenes).
+pub fn scene_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let mut out = Vec::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            out.extend(scene_files(&p)?);
+        } else if p.extension().is_some_and(|e| e == "toml") {
+            out.push(p);
+        }
+    }
+    Ok(out)
+}
+
 /// CSV of the rows, one header line.
 pub fn csv(rows: &[Row]) -> String {
     let mut out = String::from(
@@ -508,7 +619,7 @@ pub fn csv(rows: &[Row]) -> String {
          minimal_rgba32f_ms,peer_over_minimal,same_work,vertex_ms,setup_ms,binning_ms,\
          raster_shade_ms,raster_only_ms,shading_ms,clear_resolve_ms,minor_faults,mesh_mb,\
          kept_mb,frame_peak_mb,peak_mb,frame_allocations,triangles_setup,bin_entries,\
-         quads_shaded,live_lanes,helper_lanes,quads_depth_culled\n",
+         quads_shaded,live_lanes,helper_lanes,quads_depth_culled,one_shot_ms\n",
     );
     for r in rows {
         let q = r.stats.quads;
@@ -516,7 +627,7 @@ pub fn csv(rows: &[Row]) -> String {
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.3},{:.3},{:.4},{},{},{},{},{:.3},{:.3},\
-             {:.3},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{},{}",
+             {:.3},{:.3},{:.3},{:.3},{:.3},{},{:.3},{:.3},{:.3},{:.3},{},{},{},{},{},{},{},{}",
             r.name,
             r.view,
             r.path.display(),
@@ -556,16 +667,19 @@ pub fn csv(rows: &[Row]) -> String {
             q.live_lanes,
             q.helper_lanes,
             q.quads_depth_culled,
+            opt(r.one_shot_ms),
         );
     }
     out
 }
 
-/// The markdown tables: one line per scene view with both ratios, the leanness check,
-/// and the stage breakdown.
-pub fn markdown(rows: &[Row], header: &str) -> String {
+/// The markdown tables: issue 25's done criteria (where the rows and clicks hold
+/// them), one line per scene view with both ratios, the leanness check, and the stage
+/// breakdown.
+pub fn markdown(rows: &[Row], clicks: &[ClickRow], header: &str) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{header}\n");
+    out.push_str(&criteria(rows, clicks));
     out.push_str(
         "| scene | view | triangles | quadraster 8-bit ms | peer rgba8 ms | ratio 8-bit | \
          quadraster float ms | peer rgba32f ms | ratio float | faults / frame | peak MB | same work |\n\
@@ -643,6 +757,79 @@ pub fn markdown(rows: &[Row], header: &str) -> String {
             r.frame_heap.allocations,
         );
     }
+    out
+}
+
+/// Issue 25's done criteria as a table: on the one-light K16 plane and the
+/// 100k-triangle mesh, quadraster's 8-bit frame over the minimal shader's rgba8 frame
+/// (at most 1, goal 0.5) and the one-shot frame over the kept one (at most 1.2); the
+/// slowest inspector click over the committed scenes (under 20 ms). Empty when the
+/// run has none of them.
+pub fn criteria(rows: &[Row], clicks: &[ClickRow]) -> String {
+    let mut lines = Vec::new();
+    let yes = |ok: bool| if ok { "yes" } else { "no" };
+    for r in rows
+        .iter()
+        .filter(|r| minimal_shader(&r.path) == Some(PeerShader::MinimalK16))
+    {
+        if let Some((m8, _)) = r.minimal_ms {
+            let x = r.q8_ms / m8;
+            lines.push(format!(
+                "| {} ({}, {} triangles): quadraster 8-bit frame / minimal shader rgba8 frame | \
+                 {:.1} / {m8:.1} ms = **{x:.2}** | at most 1 (goal 0.5) | {} |",
+                r.name,
+                r.view,
+                r.triangles,
+                r.q8_ms,
+                yes(x <= 1.0)
+            ));
+        }
+    }
+    for r in rows
+        .iter()
+        .filter(|r| minimal_shader(&r.path) == Some(PeerShader::MinimalK16))
+    {
+        if let Some(one) = r.one_shot_ms {
+            let x = one / r.q8_ms;
+            lines.push(format!(
+                "| {} ({}): one-shot `render::render` + `to_rgb8` / kept `Renderer` 8-bit frame | \
+                 {one:.1} / {:.1} ms = **{x:.2}** | at most 1.2 | {} |",
+                r.name,
+                r.view,
+                r.q8_ms,
+                yes(x <= 1.2)
+            ));
+        }
+    }
+    if let Some(worst) = clicks.iter().max_by(|a, b| a.max_ms.total_cmp(&b.max_ms)) {
+        let median = {
+            let mut m: Vec<f64> = clicks.iter().map(|c| c.median_ms).collect();
+            m.sort_by(f64::total_cmp);
+            m[m.len() / 2]
+        };
+        lines.push(format!(
+            "| slowest inspector click over {} committed scenes (each at its own size) | \
+             **{:.2} ms** ({} {}x{}; median scene's median click {median:.2} ms) | under 20 ms | {} |",
+            clicks.len(),
+            worst.max_ms,
+            worst.path.display(),
+            worst.width,
+            worst.height,
+            yes(worst.max_ms < 20.0)
+        ));
+    }
+    if lines.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "Issue 25's done criteria (the rows below and the click run after them):\n\n\
+         | criterion | measured | bound | met |\n|---|---|---|---|\n",
+    );
+    for l in lines {
+        out.push_str(&l);
+        out.push('\n');
+    }
+    out.push('\n');
     out
 }
 

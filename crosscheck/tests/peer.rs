@@ -136,6 +136,52 @@ fn minimal_shader_computes_the_same_model() {
     }
 }
 
+/// The minimal K16 shader is the one-light Kaplanyan 2016 scenes' model: within 2e-3
+/// (relative, or absolute below 1e-2) of the specialised peer on every pixel, on the
+/// plane and on the 100k-triangle mesh; and it refuses a frame of another model.
+#[test]
+fn minimal_k16_shader_computes_the_same_model() {
+    let gpu = GpuContext::new().unwrap_or_else(|e| panic!("{e}"));
+    for name in ["perf/k16_plane.toml", "perf/dress_k16.toml"] {
+        let s = scene(name, 192, 108);
+        let (frame, _) = crosscheck_frame(&s);
+        let mut peer = Vec::new();
+        let mut minimal = Vec::new();
+        let p = gpu
+            .peer_frame(
+                &frame,
+                PeerShader::Specialised,
+                PeerTarget::Rgba32Float,
+                1.0,
+            )
+            .unwrap();
+        gpu.draw_peer(&p, &mut peer).unwrap();
+        let m = gpu
+            .peer_frame(&frame, PeerShader::MinimalK16, PeerTarget::Rgba32Float, 1.0)
+            .unwrap();
+        gpu.draw_peer(&m, &mut minimal).unwrap();
+        let (a, b) = (floats(&peer), floats(&minimal));
+        let mut worst = 0.0f32;
+        let mut lit = 0;
+        for (x, y) in a.iter().zip(&b) {
+            lit += (x[3] != 0.0) as usize;
+            for c in 0..3 {
+                let d = (x[c] - y[c]).abs() / x[c].abs().max(1e-2);
+                worst = worst.max(d);
+            }
+        }
+        assert!(lit > 192 * 108 / 8, "{name}: {lit} pixels drawn");
+        assert!(worst < 2e-3, "{name}: worst relative difference {worst}");
+    }
+    // Two lights: not the shader's model.
+    let (frame, _) = crosscheck_frame(&scene("perf/fullscreen.toml", 32, 32));
+    let err = gpu
+        .peer_frame(&frame, PeerShader::MinimalK16, PeerTarget::Rgba32Float, 1.0)
+        .err()
+        .expect("a two-light frame is refused");
+    assert!(err.to_string().contains("one directional light"), "{err}");
+}
+
 fn crosscheck_frame(s: &quadraster::scene::Scene) -> (crosscheck::gpu::GpuFrame, Option<String>) {
     let ctx = quadraster::render::PreparedScene::new(s).unwrap();
     (crosscheck::frame::gpu_frame(&ctx), None)
