@@ -366,7 +366,7 @@ pub(crate) mod avx2 {
         1.149_400_3e-5,
         -4.286_558e-5,
         1.435_515_3e-4,
-        -6.016_229_6e-4,
+        -6.016_23e-4,
         2.812_993_8e-3,
         -1.598_917e-2,
         0.164_451_88,
@@ -416,9 +416,9 @@ pub(crate) mod avx2 {
         }
         // 2^(5e/12), e = idx - 9.
         let lo = _mm256_setr_ps(
-            0.074_325_446,
+            0.074_325_45,
             0.099_212_57,
-            0.132_432_89,
+            0.132_432_9,
             0.176_776_7,
             0.235_968_58,
             0.314_980_26,
@@ -475,8 +475,8 @@ pub(crate) mod avx2 {
         _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, b);
         if near != 0 {
             let mut vals = [0f32; 32];
-            for j in 0..4 {
-                _mm256_storeu_ps(vals.as_mut_ptr().add(8 * j), v[j]);
+            for (j, vj) in v.iter().enumerate() {
+                _mm256_storeu_ps(vals.as_mut_ptr().add(8 * j), *vj);
             }
             let mut m = near as u32;
             while m != 0 {
