@@ -117,6 +117,10 @@ pub struct QuadRecord {
     /// that shader's; the standard shader's records are absent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shader: Option<String>,
+    /// The material's own shader's named values on this quad, lane by lane
+    /// ([`crate::frame::CustomShader::trace`]), where it traces.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<crate::frame::ShaderTrace>,
     /// Index of the triangle in its draw.
     pub primitive_id: u32,
     /// Counter-clockwise in NDC.
@@ -399,6 +403,7 @@ impl Recording<'_, '_, '_> {
                 specular_aa: shader.material.specular_aa.name(),
                 glint_method: shader.material.glints.map(|g| g.method.name()),
                 shader: None,
+                trace: None,
                 primitive_id: q.primitive_id,
                 front_facing: q.front_facing,
                 lanes,
@@ -450,6 +455,7 @@ impl Recording<'_, '_, '_> {
                 specular_aa: m.specular_aa.name(),
                 glint_method: None,
                 shader: m.shader.as_ref().map(|s| s.path.display().to_string()),
+                trace: shader.trace(q),
                 primitive_id: q.primitive_id,
                 front_facing: q.front_facing,
                 lanes,

@@ -14,6 +14,7 @@ pub use crate::frame::{
     display_of_radiance, draw_scene, jitter_matrix, load_normal_maps, load_textures,
     material_sampler, scene_files, shader_lights, CustomShader, FrameBindings, FrameOptions,
     MaterialShading, ObjectShader, ObjectVertexShader, PreparedScene, Rendered, ShaderFactory,
+    ShaderTrace, TraceRow,
 };
 pub use crate::resolve::PixelLayout;
 pub use renderer::Renderer;

@@ -47,6 +47,43 @@ pub trait CustomShader: FragmentShader + Send {
     fn take_error(&self) -> Result<(), Error> {
         Ok(())
     }
+
+    /// The shader's named values on `quad`, lane by lane, for the inspector; the
+    /// default (a shader that cannot trace) has none.
+    fn trace(&self, _quad: &Quad) -> Option<ShaderTrace> {
+        None
+    }
+}
+
+/// A custom shader's run on one quad: every named value it computed, per lane
+/// ([`CustomShader::trace`]).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ShaderTrace {
+    /// In source order; a value computed several times (in a loop, or a `var` stored
+    /// to again) has a row per time, in execution order.
+    pub rows: Vec<TraceRow>,
+    /// The rows stopped at a limit: the shader computed more.
+    pub truncated: bool,
+}
+
+/// One named value of a [`ShaderTrace`] at one point of the run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TraceRow {
+    /// The name in the source.
+    pub name: String,
+    /// `"let"` (or `"const"`), `"arg"` (a function's argument, as the call starts),
+    /// or `"var"`: a `var`'s row is its value after a store (or its initialiser).
+    pub kind: &'static str,
+    /// The source line (1-based; 0 where the shader gives none).
+    pub line: u32,
+    /// The type, in the shader language's spelling.
+    pub ty: String,
+    /// The lanes that ran it (the execution mask there), in quad order.
+    pub active: [bool; 4],
+    /// The lanes that were helpers there: not live in the draw, or discarded so far.
+    pub helper: [bool; 4],
+    /// Each lane's components (bools as 0 and 1; in JSON, a non-finite float is null).
+    pub lanes: [Vec<f64>; 4],
 }
 
 /// Builds the shader of a scene material that names a shader file

@@ -21,7 +21,9 @@ mod prepared;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-pub use custom::{CustomShader, FrameBindings, MaterialShading, ShaderFactory};
+pub use custom::{
+    CustomShader, FrameBindings, MaterialShading, ShaderFactory, ShaderTrace, TraceRow,
+};
 pub use prepared::{scene_files, PreparedScene};
 
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};

@@ -138,6 +138,20 @@ pub(crate) struct Compiled {
     pub resources: Vec<ResourceSlot>,
     /// The source location of every loop, for the budget's error.
     pub loops: Vec<Option<Location>>,
+    /// The named values a trace records (empty unless compiled to trace).
+    pub trace_sites: Vec<TraceSite>,
+}
+
+/// A named value a trace compile records ([`Compiler::trace`]).
+#[derive(Clone, Debug)]
+pub(crate) struct TraceSite {
+    pub name: String,
+    pub kind: &'static str,
+    pub line: u32,
+    /// Byte offset in the source: orders the trace's rows.
+    pub offset: u32,
+    pub ty: String,
+    pub kinds: Vec<Kind>,
 }
 
 struct FnCtx<'f> {
@@ -165,6 +179,10 @@ pub(crate) struct Compiler<'a> {
     resource_index: HashMap<Handle<naga::GlobalVariable>, u32>,
     privates: HashMap<Handle<naga::GlobalVariable>, (u32, Shape)>,
     loops: Vec<Option<Location>>,
+    /// Compile trace nodes after every named value's statement (a separate compile:
+    /// the drawing one has none).
+    pub trace: bool,
+    trace_sites: Vec<TraceSite>,
 }
 
 type R<T> = Result<T, WgslError>;
@@ -231,7 +249,80 @@ impl<'a> Compiler<'a> {
             resource_index: HashMap::new(),
             privates: HashMap::new(),
             loops: Vec::new(),
+            trace: false,
+            trace_sites: Vec::new(),
         }
+    }
+
+    /// A trace node: records registers `at..at + len` under site `kind name` at `span`
+    /// for the lanes of the mask (None: a value the trace cannot show).
+    fn trace_node(
+        &mut self,
+        name: &str,
+        kind: &'static str,
+        span: naga::Span,
+        at: u32,
+        shape: &Shape,
+    ) -> St {
+        let site = self.trace_sites.len() as u32;
+        let mut kinds = Vec::new();
+        shape.kinds(&mut kinds);
+        let loc = Location::of(span, self.source);
+        self.trace_sites.push(TraceSite {
+            name: name.to_string(),
+            kind,
+            line: loc.map_or(0, |l| l.line),
+            offset: if span.is_defined() {
+                span.to_range().map_or(0, |r| r.start as u32)
+            } else {
+                0
+            },
+            ty: crate::UniformType::of(shape).to_string(),
+            kinds,
+        });
+        let (at, len) = (at as usize, shape.len() as usize);
+        Box::new(move |m, _, mask| {
+            if m.trace.len() < crate::TRACE_LIMIT {
+                let regs = m.r[at..at + len].to_vec();
+                m.trace.push(crate::machine::Event {
+                    site,
+                    active: mask,
+                    killed: m.killed,
+                    regs,
+                });
+            } else {
+                m.trace_truncated = true;
+            }
+            mask
+        })
+    }
+
+    /// The trace node of named expression `h`, if it is a value.
+    fn trace_expr(&mut self, cx: &FnCtx<'_>, h: Handle<E>) -> Option<St> {
+        let name = cx.fun.named_expressions.get(&h)?;
+        let Some(Val::Regs { at, shape }) = &cx.vals[h.index()] else {
+            return None;
+        };
+        let kind = match cx.fun.expressions[h] {
+            E::Constant(_) | E::Literal(_) | E::Override(_) => "const",
+            E::FunctionArgument(_) => "arg",
+            _ => "let",
+        };
+        let (at, shape) = (*at, shape.clone());
+        Some(self.trace_node(name, kind, cx.fun.expressions.get_span(h), at, &shape))
+    }
+
+    /// The trace node of named local `i` (after a store to it).
+    fn trace_local(&mut self, cx: &FnCtx<'_>, i: usize, span: naga::Span) -> Option<St> {
+        let (h, lv) = cx.fun.local_variables.iter().nth(i)?;
+        let name = lv.name.as_ref()?;
+        let (at, shape) = cx.locals[i].clone();
+        let span = if span.is_defined() {
+            span
+        } else {
+            cx.fun.local_variables.get_span(h)
+        };
+        Some(self.trace_node(name, "var", span, at, &shape))
     }
 
     fn alloc(&mut self, n: u32) -> u32 {
@@ -402,6 +493,7 @@ impl<'a> Compiler<'a> {
             uniforms: self.uniforms,
             resources: self.resources,
             loops: self.loops,
+            trace_sites: self.trace_sites,
         })
     }
 
@@ -590,7 +682,23 @@ impl<'a> Compiler<'a> {
             .filter(|(i, _)| !once.contains(i))
             .map(|(_, op)| op)
             .collect();
-        let body = self.block(&mut cx, &fun.body)?;
+        let mut body = Vec::new();
+        if self.trace {
+            // Values no statement computes: named constants and initialised locals,
+            // recorded as the call starts (the rows sort by source position).
+            for h in fun.named_expressions.keys() {
+                if !emitted[h.index()] && !matches!(fun.expressions[*h], E::CallResult(_)) {
+                    body.extend(self.trace_expr(&cx, *h));
+                }
+            }
+            for (i, (h, lv)) in fun.local_variables.iter().enumerate() {
+                if lv.init.is_some() {
+                    let span = fun.local_variables.get_span(h);
+                    body.extend(self.trace_local(&cx, i, span));
+                }
+            }
+        }
+        body.extend(self.block(&mut cx, &fun.body)?);
         Ok(Arc::new(CompiledFn {
             args,
             ret: cx.ret.as_ref().map(|(at, s)| (*at, s.len())),
@@ -676,6 +784,11 @@ impl<'a> Compiler<'a> {
                             }
                             mask
                         }));
+                    }
+                    if self.trace {
+                        for h in range.clone() {
+                            out.extend(self.trace_expr(cx, h));
+                        }
                     }
                 }
                 S::Block(ref b) => {
@@ -822,6 +935,11 @@ impl<'a> Compiler<'a> {
                     let p = self.ptr(cx, pointer)?;
                     let (src, _) = self.regs(cx, value)?;
                     out.push(self.store(p, src, span)?);
+                    if self.trace {
+                        if let Some(i) = local_root(cx.fun, pointer) {
+                            out.extend(self.trace_local(cx, i, span));
+                        }
+                    }
                 }
                 S::Call {
                     function,
@@ -876,6 +994,9 @@ impl<'a> Compiler<'a> {
                         }
                         mask
                     }));
+                    if let (true, Some(h)) = (self.trace, result) {
+                        out.extend(self.trace_expr(cx, h));
+                    }
                 }
                 S::ControlBarrier(_) | S::MemoryBarrier(_) => {
                     return Err(self.unsupported("barriers", span))

@@ -40,9 +40,10 @@ mod shape;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
+use quadraster::render::{ShaderTrace, TraceRow};
 
 pub use error::{Location, WgslError};
 pub use scene::{
@@ -56,6 +57,9 @@ use shape::{Kind, Shape};
 /// Loop iterations a quad may run, all loops together, unless
 /// [`Options::iteration_budget`] says otherwise.
 pub const DEFAULT_ITERATION_BUDGET: u64 = 1 << 20;
+
+/// Rows a [`WgslShader::trace_quad`] records at most (a loop's values repeat).
+pub const TRACE_LIMIT: usize = 4096;
 
 /// The varying of the library's standard vertex stage that each `@location` reads by
 /// default: location 0 the world position, 1 the normal, 2 the uv, 3 the tangent (the
@@ -201,6 +205,54 @@ struct Program {
     file: String,
     compiled: Compiled,
     budget: u64,
+    /// What the trace compile needs: the source, the entry point, the overrides.
+    source: String,
+    entry: usize,
+    overrides: HashMap<String, f64>,
+    /// The trace compile, made at the first [`WgslShader::trace_quad`].
+    traced: OnceLock<Result<Compiled, WgslError>>,
+}
+
+/// Parses and validates `source` with naga.
+fn front(file: &str, source: &str) -> Result<(naga::Module, naga::valid::ModuleInfo), WgslError> {
+    let module = naga::front::wgsl::parse_str(source).map_err(|e| WgslError::Parse {
+        file: file.to_string(),
+        at: e.location(source).map(|l| Location {
+            line: l.line_number,
+            column: l.line_position,
+            text: source
+                .lines()
+                .nth(l.line_number as usize - 1)
+                .unwrap_or("")
+                .to_string(),
+        }),
+        message: e.message().to_string(),
+    })?;
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        // Everything naga can validate: what the executor does not run it refuses
+        // by name, where it is used.
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .map_err(|e| {
+        let mut message = e.as_inner().to_string();
+        let mut src = std::error::Error::source(e.as_inner());
+        while let Some(s) = src {
+            message += &format!(": {s}");
+            src = s.source();
+        }
+        WgslError::Validation {
+            file: file.to_string(),
+            // The innermost span: naga lists the function's first.
+            at: e
+                .spans()
+                .last()
+                .and_then(|(span, _)| Location::of(*span, source)),
+            message,
+        }
+    })?;
+    Ok((module, info))
 }
 
 static NEXT_PROGRAM: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -274,43 +326,7 @@ impl WgslShader {
         source: &str,
         options: &Options,
     ) -> Result<WgslShader, WgslError> {
-        let module = naga::front::wgsl::parse_str(source).map_err(|e| WgslError::Parse {
-            file: file.to_string(),
-            at: e.location(source).map(|l| Location {
-                line: l.line_number,
-                column: l.line_position,
-                text: source
-                    .lines()
-                    .nth(l.line_number as usize - 1)
-                    .unwrap_or("")
-                    .to_string(),
-            }),
-            message: e.message().to_string(),
-        })?;
-        let info = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            // Everything naga can validate: what the executor does not run it refuses
-            // by name, where it is used.
-            naga::valid::Capabilities::all(),
-        )
-        .validate(&module)
-        .map_err(|e| {
-            let mut message = e.as_inner().to_string();
-            let mut src = std::error::Error::source(e.as_inner());
-            while let Some(s) = src {
-                message += &format!(": {s}");
-                src = s.source();
-            }
-            WgslError::Validation {
-                file: file.to_string(),
-                // The innermost span: naga lists the function's first.
-                at: e
-                    .spans()
-                    .last()
-                    .and_then(|(span, _)| Location::of(*span, source)),
-                message,
-            }
-        })?;
+        let (module, info) = front(file, source)?;
         let fragments: Vec<usize> = module
             .entry_points
             .iter()
@@ -365,6 +381,10 @@ impl WgslShader {
                 file: file.to_string(),
                 compiled,
                 budget: options.iteration_budget,
+                source: source.to_string(),
+                entry: index,
+                overrides: options.overrides.clone(),
+                traced: OnceLock::new(),
             }),
             uniforms,
             resources,
@@ -689,27 +709,7 @@ impl WgslShader {
                 Some(ms.swap_remove(i).1)
             })
             .unwrap_or_else(|| compile::machine(c, p.budget));
-        let env = Env {
-            uniforms: &self.uniforms,
-            resources: &self.resources,
-        };
-        m.iters = 0;
-        m.abort = None;
-        m.killed = 0;
-        m.brk = 0;
-        m.cont = 0;
-        for op in &c.private_init {
-            op(&mut m, &env);
-        }
-        self.inputs(&mut m, q);
-        for op in &c.entry.locals_init {
-            op(&mut m, &env);
-        }
-        run_block(&c.entry.body, &mut m, &env, 0xF);
-        let o = c.output as usize;
-        let lane = |k: usize| F4(m.r[o + k].map(f32::from_bits));
-        let color = V4::new(lane(0), lane(1), lane(2), lane(3));
-        let kept = LaneMask(!m.killed & 0xF);
+        let (color, kept) = self.execute(c, &mut m, q);
         let abort = m.abort;
         MACHINES.with_borrow_mut(|ms| {
             if ms.len() >= MACHINES_PER_THREAD {
@@ -730,6 +730,112 @@ impl WgslShader {
             return none;
         }
         (color, kept)
+    }
+
+    /// Runs compiled program `c` (this shader's, or its trace compile) on `q`.
+    fn execute(&self, c: &Compiled, m: &mut Machine, q: &Quad) -> (V4, LaneMask) {
+        let env = Env {
+            uniforms: &self.uniforms,
+            resources: &self.resources,
+        };
+        m.iters = 0;
+        m.abort = None;
+        m.killed = 0;
+        m.brk = 0;
+        m.cont = 0;
+        for op in &c.private_init {
+            op(m, &env);
+        }
+        self.inputs(m, q);
+        for op in &c.entry.locals_init {
+            op(m, &env);
+        }
+        run_block(&c.entry.body, m, &env, 0xF);
+        let o = c.output as usize;
+        let lane = |k: usize| F4(m.r[o + k].map(f32::from_bits));
+        let color = V4::new(lane(0), lane(1), lane(2), lane(3));
+        (color, LaneMask(!m.killed & 0xF))
+    }
+
+    /// Runs the shader on one quad recording every named value: each named `let`
+    /// (naga's named expressions, call results and constants included) where it is
+    /// computed, and each named `var` after every store to it (and its initialiser),
+    /// with the four lanes' values, the lanes that ran it and the helper lanes.
+    /// Rows are in source order, repeats (loops) in execution order. The trace runs
+    /// a second compile of the shader, with trace nodes, made at the first call:
+    /// drawing never runs one.
+    pub fn trace_quad(&self, q: &Quad) -> Result<ShaderTrace, WgslError> {
+        let p = &*self.program;
+        let c = p
+            .traced
+            .get_or_init(|| {
+                let (module, info) = front(&p.file, &p.source)?;
+                let mut compiler =
+                    compile::Compiler::new(&module, &info, &p.source, &p.file, &p.overrides);
+                compiler.trace = true;
+                compiler.entry(p.entry)
+            })
+            .as_ref()
+            .map_err(Clone::clone)?;
+        if let Some(i) = self.resources.iter().position(Option::is_none) {
+            let r = &c.resources[i];
+            return Err(WgslError::Interface {
+                file: p.file.clone(),
+                message: format!(
+                    "{} `{}` (@group({}) @binding({})) is not bound",
+                    if r.texture { "texture" } else { "sampler" },
+                    r.name,
+                    r.group,
+                    r.binding
+                ),
+            });
+        }
+        let mut m = compile::machine(c, p.budget);
+        self.execute(c, &mut m, q);
+        if let Some(site) = m.abort {
+            return Err(WgslError::IterationBudget {
+                file: p.file.clone(),
+                at: c.loops[site as usize].clone(),
+                budget: p.budget,
+            });
+        }
+        let not_live = !q.live.0 & 0xF;
+        let mask = |b: u8| std::array::from_fn(|l| b >> l & 1 != 0);
+        let mut rows: Vec<(u32, usize, TraceRow)> = m
+            .trace
+            .iter()
+            .enumerate()
+            .map(|(seq, ev)| {
+                let site = &c.trace_sites[ev.site as usize];
+                let lanes = std::array::from_fn(|l| {
+                    ev.regs
+                        .iter()
+                        .zip(&site.kinds)
+                        .map(|(r, k)| match k {
+                            Kind::F32 => f32::from_bits(r[l]) as f64,
+                            Kind::I32 => r[l] as i32 as f64,
+                            Kind::U32 => r[l] as f64,
+                            Kind::Bool => (r[l] != 0) as u32 as f64,
+                        })
+                        .collect()
+                });
+                let row = TraceRow {
+                    name: site.name.clone(),
+                    kind: site.kind,
+                    line: site.line,
+                    ty: site.ty.clone(),
+                    active: mask(ev.active),
+                    helper: mask(not_live | ev.killed),
+                    lanes,
+                };
+                (site.offset, seq, row)
+            })
+            .collect();
+        rows.sort_by_key(|(offset, seq, _)| (*offset, *seq));
+        Ok(ShaderTrace {
+            rows: rows.into_iter().map(|(_, _, r)| r).collect(),
+            truncated: m.trace_truncated,
+        })
     }
 
     fn inputs(&self, m: &mut Machine, q: &Quad) {

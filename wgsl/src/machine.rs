@@ -43,6 +43,19 @@ pub(crate) struct Machine {
     pub budget: u64,
     /// The loop (index into the program's loop sites) that ran out of budget.
     pub abort: Option<u32>,
+    /// What a trace compile's nodes recorded (a drawing compile has none).
+    pub trace: Vec<Event>,
+    /// A trace node found `trace` full.
+    pub trace_truncated: bool,
+}
+
+/// A named value a trace node recorded: its site, the lanes that ran it, the lanes
+/// discarded by then, and its registers.
+pub(crate) struct Event {
+    pub site: u32,
+    pub active: u8,
+    pub killed: u8,
+    pub regs: Vec<Reg>,
 }
 
 impl Machine {
@@ -55,6 +68,8 @@ impl Machine {
             iters: 0,
             budget: 0,
             abort: None,
+            trace: Vec::new(),
+            trace_truncated: false,
         }
     }
 }

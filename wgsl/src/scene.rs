@@ -569,6 +569,10 @@ fn set(
 }
 
 impl CustomShader for SceneShader {
+    fn trace(&self, quad: &Quad) -> Option<quadraster::render::ShaderTrace> {
+        self.shader.trace_quad(quad).ok()
+    }
+
     fn set_frame(&mut self, frame: &FrameBindings<'_>) {
         let (g, b) = FRAME_BINDING;
         let s = &mut self.shader;
