@@ -14,3 +14,4 @@ mod serve_api;
 mod serve_browser;
 mod specular_study;
 mod wgsl_scene;
+mod wgsl_trace;
