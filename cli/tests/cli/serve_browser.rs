@@ -2,7 +2,10 @@
 //! `chromedriver` over the W3C WebDriver HTTP protocol. Opens the page, clicks a
 //! silhouette pixel and checks the report's table shows a helper lane, switches the
 //! view and checks the image changed, and saves a screenshot (the one README shows,
-//! docs/images/serve.png, is rewritten with `QUADRASTER_UPDATE_GOLDEN=1`).
+//! docs/images/serve.png, is rewritten with `QUADRASTER_UPDATE_GOLDEN=1`); and clicks
+//! a silhouette pixel of a WGSL material (`scenes/wgsl/checker.toml`) and checks the
+//! shader trace's table: a row per traced value, the helper lane marked, and the
+//! values of a row those of the report.
 //!
 //! Needs Debian's chromium and chromedriver, so it is `#[ignore]`d: a plain `cargo test`
 //! lists it as ignored (never passed without running), and `.ci/run` installs the
@@ -297,4 +300,151 @@ fn the_page_shows_a_helper_lane_and_switches_views() {
         std::fs::write(&tmp, &png).unwrap();
         std::fs::rename(&tmp, &out).unwrap();
     }
+}
+
+/// A silhouette pixel of a scene whose materials may name WGSL shaders: covered, in a
+/// quad with a lane not covered (a helper).
+fn wgsl_silhouette_pixel(scene: &quadraster::scene::Scene) -> (u32, u32) {
+    use quadraster::render::{RenderOptions, Renderer};
+    let shaders = quadraster_wgsl::SceneShaders::default();
+    let mut r = Renderer::with_shaders(scene, &shaders).expect("scene prepares");
+    let cov = r
+        .render(&RenderOptions {
+            view: quadraster::views::View::Coverage,
+            ..RenderOptions::default()
+        })
+        .expect("coverage renders")
+        .data;
+    let covered = |x: u32, y: u32| cov.get(x, y)[3] > 0.0;
+    let lanes = [(0, 0), (1, 0), (0, 1), (1, 1)];
+    for qy in (0..scene.height - 1).step_by(2) {
+        for qx in (0..scene.width - 1).step_by(2) {
+            let n = lanes
+                .iter()
+                .filter(|(dx, dy)| covered(qx + dx, qy + dy))
+                .count();
+            if (1..4).contains(&n) {
+                let (dx, dy) = lanes
+                    .into_iter()
+                    .find(|(dx, dy)| covered(qx + dx, qy + dy))
+                    .expect("one is covered");
+                return (qx + dx, qy + dy);
+            }
+        }
+    }
+    panic!("the scene has no silhouette");
+}
+
+#[test]
+#[ignore = "needs chromium and chromium-driver (apt-get); run: cargo test -p quadraster-cli --test cli serve_browser:: -- --include-ignored"]
+fn a_click_traces_the_wgsl_shader_per_lane() {
+    Driver::require();
+    let path = common::scenes_dir().join("wgsl/checker.toml");
+    let scene = common::load_scene("wgsl/checker.toml");
+    let (x, y) = wgsl_silhouette_pixel(&scene);
+    let server = serve::start(&path, &[]);
+    let d = Driver::start();
+    let url = format!(
+        "http://{}/#view=color&zoom=8&cx={}&cy={}",
+        server.addr,
+        x as f32 + 0.5,
+        y as f32 + 0.5
+    );
+    d.session("/url", "POST", Some(json!({ "url": url })));
+    d.wait_for(
+        "the first image",
+        "return document.body.dataset.state === 'ready'",
+    );
+    let canvas = d.element("#canvas-a");
+    let origin = json!({ ELEMENT: canvas });
+    d.session(
+        "/actions",
+        "POST",
+        Some(json!({"actions": [{
+            "type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
+            "actions": [
+                {"type": "pointerMove", "duration": 0, "origin": origin, "x": 0, "y": 0},
+                {"type": "pointerDown", "button": 0},
+                {"type": "pointerUp", "button": 0}
+            ]
+        }]})),
+    );
+    d.wait_for(
+        "the pixel's report",
+        "return document.body.dataset.inspect === 'ready'",
+    );
+    // What the page drew from: the report it fetched.
+    let rep = d.script("return report");
+    assert_eq!(
+        rep["pixel"],
+        json!([x, y]),
+        "the click inspected ({x}, {y})"
+    );
+    let quad = &rep["quads"][0];
+    let rows = quad["trace"]["rows"].as_array().expect("a trace");
+    let live: Vec<bool> = (0..4)
+        .map(|l| quad["lanes"][l]["live"].as_bool().unwrap())
+        .collect();
+    assert!(
+        live.contains(&false),
+        "the quad has a helper lane: {live:?}"
+    );
+
+    // The table: a row per traced value, a column per lane, helpers marked.
+    let table = d.script(
+        "const t = document.querySelector('table.trace');
+         return t && {
+           heads: [...t.rows[0].cells].map(c => c.textContent),
+           rows: [...t.querySelectorAll('tr[data-name]')].map(tr => ({
+             name: tr.dataset.name, line: +tr.dataset.line,
+             cells: [...tr.cells].map(c => c.title || c.textContent),
+             helper: [...tr.cells].slice(4).map(c => c.classList.contains('trace-helper')),
+           })),
+         };",
+    );
+    let trs = table["rows"].as_array().expect("a trace table");
+    assert_eq!(trs.len(), rows.len(), "a row per traced value");
+    for l in 0..4 {
+        let head = table["heads"][4 + l].as_str().unwrap();
+        assert_eq!(head.contains("helper"), !live[l], "lane {l}: {head}");
+    }
+    // The entry point's `albedo` (a vec3): its cells show the lanes' values.
+    let i = rows
+        .iter()
+        .position(|r| r["name"] == "albedo")
+        .expect("an albedo row");
+    let tr = &trs[i];
+    assert_eq!(tr["name"], "albedo");
+    assert_eq!(tr["line"], rows[i]["line"]);
+    assert_eq!(tr["cells"][3], "vec3<f32>");
+    for l in 0..4 {
+        let cell = tr["cells"][4 + l].as_str().unwrap();
+        let shown: Vec<f64> = cell
+            .trim_matches(['(', ')'])
+            .split(", ")
+            .map(|s| s.parse().unwrap_or_else(|_| panic!("a number: {cell}")))
+            .collect();
+        let want: Vec<f64> = rows[i]["lanes"][l]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(shown.len(), 3, "{cell}");
+        for (s, w) in shown.iter().zip(&want) {
+            assert!(
+                (s - w).abs() <= 1e-3 * w.abs().max(1e-3),
+                "lane {l}: {cell} vs {want:?}"
+            );
+        }
+        assert_eq!(tr["helper"][l], !live[l], "lane {l}'s cell marked");
+    }
+    // For a look at the table: into the build's scratch folder.
+    let shot = d.session("/screenshot", "GET", None);
+    let png = base64_decode(shot.as_str().expect("base64 PNG"));
+    std::fs::write(
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("serve-trace.png"),
+        png,
+    )
+    .unwrap();
 }

@@ -379,6 +379,7 @@ function reportHtml(rep, aa) {
     h += `<div class="diff">ddx_fine: lanes 0,1: ${d(1, 0)}; lanes 2,3: ${d(3, 2)}<br>`;
     h += `ddy_fine: lanes 0,2: ${d(2, 0)}; lanes 1,3: ${d(3, 1)}<br>`;
     h += `ddx_coarse (every lane): ${d(1, 0)}; ddy_coarse (every lane): ${d(2, 0)}</div>`;
+    if (rec.trace) h += traceHtml(rec, me);
     const cells = rec.lanes[me].glint_cells;
     if (cells.length) {
       h += `<table class="cells"><tr><th>level</th><th>ix</th><th>iy</th><th>weight</th><th>expected N</th><th>p</th><th>count</th><th>D_c</th></tr>`;
@@ -387,6 +388,29 @@ function reportHtml(rep, aa) {
     }
   });
   return h;
+}
+
+// The material's own shader's named values on this quad: a row per value (in source
+// order; a var after each store, a loop's values once per iteration), a column per lane.
+function traceHtml(rec, me) {
+  const t = rec.trace;
+  let h = `<h3>shader trace: ${esc(rec.shader)} (${t.rows.length} values${t.truncated ? ", stopped at the limit" : ""})</h3>`;
+  h += `<div class="legend">dimmed: the lane did not run the statement (outside the execution mask); <span class="trace-helper">pink</span>: a helper lane (not live, or discarded)</div>`;
+  h += `<table class="trace" id="trace-${rec.object}-${rec.primitive_id}"><tr><th>line</th><th>kind</th><th>name</th><th>type</th>`;
+  rec.lanes.forEach((l, k) => { h += `<th class="${k === me ? "this-pixel" : ""}">lane ${k}${l.live ? "" : " (helper)"}</th>`; });
+  h += "</tr>";
+  const boolish = (ty) => /bool/.test(ty);
+  const one = (v, ty) => (v === null ? "non-finite" : boolish(ty) ? String(v !== 0) : f(v, 4));
+  for (const r of t.rows) {
+    h += `<tr data-name="${esc(r.name)}" data-line="${r.line}"><td>${r.line}</td><td>${esc(r.kind)}</td><td class="name">${esc(r.name)}</td><td class="name" title="${esc(r.ty)}">${esc(r.ty.length > 24 ? r.ty.slice(0, 22) + "…" : r.ty)}</td>`;
+    r.lanes.forEach((v, k) => {
+      const cls = [r.active[k] ? "" : "trace-off", r.helper[k] ? "trace-helper" : "", k === me ? "this-pixel" : ""].join(" ").trim();
+      const txt = v.length === 1 ? one(v[0], r.ty) : `(${v.map((x) => one(x, r.ty)).join(", ")})`;
+      h += `<td class="${cls}">${txt}</td>`;
+    });
+    h += "</tr>";
+  }
+  return h + "</table>";
 }
 
 // ---- for tests: a hash of the pixels of a pane's current image ----
