@@ -593,6 +593,39 @@ impl fmt::Display for Report {
                     rec.specular_aa, sp.h, sp.alpha2, sp.filtered
                 )?;
             }
+            if let Some(t) = &rec.trace {
+                writeln!(
+                    f,
+                    "  shader trace, {} values in source order (lanes 0..3; `-` did not run it, `h` a helper):",
+                    t.rows.len()
+                )?;
+                for r in &t.rows {
+                    write!(
+                        f,
+                        "    {:>4} {:<5} {:<12} {:<12}",
+                        r.line, r.kind, r.name, r.ty
+                    )?;
+                    for l in 0..4 {
+                        let mark = match (r.active[l], r.helper[l]) {
+                            (false, _) => "-",
+                            (true, true) => "h",
+                            _ => " ",
+                        };
+                        let v: Vec<String> = r.lanes[l]
+                            .iter()
+                            .map(|x| match r.ty.contains("f32") {
+                                true => format!("{x:.6}"),
+                                false => format!("{x}"),
+                            })
+                            .collect();
+                        write!(f, " |{mark}{}", v.join(","))?;
+                    }
+                    writeln!(f)?;
+                }
+                if t.truncated {
+                    writeln!(f, "    (stopped at the trace's limit)")?;
+                }
+            }
             if cov != LaneMask::ALL {
                 writeln!(f, "  helper lanes evaluate the triangle's planes at their own centres (barycentrics outside [0, 1])")?;
             }

@@ -905,3 +905,53 @@ impl FragmentShader for &WgslShader {
         (**self).shade_pair_kept(a, b)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tracing costs a draw nothing: the drawing compile has no trace node, and a
+    /// drawn quad's machine records nothing, before and after a trace.
+    #[test]
+    fn the_drawing_compile_has_no_trace_nodes() {
+        let src = "@fragment
+fn main(@location(0) x: f32) -> @location(0) vec4<f32> {
+    let a = x * 2.0;
+    var b = a;
+    b += 1.0;
+    return vec4<f32>(a, b, 0.0, 1.0);
+}";
+        let s = WgslShader::new("t.wgsl", src).unwrap();
+        assert!(s.program.compiled.trace_sites.is_empty());
+        let v = [0.5f32];
+        let q = Quad {
+            x: 0,
+            y: 0,
+            live: LaneMask::ALL,
+            coverage: LaneMask::ALL,
+            bary_linear: [F4::ONE, F4::ZERO, F4::ZERO],
+            bary: [F4::ONE, F4::ZERO, F4::ZERO],
+            depth: F4::ZERO,
+            inv_w: F4::ONE,
+            front_facing: true,
+            primitive_id: 0,
+            varyings: [&v, &v, &v],
+        };
+        let id = s.program.id;
+        let recorded = || {
+            MACHINES.with_borrow(|ms| {
+                let (_, m) = ms.iter().find(|(i, _)| *i == id).expect("a machine");
+                m.trace.len()
+            })
+        };
+        let before = s.shade(&q);
+        assert_eq!(recorded(), 0);
+        let t = s.trace_quad(&q).unwrap();
+        let names: Vec<&str> = t.rows.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["x", "a", "b", "b"]);
+        assert_eq!(t.rows[3].lanes[0], [2.0]);
+        assert_eq!(s.shade(&q).x.0, before.x.0);
+        assert_eq!(recorded(), 0);
+        assert!(s.program.traced.get().is_some_and(|c| c.is_ok()));
+    }
+}
