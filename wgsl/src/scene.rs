@@ -108,6 +108,28 @@ fn interface(path: &Path, message: String) -> Error {
 
 impl ShaderFactory for SceneShaders {
     fn build(&self, scene: &Scene, material: usize) -> Result<Box<dyn CustomShader>, Error> {
+        self.build_from(scene, material, None)
+    }
+}
+
+impl SceneShaders {
+    /// [`ShaderFactory::build`] with `source` in place of the material's shader file
+    /// (an editor's text; errors still name the file).
+    pub fn build_source(
+        &self,
+        scene: &Scene,
+        material: usize,
+        source: &str,
+    ) -> Result<Box<dyn CustomShader>, Error> {
+        self.build_from(scene, material, Some(source))
+    }
+
+    fn build_from(
+        &self,
+        scene: &Scene,
+        material: usize,
+        source: Option<&str>,
+    ) -> Result<Box<dyn CustomShader>, Error> {
         let m = &scene.materials[material];
         let Some(ms) = &m.shader else {
             return Err(Error::parameter(
@@ -115,8 +137,13 @@ impl ShaderFactory for SceneShaders {
                 format!("material \"{}\" names no shader file", m.name),
             ));
         };
-        let mut shader =
-            WgslShader::load(&ms.path, &self.options).map_err(|e| Error::Scene(scene_error(&e)))?;
+        let shader = match source {
+            Some(src) => {
+                WgslShader::with_options(&ms.path.display().to_string(), src, &self.options)
+            }
+            None => WgslShader::load(&ms.path, &self.options),
+        };
+        let mut shader = shader.map_err(|e| Error::Scene(scene_error(&e)))?;
         let mut frame = Vec::new();
         let mut material_read = false;
         for b in shader.uniform_bindings() {

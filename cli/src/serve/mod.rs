@@ -100,6 +100,28 @@ pub(crate) struct State {
     renderers: Mutex<HashMap<Methods, Renderer<'static>>>,
     images: Mutex<VecDeque<(String, Arc<Png>)>>,
     pub progress: Progress,
+    /// Shader sources the page sent (`POST /api/shader`), by shader file: they replace
+    /// the files in this process only; the files are never written.
+    sources: Mutex<HashMap<std::path::PathBuf, String>>,
+}
+
+/// The WGSL factory with the page's edited sources in place of their files.
+struct Edited<'a> {
+    sources: &'a HashMap<std::path::PathBuf, String>,
+}
+
+impl quadraster::render::ShaderFactory for Edited<'_> {
+    fn build(
+        &self,
+        scene: &Scene,
+        material: usize,
+    ) -> Result<Box<dyn quadraster::render::CustomShader>, Error> {
+        let path = scene.materials[material].shader.as_ref().map(|s| &s.path);
+        match path.and_then(|p| self.sources.get(p)) {
+            Some(src) => crate::SHADERS.build_source(scene, material, src),
+            None => quadraster::render::ShaderFactory::build(&*crate::SHADERS, scene, material),
+        }
+    }
 }
 
 /// Locks `m`, taking over a lock whose holder panicked (the handler answered 500; the
@@ -135,10 +157,48 @@ impl State {
                 // Kept for the life of the process, like the renderer that borrows it: at
                 // most one per method combination the page offers.
                 let scene: &'static Scene = Box::leak(Box::new(scene));
-                e.insert(Renderer::with_shaders(scene, &*crate::SHADERS)?)
+                let sources = lock(&self.sources);
+                e.insert(Renderer::with_shaders(
+                    scene,
+                    &Edited { sources: &sources },
+                )?)
             }
         };
         f(renderer)
+    }
+
+    /// The shader source material `material` draws with: the page's edit, or its file.
+    pub(crate) fn shader_source(&self, material: usize) -> Result<(String, String), Error> {
+        let ms = self.scene.materials[material]
+            .shader
+            .as_ref()
+            .ok_or_else(|| Error::parameter("material", "names no shader file"))?;
+        let file = ms.path.display().to_string();
+        if let Some(src) = lock(&self.sources).get(&ms.path) {
+            return Ok((file, src.clone()));
+        }
+        let src = std::fs::read_to_string(&ms.path)
+            .map_err(|e| Error::parameter("material", format!("cannot read {file}: {e}")))?;
+        Ok((file, src))
+    }
+
+    /// Compiles `source` for material `material` (its errors, at their line, are the
+    /// answer) and, if it compiles, draws every material that names the same file with
+    /// it from the next request on.
+    pub(crate) fn set_shader_source(&self, material: usize, source: String) -> Result<(), Error> {
+        let path = self.scene.materials[material]
+            .shader
+            .as_ref()
+            .ok_or_else(|| Error::parameter("material", "names no shader file"))?
+            .path
+            .clone();
+        crate::SHADERS.build_source(self.scene, material, &source)?;
+        // The render lock first, as `with_renderer` takes them.
+        let mut renderers = lock(&self.renderers);
+        lock(&self.sources).insert(path, source);
+        renderers.clear();
+        lock(&self.images).clear();
+        Ok(())
     }
 
     pub(crate) fn cached_image(&self, key: &str) -> Option<Arc<Png>> {
@@ -187,6 +247,7 @@ impl Server {
                 renderers: Mutex::new(HashMap::new()),
                 images: Mutex::new(VecDeque::new()),
                 progress: Progress::default(),
+                sources: Mutex::new(HashMap::new()),
             }),
             addr,
         })

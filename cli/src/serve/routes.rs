@@ -57,16 +57,40 @@ impl Reply {
 }
 
 /// Answers one request; a panicking handler answers 500 and the server goes on.
-pub(super) fn answer(state: &State, request: tiny_http::Request) {
+pub(super) fn answer(state: &State, mut request: tiny_http::Request) {
     let url = request.url().to_string();
     let get = matches!(request.method(), tiny_http::Method::Get);
+    // The one request with a body: a shader's new source.
+    let post_shader = matches!(request.method(), tiny_http::Method::Post)
+        && url.split('?').next() == Some("/api/shader");
     let reply = if get {
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| route(state, &url)))
             .unwrap_or_else(|_| Reply::error(500, "internal error: the handler panicked"))
+    } else if post_shader {
+        let mut body = String::new();
+        use std::io::Read;
+        match request
+            .as_reader()
+            .take(MAX_SHADER_BYTES as u64 + 1)
+            .read_to_string(&mut body)
+        {
+            Err(e) => Reply::error(400, format!("the shader source is not UTF-8 text: {e}")),
+            Ok(n) if n > MAX_SHADER_BYTES => Reply::error(
+                413,
+                format!("a shader source of at most {MAX_SHADER_BYTES} bytes"),
+            ),
+            Ok(_) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                post_shader_source(state, &url, body)
+            }))
+            .unwrap_or_else(|_| Reply::error(500, "internal error: the handler panicked")),
+        }
     } else {
         Reply::error(
             405,
-            format!("method {} not allowed: only GET", request.method()),
+            format!(
+                "method {} not allowed: only GET (and POST /api/shader)",
+                request.method()
+            ),
         )
     };
     let mut response = tiny_http::Response::from_data(reply.body).with_status_code(reply.status);
@@ -112,6 +136,7 @@ fn route(state: &State, url: &str) -> Reply {
         "/api/progress" => progress(state, &params),
         "/api/image" => image(state, &params),
         "/api/pixel" => pixel(state, &params),
+        "/api/shader" => shader(state, &params),
         _ => {
             return Reply::error(
                 404,
@@ -169,6 +194,66 @@ fn percent_decode(s: &str) -> Option<String> {
         }
     }
     String::from_utf8(out).ok()
+}
+
+/// The largest shader source `POST /api/shader` takes.
+const MAX_SHADER_BYTES: usize = 1 << 20;
+
+fn material_param(state: &State, p: &mut Params<'_>) -> Result<usize, Error> {
+    let v = p
+        .get("material")
+        .ok_or_else(|| Error::parameter("material", "missing"))?;
+    let n = state.scene.materials.len();
+    match v.trim().parse::<usize>() {
+        Ok(m) if m < n && state.scene.materials[m].shader.is_some() => Ok(m),
+        _ => Err(Error::parameter(
+            "material",
+            format!(
+                "\"{v}\" is not the index of a material with a shader file (0 to {})",
+                n - 1
+            ),
+        )),
+    }
+}
+
+/// `GET /api/shader?material=N`: the shader source the material draws with.
+fn shader(state: &State, params: &[(String, String)]) -> Result<Reply, Error> {
+    let mut p = Params::new(params);
+    let m = material_param(state, &mut p)?;
+    p.finish()?;
+    let (file, source) = state.shader_source(m)?;
+    Ok(Reply::json(
+        &serde_json::json!({ "file": file, "source": source }),
+    ))
+}
+
+/// `POST /api/shader?material=N` with the new source as the body: compiled, and if it
+/// compiles drawn from then on; else a 422 with the error's line and column.
+fn post_shader_source(state: &State, url: &str, source: String) -> Reply {
+    let query = url.split_once('?').map_or("", |(_, q)| q);
+    let params = match parse_query(query) {
+        Ok(p) => p,
+        Err(e) => return Reply::error(400, e),
+    };
+    let mut p = Params::new(&params);
+    let m = match material_param(state, &mut p).and_then(|m| p.finish().map(|_| m)) {
+        Ok(m) => m,
+        Err(e) => return Reply::error(400, e),
+    };
+    match state.set_shader_source(m, source) {
+        Ok(()) => Reply::json(&serde_json::json!({ "ok": true })),
+        Err(Error::Scene(e)) => {
+            let mut r = Reply::json(&serde_json::json!({
+                "ok": false,
+                "message": e.to_string(),
+                "line": e.line,
+                "column": e.column,
+            }));
+            r.status = 422;
+            r
+        }
+        Err(e) => Reply::error(400, e),
+    }
 }
 
 /// The parameters of a request, each taken once; what is left over is refused.

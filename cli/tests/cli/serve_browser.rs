@@ -439,6 +439,66 @@ fn a_click_traces_the_wgsl_shader_per_lane() {
         }
         assert_eq!(tr["helper"][l], !live[l], "lane {l}'s cell marked");
     }
+    // The editor: the shader's source, a syntax error shown at its line, then an
+    // edit that compiles, drawn and traced.
+    let button = d.element("button.edit-shader");
+    d.session(&format!("/element/{button}/click"), "POST", Some(json!({})));
+    d.wait_for(
+        "the shader's source",
+        "return document.body.dataset.shader === 'open'",
+    );
+    let source = d.script("return document.getElementById('shader-source').value");
+    let source = source.as_str().expect("the source").to_string();
+    let file = std::fs::read_to_string(&path.with_file_name("checker.wgsl")).unwrap();
+    assert_eq!(source, file);
+    let anchor = "    let c = filtered_checker(p, w);\n";
+    let at = source.find(anchor).expect("the line of c");
+    let line = source[..at].lines().count() + 2;
+    let set_and_run = |text: &str| {
+        d.session(
+            "/execute/sync",
+            "POST",
+            Some(json!({
+                "script": "document.getElementById('shader-source').value = arguments[0]; \
+                           document.body.dataset.shader = 'running'; \
+                           document.getElementById('shader-run').click();",
+                "args": [text],
+            })),
+        );
+    };
+    let broken = format!(
+        "{}{anchor}    let oops = ;\n{}",
+        &source[..at],
+        &source[at + anchor.len()..]
+    );
+    set_and_run(&broken);
+    d.wait_for(
+        "the error",
+        "return document.body.dataset.shader === 'error'",
+    );
+    let shown = d.script("return document.getElementById('shader-error').textContent");
+    assert!(
+        shown
+            .as_str()
+            .is_some_and(|t| t.starts_with(&format!("line {line}, column"))),
+        "the error at line {line}: {shown}"
+    );
+    let edited = format!(
+        "{}{anchor}    let traced_edit = c * 2.0;\n{}",
+        &source[..at],
+        &source[at + anchor.len()..]
+    );
+    set_and_run(&edited);
+    d.wait_for(
+        "the edited shader's trace",
+        "return document.body.dataset.shader === 'ok' && \
+         document.querySelector('table.trace tr[data-name=\"traced_edit\"]') !== null",
+    );
+    let row = d.script(
+        "const tr = document.querySelector('table.trace tr[data-name=\"traced_edit\"]'); \
+         return [+tr.dataset.line, tr.cells[4].textContent];",
+    );
+    assert_eq!(row[0], json!(line), "the new let at its line");
     // For a look at the table: into the build's scratch folder.
     let shot = d.session("/screenshot", "GET", None);
     let png = base64_decode(shot.as_str().expect("base64 PNG"));

@@ -75,3 +75,57 @@ fn the_pixel_report_carries_the_shader_trace() {
         assert!((-1e-3..=1.0 + 1e-3).contains(&x), "c = {x}");
     }
 }
+
+#[test]
+fn a_posted_shader_is_drawn_or_refused_at_its_line() {
+    let server = serve::start(&root().join("scenes/wgsl/checker.toml"), &[]);
+    let v: Value =
+        serde_json::from_slice(&serve::get(&server.addr, "/api/pixel?x=240&y=200").body).unwrap();
+    let m = v["quads"][0]["material"].as_u64().unwrap();
+    let reply = serve::get(&server.addr, &format!("/api/shader?material={m}"));
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    let s: Value = serde_json::from_slice(&reply.body).unwrap();
+    let source = s["source"].as_str().unwrap().to_string();
+    assert!(s["file"].as_str().unwrap().ends_with("checker.wgsl"));
+    let image = serve::get(&server.addr, "/api/image").body;
+
+    // A validation error (an undeclared name) at its line; nothing changes.
+    let line = source.lines().position(|l| l.contains("let c = ")).unwrap() + 1;
+    let bad = source.replacen("let c = filtered_checker(p, w);", "let c = nope;", 1);
+    let post = |body: &str, path: &str| {
+        serve::request(&server.addr, "POST", path, Some(body.as_bytes())).unwrap()
+    };
+    let reply = post(&bad, &format!("/api/shader?material={m}"));
+    assert_eq!(reply.status, 422, "{}", reply.text());
+    let e: Value = serde_json::from_slice(&reply.body).unwrap();
+    assert_eq!(e["line"].as_u64(), Some(line as u64), "{e}");
+    assert!(e["message"].as_str().unwrap().contains("nope"), "{e}");
+    assert_eq!(serve::get(&server.addr, "/api/image").body, image);
+
+    // A shader that compiles is drawn from then on: a flat colour.
+    let flat = source.replacen(
+        "return vec4<f32>(color, 1.0);",
+        "return vec4<f32>(0.0, 1.0, 0.0, 1.0);",
+        1,
+    );
+    assert_ne!(flat, source);
+    let reply = post(&flat, &format!("/api/shader?material={m}"));
+    assert_eq!(reply.status, 200, "{}", reply.text());
+    let v: Value =
+        serde_json::from_slice(&serve::get(&server.addr, "/api/pixel?x=240&y=200").body).unwrap();
+    assert_eq!(
+        v["quads"][0]["lanes"][0]["color"],
+        serde_json::json!([0.0, 1.0, 0.0])
+    );
+    assert_ne!(serve::get(&server.addr, "/api/image").body, image);
+    let s: Value = serde_json::from_slice(
+        &serve::get(&server.addr, &format!("/api/shader?material={m}")).body,
+    )
+    .unwrap();
+    assert_eq!(s["source"], flat.as_str());
+
+    // Bad requests: a material without a shader, a body to another path.
+    let reply = post(&flat, "/api/shader?material=99");
+    assert_eq!(reply.status, 400, "{}", reply.text());
+    assert_eq!(post(&flat, "/api/pixel?x=1&y=1").status, 405);
+}

@@ -394,7 +394,7 @@ function reportHtml(rep, aa) {
 // order; a var after each store, a loop's values once per iteration), a column per lane.
 function traceHtml(rec, me) {
   const t = rec.trace;
-  let h = `<h3>shader trace: ${esc(rec.shader)} (${t.rows.length} values${t.truncated ? ", stopped at the limit" : ""})</h3>`;
+  let h = `<h3>shader trace: ${esc(rec.shader)} (${t.rows.length} values${t.truncated ? ", stopped at the limit" : ""}) <button class="edit-shader" data-material="${rec.material}">edit the shader</button></h3>`;
   h += `<div class="legend">dimmed: the lane did not run the statement (outside the execution mask); <span class="trace-helper">pink</span>: a helper lane (not live, or discarded)</div>`;
   h += `<table class="trace" id="trace-${rec.object}-${rec.primitive_id}"><tr><th>line</th><th>kind</th><th>name</th><th>type</th>`;
   rec.lanes.forEach((l, k) => { h += `<th class="${k === me ? "this-pixel" : ""}">lane ${k}${l.live ? "" : " (helper)"}</th>`; });
@@ -412,6 +412,49 @@ function traceHtml(rec, me) {
   }
   return h + "</table>";
 }
+
+// ---- the shader editor: the page's text replaces the file in the server (never
+// written); naga's errors are shown at their line ----
+async function openEditor(material) {
+  const r = await fetch(`/api/shader?material=${material}`);
+  if (!r.ok) { $("shader-error").textContent = await r.text(); return; }
+  const s = await r.json();
+  $("editor").dataset.material = material;
+  $("editor-title").textContent = `${s.file} (material ${material})`;
+  $("shader-source").value = s.source;
+  $("shader-error").textContent = "";
+  $("shader-status").textContent = "";
+  $("editor").classList.remove("hidden");
+  document.body.dataset.shader = "open";
+}
+async function runShader() {
+  const m = $("editor").dataset.material, ta = $("shader-source");
+  $("shader-status").textContent = "compiling…";
+  const r = await fetch(`/api/shader?material=${m}`, { method: "POST", body: ta.value });
+  if (r.status === 422) {
+    const e = await r.json();
+    $("shader-status").textContent = "";
+    $("shader-error").textContent = (e.line ? `line ${e.line}${e.column ? `, column ${e.column}` : ""}: ` : "") + e.message;
+    if (e.line) { // select the line the error is at
+      const lines = ta.value.split("\n");
+      const start = lines.slice(0, e.line - 1).reduce((n, l) => n + l.length + 1, 0);
+      ta.focus();
+      ta.setSelectionRange(start, start + (lines[e.line - 1] || "").length);
+    }
+    document.body.dataset.shader = "error";
+    return;
+  }
+  if (!r.ok) { $("shader-error").textContent = await r.text(); document.body.dataset.shader = "error"; return; }
+  $("shader-error").textContent = "";
+  $("shader-status").textContent = "compiled: drawing with it";
+  document.body.dataset.shader = "ok";
+  load(true);
+}
+$("report").addEventListener("click", (ev) => {
+  const b = ev.target.closest("button.edit-shader");
+  if (b) openEditor(b.dataset.material);
+});
+$("shader-run").addEventListener("click", runShader);
 
 // ---- for tests: a hash of the pixels of a pane's current image ----
 window.quadraster = {
