@@ -449,7 +449,7 @@ fn a_click_traces_the_wgsl_shader_per_lane() {
     );
     let source = d.script("return document.getElementById('shader-source').value");
     let source = source.as_str().expect("the source").to_string();
-    let file = std::fs::read_to_string(&path.with_file_name("checker.wgsl")).unwrap();
+    let file = std::fs::read_to_string(path.with_file_name("checker.wgsl")).unwrap();
     assert_eq!(source, file);
     let anchor = "    let c = filtered_checker(p, w);\n";
     let at = source.find(anchor).expect("the line of c");
