@@ -117,6 +117,10 @@ pub struct QuadRecord {
     /// that shader's; the standard shader's records are absent).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shader: Option<String>,
+    /// The material's own shader's named values on this quad, lane by lane
+    /// ([`crate::frame::CustomShader::trace`]), where it traces.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<crate::frame::ShaderTrace>,
     /// Index of the triangle in its draw.
     pub primitive_id: u32,
     /// Counter-clockwise in NDC.
@@ -399,6 +403,7 @@ impl Recording<'_, '_, '_> {
                 specular_aa: shader.material.specular_aa.name(),
                 glint_method: shader.material.glints.map(|g| g.method.name()),
                 shader: None,
+                trace: None,
                 primitive_id: q.primitive_id,
                 front_facing: q.front_facing,
                 lanes,
@@ -450,6 +455,7 @@ impl Recording<'_, '_, '_> {
                 specular_aa: m.specular_aa.name(),
                 glint_method: None,
                 shader: m.shader.as_ref().map(|s| s.path.display().to_string()),
+                trace: shader.trace(q),
                 primitive_id: q.primitive_id,
                 front_facing: q.front_facing,
                 lanes,
@@ -586,6 +592,39 @@ impl fmt::Display for Report {
                     "  specular filter {} at lane {lane_of_pixel} (first light): h = {:.4?}, alpha^2 (xx, xy, yy) {:.6?} -> {:.6?}",
                     rec.specular_aa, sp.h, sp.alpha2, sp.filtered
                 )?;
+            }
+            if let Some(t) = &rec.trace {
+                writeln!(
+                    f,
+                    "  shader trace, {} values in source order (lanes 0..3; `-` did not run it, `h` a helper):",
+                    t.rows.len()
+                )?;
+                for r in &t.rows {
+                    write!(
+                        f,
+                        "    {:>4} {:<5} {:<12} {:<12}",
+                        r.line, r.kind, r.name, r.ty
+                    )?;
+                    for l in 0..4 {
+                        let mark = match (r.active[l], r.helper[l]) {
+                            (false, _) => "-",
+                            (true, true) => "h",
+                            _ => " ",
+                        };
+                        let v: Vec<String> = r.lanes[l]
+                            .iter()
+                            .map(|x| match r.ty.contains("f32") {
+                                true => format!("{x:.6}"),
+                                false => format!("{x}"),
+                            })
+                            .collect();
+                        write!(f, " |{mark}{}", v.join(","))?;
+                    }
+                    writeln!(f)?;
+                }
+                if t.truncated {
+                    writeln!(f, "    (stopped at the trace's limit)")?;
+                }
             }
             if cov != LaneMask::ALL {
                 writeln!(f, "  helper lanes evaluate the triangle's planes at their own centres (barycentrics outside [0, 1])")?;
