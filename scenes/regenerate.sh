@@ -5,7 +5,7 @@
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
 #   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
 #                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck,
-#                                        # crosscheck-deferred
+#                                        # crosscheck-deferred, crosscheck-wgsl, wgsl-speed
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred crosscheck-wgsl wgsl-speed)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -143,8 +143,19 @@ for step in "${steps[@]}"; do
       run_step crosscheck-deferred crosscheck/charts/deferred.md \
         cargo run --release -p crosscheck --example deferred -- \
         --out crosscheck/charts/deferred.md ;;
+    crosscheck-wgsl)
+      # shader.wgsl through quadraster's WGSL executor against lavapipe and the Rust
+      # shaders on the cross-check's scenes, under its budgets (docs/wgsl.md).
+      run_step crosscheck-wgsl crosscheck/charts/wgsl_agreement.md \
+        cargo run --release -p crosscheck --example wgsl_agreement -- \
+        --out crosscheck/charts/wgsl_agreement.md ;;
+    wgsl-speed)
+      # The WGSL executor on shader.wgsl against the Rust shader, ms per frame on the
+      # cross-check's scenes (docs/wgsl.md, docs/performance.md). A timing: quiet machine.
+      run_step wgsl-speed wgsl/charts/speed.md \
+        cargo run --release -p crosscheck --example wgsl_speed -- --out wgsl/charts/speed.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred)" >&2
+      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred, crosscheck-wgsl, wgsl-speed)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac

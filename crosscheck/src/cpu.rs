@@ -1,135 +1,23 @@
 //! The debug modes of `shader.wgsl`, rendered by quadraster: per-object shaders that
-//! pack exactly what the WGSL packs, drawn with `render::draw_scene` into targets cleared
-//! to zero (as the wgpu side clears its colour attachment). The shaded modes take the
+//! pack exactly what the WGSL packs ([`crate::modes::pack`]), drawn with
+//! `render::draw_scene` into targets cleared to zero (as the wgpu side clears its
+//! colour attachment). The shaded modes take the
 //! tangent frame as quadraster's `FragmentShader::shade` does (mesh tangents where the
 //! draw has them) and keep the material's glints.
 
-use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
+use quadraster::quad::{Quad, F4, V3, V4};
 use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{self, PreparedScene};
 use quadraster::shading::brdf::f_schlick;
 use quadraster::shading::frame::normalize_or;
-use quadraster::shading::glints::footprint::Footprint;
-use quadraster::shading::glints::zirr_kaplanyan16::{cell_draw, evaluate_lane, Biscale, MIN_COS};
-use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
+use quadraster::shading::glints::zirr_kaplanyan16::evaluate_lane;
+use quadraster::shading::glints::{GlintMaterial, GlintMethod};
 use quadraster::shading::specular_aa::quad_tangent_frame;
 use quadraster::shading::standard::{StandardShader, Surface};
 use quadraster::target::Target;
-use quadraster::views::half_vector;
 
 use crate::gpu::{GlintSample, MODE_COUNT};
-
-/// What mode `mode` writes for one quad; the channel layout is the WGSL's `fs_main`.
-fn pack(mode: u32, q: &Quad, ctx: &PreparedScene<'_>, shader: &StandardShader<'_>) -> V4 {
-    let s = Surface::from_quad(q);
-    let zero = F4::ZERO;
-    let hpp = || {
-        // quadraster's own half-vector code (views), first light as the WGSL's `l`.
-        let ((x, y), _) = half_vector(&s, ctx.scene.camera.eye, ctx.lights.first());
-        (x, y)
-    };
-    match mode {
-        0 => V4::new(
-            F4::ONE,
-            q.depth,
-            F4::splat(if q.front_facing { 1.0 } else { 0.0 }),
-            zero,
-        ),
-        1 => {
-            let dx = s.uv.ddx_fine();
-            V4::new(s.uv.x, s.uv.y, dx.x, dx.y)
-        }
-        2 => {
-            let dy = s.uv.ddy_fine();
-            V4::new(dy.x, dy.y, s.uv.x.ddx_coarse(), s.uv.y.ddy_coarse())
-        }
-        3 => s.raw_normal.extend(zero),
-        4 => s.raw_normal.ddx_fine().extend(zero),
-        5 => s.raw_normal.ddy_fine().extend(zero),
-        6 => {
-            let (x, y) = hpp();
-            V4::new(x, y, x.ddx_fine(), y.ddx_fine())
-        }
-        7 => {
-            let (x, y) = hpp();
-            V4::new(x.ddy_fine(), y.ddy_fine(), x.ddx_coarse(), y.ddy_coarse())
-        }
-        8 => {
-            // radiance: the general path's fallback frame is quad_tangent_frame(s.normal),
-            // the branch from the quad's sum of n.z, which alpha carries there (as the
-            // WGSL's); 1 on the original path.
-            let (t, b) = StandardShader::tangent_frame(q, &s);
-            let c: V3 = shader.radiance_in_frame(&s, t, b);
-            let branch = if shader.material.is_original() {
-                1.0
-            } else {
-                s.normal.z.0.iter().sum::<f32>()
-            };
-            c.extend(F4::splat(branch))
-        }
-        9 => {
-            let (t, b) = StandardShader::tangent_frame(q, &s);
-            let c = shader.radiance_in_frame(&s, t, b);
-            c.fwidth().extend(q.depth.fwidth())
-        }
-        10 => glint_probe(q, shader),
-        _ => V4::new(zero, zero, zero, zero),
-    }
-}
-
-/// Mode 10: `(D, sum of the cells' counts, cells, level)` at the first light, from
-/// quadraster's `glint_probe` input and the method's own cell loop (`Footprint`,
-/// `cell_draw`), as `zirr_kaplanyan16::evaluate_lane` visits it; zero without glints.
-fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
-    let zero = V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
-    let Some((input, out)) = shader.glint_probe(q) else {
-        return zero;
-    };
-    let Some(g) = shader
-        .material
-        .glints
-        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16Stable)
-    else {
-        return zero;
-    };
-    // The stable kernel the WGSL ports reads no `dot(l, h)`.
-    let GlintInput {
-        uv,
-        duv_dx,
-        duv_dy,
-        h,
-        l_dot_h: _,
-    } = input;
-    let counts = F4(std::array::from_fn(|lane| {
-        count_sum(
-            &g,
-            uv.lane(lane),
-            duv_dx.lane(lane),
-            duv_dy.lane(lane),
-            h.lane(lane),
-        )
-    }));
-    let cells = F4(out.cells.map(|c| c as f32));
-    V4::new(out.d, counts, cells, out.level)
-}
-
-/// The sum of the cells' reflecting counts `zirr_kaplanyan16::evaluate_lane` draws.
-fn count_sum(
-    g: &GlintMaterial,
-    uv: glam::Vec2,
-    dx: glam::Vec2,
-    dy: glam::Vec2,
-    h: glam::Vec3,
-) -> f32 {
-    if !h.is_finite() || h.z <= MIN_COS {
-        return 0.0;
-    }
-    let h = h.normalize();
-    let b = Biscale::new(&g.params);
-    let mut c = 0.0;
-    Footprint::new(uv, dx, dy).for_each_cell(|cell| c += cell_draw(&g.params, &b, &cell, h).count);
-    c
-}
+use crate::modes::{count_sum, pack};
 
 /// quadraster's glint method on one sample: `(D, count sum, cells, level)`, the
 /// layout of [`crate::gpu::GpuContext::eval_glints`].

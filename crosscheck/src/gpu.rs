@@ -332,6 +332,92 @@ const DRAW_BINDING_SIZE: u64 = 304;
 const _: () = assert!(std::mem::size_of::<DrawUniform>() as u64 == DRAW_STRIDE);
 const _: () = assert!(std::mem::size_of::<FrameUniform>() == 160);
 
+/// The `Frame` uniform of `frame` in mode 0 ([`GpuContext::render_modes`] sets `mode`).
+fn frame_uniform(frame: &GpuFrame) -> Result<FrameUniform, GpuError> {
+    if frame.lights.len() > MAX_LIGHTS {
+        return Err(GpuError::InvalidFrame(format!(
+            "{} lights, at most {MAX_LIGHTS}",
+            frame.lights.len()
+        )));
+    }
+    let mut lights = [LightUniform::zeroed(); MAX_LIGHTS];
+    for (dst, light) in lights.iter_mut().zip(&frame.lights) {
+        *dst = match *light {
+            GpuLight::Point {
+                position,
+                color,
+                intensity,
+            } => LightUniform {
+                vector: position,
+                kind: 0,
+                color,
+                intensity,
+            },
+            GpuLight::Directional {
+                direction,
+                color,
+                intensity,
+            } => LightUniform {
+                vector: direction,
+                kind: 1,
+                color,
+                intensity,
+            },
+        };
+    }
+    Ok(FrameUniform {
+        eye: frame.eye,
+        mode: 0,
+        ambient: frame.ambient,
+        light_count: frame.lights.len() as u32,
+        lights,
+    })
+}
+
+/// The `Draw` uniform of draw `d`, `material_id` its deferred material index.
+fn draw_uniform(d: &GpuDraw, material_id: u32) -> DrawUniform {
+    let (method, param0, param1) = specular_aa_uniform(d.material.specular_aa);
+    DrawUniform {
+        mvp: d.mvp,
+        model: d.model,
+        normal_matrix: d.normal_matrix,
+        base_color: d.material.base_color,
+        roughness: d.material.roughness,
+        metallic: d.material.metallic,
+        specular: d.material.specular,
+        general: d.material.general as u32,
+        ndf: match d.material.ndf {
+            GpuNdf::Ggx => 0,
+            GpuNdf::Beckmann => 1,
+        },
+        method,
+        alpha2_t: d.material.alpha2[0],
+        alpha2_b: d.material.alpha2[1],
+        param0,
+        param1,
+        has_tangent: !d.tangents.is_empty() as u32,
+        uv_scale: d.material.uv_scale,
+        glint: glint_uniform(d.material.glints.as_ref()),
+        material_id,
+        _pad: [0; 53],
+    }
+}
+
+/// The bytes of the `Frame` uniform and of each draw's `Draw` uniform (its WGSL
+/// struct's [`DRAW_BINDING_SIZE`] bytes) that [`GpuContext::render_modes`] uploads for
+/// `frame` in `mode`: what any other runner of `shader.wgsl` must read to draw the
+/// same frame.
+pub fn uniform_bytes(frame: &GpuFrame, mode: u32) -> Result<(Vec<u8>, Vec<Vec<u8>>), GpuError> {
+    let mut f = frame_uniform(frame)?;
+    f.mode = mode;
+    let draws = frame
+        .draws
+        .iter()
+        .map(|d| bytemuck::bytes_of(&draw_uniform(d, 0))[..DRAW_BINDING_SIZE as usize].to_vec())
+        .collect();
+    Ok((bytemuck::bytes_of(&f).to_vec(), draws))
+}
+
 /// A device, queue and the two pipelines (cull on/off).
 pub struct GpuContext {
     pub(crate) device: wgpu::Device,
@@ -924,44 +1010,7 @@ impl GpuContext {
                 self.max_texture_dim
             )));
         }
-        if frame.lights.len() > MAX_LIGHTS {
-            return Err(GpuError::InvalidFrame(format!(
-                "{} lights, at most {MAX_LIGHTS}",
-                frame.lights.len()
-            )));
-        }
-        let mut lights = [LightUniform::zeroed(); MAX_LIGHTS];
-        for (dst, light) in lights.iter_mut().zip(&frame.lights) {
-            *dst = match *light {
-                GpuLight::Point {
-                    position,
-                    color,
-                    intensity,
-                } => LightUniform {
-                    vector: position,
-                    kind: 0,
-                    color,
-                    intensity,
-                },
-                GpuLight::Directional {
-                    direction,
-                    color,
-                    intensity,
-                } => LightUniform {
-                    vector: direction,
-                    kind: 1,
-                    color,
-                    intensity,
-                },
-            };
-        }
-        let frame_uniform = FrameUniform {
-            eye: frame.eye,
-            mode: 0,
-            ambient: frame.ambient,
-            light_count: frame.lights.len() as u32,
-            lights,
-        };
+        let frame_uniform = frame_uniform(frame)?;
         let frame_buffer = self
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -1004,31 +1053,7 @@ impl GpuContext {
                 )));
             }
             let uniform_offset = (draw_uniforms.len() as u64 * DRAW_STRIDE) as u32;
-            let (method, param0, param1) = specular_aa_uniform(d.material.specular_aa);
-            draw_uniforms.push(DrawUniform {
-                mvp: d.mvp,
-                model: d.model,
-                normal_matrix: d.normal_matrix,
-                base_color: d.material.base_color,
-                roughness: d.material.roughness,
-                metallic: d.material.metallic,
-                specular: d.material.specular,
-                general: d.material.general as u32,
-                ndf: match d.material.ndf {
-                    GpuNdf::Ggx => 0,
-                    GpuNdf::Beckmann => 1,
-                },
-                method,
-                alpha2_t: d.material.alpha2[0],
-                alpha2_b: d.material.alpha2[1],
-                param0,
-                param1,
-                has_tangent: !d.tangents.is_empty() as u32,
-                uv_scale: d.material.uv_scale,
-                glint: glint_uniform(d.material.glints.as_ref()),
-                material_id: material_ids.map_or(0, |ids| ids[i]),
-                _pad: [0; 53],
-            });
+            draw_uniforms.push(draw_uniform(d, material_ids.map_or(0, |ids| ids[i])));
             if d.indices.is_empty() {
                 continue;
             }

@@ -6,8 +6,10 @@ pub mod cpu;
 pub mod deferred;
 pub mod frame;
 pub mod gpu;
+pub mod modes;
 pub mod peer;
 pub mod synthetic;
+pub mod wgsl;
 
 use std::path::Path;
 

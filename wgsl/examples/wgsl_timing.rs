@@ -19,6 +19,8 @@ use quadraster::shading::standard::StandardShader;
 use quadraster::target::Target;
 use quadraster_wgsl::WgslShader;
 
+// The timing reads the bindings and scene edits only, not the Rust side's `pack`.
+#[allow(dead_code, unused_imports)]
 #[path = "../tests/wgsl/crosscheck_bindings.rs"]
 mod crosscheck_bindings;
 
@@ -42,7 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let loaded = quadraster::scene::load(&path)?;
     let scene = crosscheck_bindings::as_crosschecked(&loaded, w, h);
     let ctx = PreparedScene::new(&scene)?;
-    let frame = crosscheck_bindings::frame_shader(&ctx, 8, true);
+    let frame = crosscheck_bindings::frame_shader(&ctx, 8);
     let shaders: Vec<WgslShader> = (0..scene.objects.len())
         .map(|i| crosscheck_bindings::draw_shader(&frame, &ctx, i))
         .collect();

@@ -1,26 +1,22 @@
 //! The cross-check's hand port of the Rust shaders, `crosscheck/src/shader.wgsl`, run
 //! through the executor on the cross-check's scenes and compared, mode by mode, with
-//! what quadraster's own Rust shaders write for the same mode (the packing of
-//! `crosscheck/src/cpu.rs`, repeated here because the cross-check crate needs wgpu).
+//! what quadraster's own Rust shaders write for the same mode (`pack` of
+//! `crosscheck/src/modes.rs`, the file the cross-check compiles too).
 //! Both sides rasterize with quadraster, so the varyings are the same bits and only
 //! the shaders' arithmetic can differ; the budgets are the cross-check's
 //! (`crosscheck/src/compare.rs`), whose geometry terms (snap, anchor) vanish here.
 
 use std::path::PathBuf;
 
-use quadraster::quad::{Derivatives, Quad, F4, V3, V4};
+use quadraster::quad::{Quad, F4, V4};
 use quadraster::raster::{DrawOptions, PipelineState};
 use quadraster::render::{self, PreparedScene};
 use quadraster::scene;
-use quadraster::shading::glints::footprint::Footprint;
-use quadraster::shading::glints::zirr_kaplanyan16::{cell_draw, Biscale, MIN_COS};
-use quadraster::shading::glints::{GlintInput, GlintMaterial, GlintMethod};
-use quadraster::shading::standard::{StandardShader, Surface};
+use quadraster::shading::standard::StandardShader;
 use quadraster::target::Target;
-use quadraster::views::half_vector;
 use quadraster_wgsl::WgslShader;
 
-use super::crosscheck_bindings::{as_crosschecked, draw_shader, frame_shader};
+use super::crosscheck_bindings::{as_crosschecked, draw_shader, frame_shader, pack};
 
 /// `compare.rs`: VALUE_ULPS, DERIV_ULPS, HPP_ULPS, HPP_DERIV_ULPS.
 const VALUE_ULPS: f32 = 16.0;
@@ -30,111 +26,6 @@ const HPP_DERIV_ULPS: f32 = 128.0;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// What quadraster's Rust shaders write in `mode` (`crosscheck/src/cpu.rs` `pack`).
-fn pack(mode: u32, q: &Quad, ctx: &PreparedScene<'_>, shader: &StandardShader<'_>) -> V4 {
-    let s = Surface::from_quad(q);
-    let zero = F4::ZERO;
-    let hpp = || {
-        let ((x, y), _) = half_vector(&s, ctx.scene.camera.eye, ctx.lights.first());
-        (x, y)
-    };
-    match mode {
-        0 => V4::new(
-            F4::ONE,
-            q.depth,
-            F4::splat(if q.front_facing { 1.0 } else { 0.0 }),
-            zero,
-        ),
-        1 => {
-            let dx = s.uv.ddx_fine();
-            V4::new(s.uv.x, s.uv.y, dx.x, dx.y)
-        }
-        2 => {
-            let dy = s.uv.ddy_fine();
-            V4::new(dy.x, dy.y, s.uv.x.ddx_coarse(), s.uv.y.ddy_coarse())
-        }
-        3 => s.raw_normal.extend(zero),
-        4 => s.raw_normal.ddx_fine().extend(zero),
-        5 => s.raw_normal.ddy_fine().extend(zero),
-        6 => {
-            let (x, y) = hpp();
-            V4::new(x, y, x.ddx_fine(), y.ddx_fine())
-        }
-        7 => {
-            let (x, y) = hpp();
-            V4::new(x.ddy_fine(), y.ddy_fine(), x.ddx_coarse(), y.ddy_coarse())
-        }
-        8 => {
-            let (t, b) = StandardShader::tangent_frame(q, &s);
-            let c: V3 = shader.radiance_in_frame(&s, t, b);
-            let branch = if shader.material.is_original() {
-                1.0
-            } else {
-                s.normal.z.0.iter().sum::<f32>()
-            };
-            c.extend(F4::splat(branch))
-        }
-        9 => {
-            let (t, b) = StandardShader::tangent_frame(q, &s);
-            let c = shader.radiance_in_frame(&s, t, b);
-            c.fwidth().extend(q.depth.fwidth())
-        }
-        _ => glint_probe(q, shader),
-    }
-}
-
-/// Mode 10 (`cpu.rs` `glint_probe`): `(D, sum of the cells' counts, cells, level)` at
-/// the first light; zero without ZK16 glints.
-fn glint_probe(q: &Quad, shader: &StandardShader<'_>) -> V4 {
-    let zero = V4::new(F4::ZERO, F4::ZERO, F4::ZERO, F4::ZERO);
-    let Some((input, out)) = shader.glint_probe(q) else {
-        return zero;
-    };
-    let Some(g) = shader
-        .material
-        .glints
-        .filter(|g| g.method == GlintMethod::ZirrKaplanyan16Stable)
-    else {
-        return zero;
-    };
-    let GlintInput {
-        uv,
-        duv_dx,
-        duv_dy,
-        h,
-        l_dot_h: _,
-    } = input;
-    let counts = F4(std::array::from_fn(|lane| {
-        count_sum(
-            &g,
-            uv.lane(lane),
-            duv_dx.lane(lane),
-            duv_dy.lane(lane),
-            h.lane(lane),
-        )
-    }));
-    let cells = F4(out.cells.map(|c| c as f32));
-    V4::new(out.d, counts, cells, out.level)
-}
-
-/// `cpu.rs` `count_sum`: the sum of the cells' counts the kernel draws.
-fn count_sum(
-    g: &GlintMaterial,
-    uv: glam::Vec2,
-    dx: glam::Vec2,
-    dy: glam::Vec2,
-    h: glam::Vec3,
-) -> f32 {
-    if !h.is_finite() || h.z <= MIN_COS {
-        return 0.0;
-    }
-    let h = h.normalize();
-    let b = Biscale::new(&g.params);
-    let mut c = 0.0;
-    Footprint::new(uv, dx, dy).for_each_cell(|cell| c += cell_draw(&g.params, &b, &cell, h).count);
-    c
 }
 
 /// Both sides' images of `mode`.
@@ -156,7 +47,7 @@ fn render(ctx: &PreparedScene<'_>, mode: u32) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) 
         DrawOptions::default(),
     )
     .unwrap();
-    let frame = frame_shader(ctx, mode, false);
+    let frame = frame_shader(ctx, mode);
     let mut wgsl = Target::new(w, h, [0.0; 4]);
     let shaders: Vec<WgslShader> = (0..ctx.scene.objects.len())
         .map(|i| draw_shader(&frame, ctx, i))
