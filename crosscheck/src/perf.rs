@@ -553,7 +553,9 @@ pub struct ClickRow {
 pub fn click_latency(path: &Path, clicks: usize) -> Result<ClickRow, String> {
     let at = |e: quadraster::Error| format!("{}: {e}", path.display());
     let scene = quadraster::scene::load(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut renderer = Renderer::new(&scene).map_err(at)?;
+    // WGSL scene materials compile through quadraster-wgsl, as `quadraster serve` does.
+    let mut renderer =
+        Renderer::with_shaders(&scene, &quadraster_wgsl::SceneShaders::default()).map_err(at)?;
     let mut img = Image::new(1, 1, [0.0; 4]);
     renderer
         .render_into(&RenderOptions::default(), &mut img)

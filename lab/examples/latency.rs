@@ -146,7 +146,9 @@ struct ClickRow {
 
 fn click_row(path: &Path, clicks: usize) -> ClickRow {
     let scene = load(path, None);
-    let mut renderer = Renderer::new(&scene).expect("prepare");
+    // WGSL scene materials compile through quadraster-wgsl, as `quadraster serve` does.
+    let mut renderer =
+        Renderer::with_shaders(&scene, &quadraster_wgsl::SceneShaders::default()).expect("prepare");
     let mut img = Image::new(1, 1, [0.0; 4]);
     let (_, frame) = time(|| {
         renderer
