@@ -114,6 +114,22 @@ pub(crate) enum Input {
         at: u32,
         perspective: bool,
     },
+    /// A vertex stage's `@builtin(vertex_index)`.
+    VertexIndex {
+        at: u32,
+    },
+    /// A vertex stage's `@builtin(instance_index)`.
+    InstanceIndex {
+        at: u32,
+    },
+}
+
+/// A vertex stage's `@location` output: its registers.
+#[derive(Clone, Debug)]
+pub(crate) struct VertexOutput {
+    pub location: u32,
+    pub at: u32,
+    pub len: u32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -132,8 +148,11 @@ pub(crate) struct Compiled {
     pub private_init: Vec<Op>,
     pub entry: Arc<CompiledFn>,
     pub inputs: Vec<Input>,
-    /// First register of the `@location(0)` output (4 f32).
+    /// First register of the `@location(0)` output (4 f32); of a vertex stage, of its
+    /// `@builtin(position)`.
     pub output: u32,
+    /// A vertex stage's `@location` outputs, by location (empty for a fragment stage).
+    pub vertex_outputs: Vec<VertexOutput>,
     pub uniforms: Vec<UniformSlot>,
     pub resources: Vec<ResourceSlot>,
     /// The source location of every loop, for the budget's error.
@@ -490,6 +509,120 @@ impl<'a> Compiler<'a> {
             entry: compiled,
             inputs,
             output,
+            vertex_outputs: Vec::new(),
+            uniforms: self.uniforms,
+            resources: self.resources,
+            loops: self.loops,
+            trace_sites: self.trace_sites,
+        })
+    }
+
+    /// Compiles the vertex entry point `index`: inputs `@builtin(vertex_index)`,
+    /// `@builtin(instance_index)` and `@location` attributes; outputs
+    /// `@builtin(position)` and `@location` varyings (scalars or vectors).
+    pub fn vertex_entry(mut self, index: usize) -> R<Compiled> {
+        use naga::BuiltIn as Bi;
+        let ep = &self.module.entry_points[index];
+        let finfo = self.info.get_entry_point(index);
+        let fun = &ep.function;
+        let compiled = self.function(fun, finfo)?;
+        let span = naga::Span::default();
+        // (binding, type, first register) of every input and output.
+        let flat = |ty: Handle<naga::Type>,
+                    binding: &Option<naga::Binding>,
+                    at: u32,
+                    what: &str|
+         -> R<Vec<(naga::Binding, Shape, u32)>> {
+            if let Some(b) = binding {
+                return Ok(vec![(b.clone(), self.shape(ty, span)?, at)]);
+            }
+            let naga::TypeInner::Struct { members, .. } = &self.module.types[ty].inner else {
+                return Err(self.interface(format!("a vertex {what} without a binding")));
+            };
+            let mut v = Vec::new();
+            let mut off = at;
+            for mem in members {
+                let s = self.shape(mem.ty, span)?;
+                let b = mem.binding.clone().ok_or_else(|| {
+                    self.interface(format!("a vertex {what} member without a binding"))
+                })?;
+                let n = s.len();
+                v.push((b, s, off));
+                off += n;
+            }
+            Ok(v)
+        };
+        let mut inputs = Vec::new();
+        for (i, arg) in fun.arguments.iter().enumerate() {
+            let Arg::Value { at, .. } = compiled.args[i] else {
+                unreachable!("entry point arguments are values")
+            };
+            for (b, s, at) in flat(arg.ty, &arg.binding, at, "input")? {
+                inputs.push(match b {
+                    naga::Binding::BuiltIn(Bi::VertexIndex) => Input::VertexIndex { at },
+                    naga::Binding::BuiltIn(Bi::InstanceIndex) => Input::InstanceIndex { at },
+                    naga::Binding::Location { location, .. } => {
+                        if !matches!(s, Shape::Scalar(_) | Shape::Vector(..)) {
+                            return Err(self.interface(format!(
+                                "@location({location}) is not a scalar or vector"
+                            )));
+                        }
+                        Input::Location {
+                            at,
+                            location,
+                            len: s.len(),
+                            interpolation: Interp::Flat,
+                        }
+                    }
+                    naga::Binding::BuiltIn(ref bi) => {
+                        return Err(self.unsupported(
+                            format!("vertex input @builtin({})", builtin_name(bi)),
+                            span,
+                        ))
+                    }
+                });
+            }
+        }
+        let result = fun
+            .result
+            .as_ref()
+            .ok_or_else(|| self.interface("the vertex entry point returns nothing"))?;
+        let (ret_at, _) = compiled.ret.expect("a result");
+        let mut position = None;
+        let mut vertex_outputs = Vec::new();
+        for (b, s, at) in flat(result.ty, &result.binding, ret_at, "output")? {
+            match b {
+                naga::Binding::BuiltIn(Bi::Position { .. }) => position = Some(at),
+                naga::Binding::Location { location, .. } => {
+                    if !matches!(s, Shape::Scalar(_) | Shape::Vector(..)) {
+                        return Err(self.interface(format!(
+                            "@location({location}) is not a scalar or vector"
+                        )));
+                    }
+                    vertex_outputs.push(VertexOutput {
+                        location,
+                        at,
+                        len: s.len(),
+                    });
+                }
+                naga::Binding::BuiltIn(ref bi) => {
+                    return Err(self.unsupported(
+                        format!("vertex output @builtin({})", builtin_name(bi)),
+                        span,
+                    ))
+                }
+            }
+        }
+        vertex_outputs.sort_by_key(|o| o.location);
+        let output = position.ok_or_else(|| self.interface("no @builtin(position) output"))?;
+        Ok(Compiled {
+            nregs: self.nregs,
+            init: self.init,
+            private_init: self.private_init,
+            entry: compiled,
+            inputs,
+            output,
+            vertex_outputs,
             uniforms: self.uniforms,
             resources: self.resources,
             loops: self.loops,

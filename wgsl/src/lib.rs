@@ -43,6 +43,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4, V4};
+use quadraster::raster::VertexShader;
 use quadraster::render::{ShaderTrace, TraceRow};
 
 pub use error::{Location, WgslError};
@@ -208,6 +209,7 @@ struct Program {
     /// What the trace compile needs: the source, the entry point, the overrides.
     source: String,
     entry: usize,
+    stage: naga::ShaderStage,
     overrides: HashMap<String, f64>,
     /// The trace compile, made at the first [`WgslShader::trace_quad`].
     traced: OnceLock<Result<Compiled, WgslError>>,
@@ -277,6 +279,9 @@ pub struct WgslShader {
     resources: Vec<Option<machine::Resource>>,
     /// Varying index per `@location`.
     locations: Vec<Option<usize>>,
+    /// A vertex stage's `@location` attributes: `f32` components per vertex, by
+    /// location.
+    attributes: Vec<Option<Arc<Vec<f32>>>>,
     failed: AtomicBool,
     error: Mutex<Option<WgslError>>,
 }
@@ -288,6 +293,7 @@ impl Clone for WgslShader {
             uniforms: self.uniforms.clone(),
             resources: self.resources.clone(),
             locations: self.locations.clone(),
+            attributes: self.attributes.clone(),
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
         }
@@ -326,12 +332,34 @@ impl WgslShader {
         source: &str,
         options: &Options,
     ) -> Result<WgslShader, WgslError> {
+        Self::build(file, source, options, naga::ShaderStage::Fragment)
+    }
+
+    /// Parses, validates and compiles the `@vertex` entry point of `source`
+    /// ([`Options::entry_point`] names it where there are several): a shader that
+    /// draws as a [`VertexShader`], one vertex per call, its `@builtin(vertex_index)`
+    /// the vertex's index, its `@location` outputs the varyings in location order
+    /// ([`WgslShader::vertex_outputs`]). Its bindings are set as a fragment shader's.
+    pub fn vertex(file: &str, source: &str, options: &Options) -> Result<WgslShader, WgslError> {
+        Self::build(file, source, options, naga::ShaderStage::Vertex)
+    }
+
+    fn build(
+        file: &str,
+        source: &str,
+        options: &Options,
+        stage: naga::ShaderStage,
+    ) -> Result<WgslShader, WgslError> {
+        let attr = match stage {
+            naga::ShaderStage::Vertex => "@vertex",
+            _ => "@fragment",
+        };
         let (module, info) = front(file, source)?;
         let fragments: Vec<usize> = module
             .entry_points
             .iter()
             .enumerate()
-            .filter(|(_, ep)| ep.stage == naga::ShaderStage::Fragment)
+            .filter(|(_, ep)| ep.stage == stage)
             .filter(|(_, ep)| options.entry_point.as_ref().is_none_or(|n| *n == ep.name))
             .map(|(i, _)| i)
             .collect();
@@ -340,13 +368,13 @@ impl WgslShader {
             ([], Some(n)) => {
                 return Err(WgslError::Interface {
                     file: file.to_string(),
-                    message: format!("no @fragment entry point named `{n}`"),
+                    message: format!("no {attr} entry point named `{n}`"),
                 })
             }
             ([], None) => {
                 return Err(WgslError::Interface {
                     file: file.to_string(),
-                    message: "no @fragment entry point".into(),
+                    message: format!("no {attr} entry point"),
                 })
             }
             (_, _) => {
@@ -357,14 +385,17 @@ impl WgslShader {
                 return Err(WgslError::Interface {
                     file: file.to_string(),
                     message: format!(
-                        "several @fragment entry points ({}): name one in Options::entry_point",
+                        "several {attr} entry points ({}): name one in Options::entry_point",
                         names.join(", ")
                     ),
                 });
             }
         };
-        let compiled = compile::Compiler::new(&module, &info, source, file, &options.overrides)
-            .entry(index)?;
+        let compiler = compile::Compiler::new(&module, &info, source, file, &options.overrides);
+        let compiled = match stage {
+            naga::ShaderStage::Vertex => compiler.vertex_entry(index)?,
+            _ => compiler.entry(index)?,
+        };
         let uniforms = compiled
             .uniforms
             .iter()
@@ -383,12 +414,14 @@ impl WgslShader {
                 budget: options.iteration_budget,
                 source: source.to_string(),
                 entry: index,
+                stage,
                 overrides: options.overrides.clone(),
                 traced: OnceLock::new(),
             }),
             uniforms,
             resources,
             locations,
+            attributes: vec![None; 32],
             failed: AtomicBool::new(false),
             error: Mutex::new(None),
         })
@@ -683,6 +716,13 @@ impl WgslShader {
         if self.failed.load(Ordering::Relaxed) {
             return none;
         }
+        if self.program.stage != naga::ShaderStage::Fragment {
+            self.record(WgslError::Interface {
+                file: self.program.file.clone(),
+                message: "a vertex stage drawn as a fragment shader".into(),
+            });
+            return none;
+        }
         if let Some(i) = self.resources.iter().position(Option::is_none) {
             let r = &self.program.compiled.resources[i];
             self.failed.store(true, Ordering::Relaxed);
@@ -766,6 +806,12 @@ impl WgslShader {
     /// drawing never runs one.
     pub fn trace_quad(&self, q: &Quad) -> Result<ShaderTrace, WgslError> {
         let p = &*self.program;
+        if p.stage != naga::ShaderStage::Fragment {
+            return Err(WgslError::Interface {
+                file: p.file.clone(),
+                message: "a vertex stage has no quad to trace".into(),
+            });
+        }
         let c = p
             .traced
             .get_or_init(|| {
@@ -876,8 +922,170 @@ impl WgslShader {
                         m.r[at as usize + k] = v.0.map(f32::to_bits);
                     }
                 }
+                // A fragment compile has no vertex inputs.
+                Input::VertexIndex { .. } | Input::InstanceIndex { .. } => {}
             }
         }
+    }
+}
+
+impl WgslShader {
+    /// Keeps the first error of a draw and stops the draw's later runs.
+    fn record(&self, e: WgslError) {
+        self.failed.store(true, Ordering::Relaxed);
+        let mut slot = self.error.lock().unwrap();
+        if slot.is_none() {
+            *slot = Some(e);
+        }
+    }
+
+    /// A vertex stage's `@location` outputs in location order, as
+    /// `(location, first varying index, components)`: the varyings a
+    /// [`VertexShader`] draw hands the fragment stage (map them with
+    /// [`WgslShader::map_location`]). Empty for a fragment stage.
+    pub fn vertex_outputs(&self) -> Vec<(u32, usize, u32)> {
+        let mut first = 0;
+        self.program
+            .compiled
+            .vertex_outputs
+            .iter()
+            .map(|o| {
+                let v = (o.location, first, o.len);
+                first += o.len as usize;
+                v
+            })
+            .collect()
+    }
+
+    /// Sets a vertex stage's `@location(location)` attribute: `data` holds its
+    /// components (as `f32`) for every vertex in turn; a vertex past the end reads
+    /// zeros.
+    pub fn set_attribute(&mut self, location: u32, data: Vec<f32>) -> Result<(), WgslError> {
+        let slot =
+            self.attributes
+                .get_mut(location as usize)
+                .ok_or_else(|| WgslError::Interface {
+                    file: self.program.file.clone(),
+                    message: format!("@location({location}) is past the last location, 31"),
+                })?;
+        *slot = Some(Arc::new(data));
+        Ok(())
+    }
+
+    /// Runs the vertex stage for vertex `index` in lane 0: its position, and its
+    /// varyings into `out` (zeros after an error, which [`WgslShader::take_error`]
+    /// reports).
+    fn run_vertex(&self, index: u32, out: &mut [f32]) -> [f32; 4] {
+        out.fill(0.0);
+        if self.failed.load(Ordering::Relaxed) {
+            return [0.0; 4];
+        }
+        let p = &*self.program;
+        let c = &p.compiled;
+        if p.stage != naga::ShaderStage::Vertex {
+            self.record(WgslError::Interface {
+                file: p.file.clone(),
+                message: "a fragment stage drawn as a vertex shader".into(),
+            });
+            return [0.0; 4];
+        }
+        if let Some(i) = self.resources.iter().position(Option::is_none) {
+            let r = &c.resources[i];
+            self.record(WgslError::Interface {
+                file: p.file.clone(),
+                message: format!(
+                    "{} `{}` (@group({}) @binding({})) is not bound",
+                    if r.texture { "texture" } else { "sampler" },
+                    r.name,
+                    r.group,
+                    r.binding
+                ),
+            });
+            return [0.0; 4];
+        }
+        let mut m = MACHINES
+            .with_borrow_mut(|ms| {
+                let i = ms.iter().position(|(id, _)| *id == p.id)?;
+                Some(ms.swap_remove(i).1)
+            })
+            .unwrap_or_else(|| compile::machine(c, p.budget));
+        let env = Env {
+            uniforms: &self.uniforms,
+            resources: &self.resources,
+        };
+        m.iters = 0;
+        m.abort = None;
+        m.killed = 0;
+        m.brk = 0;
+        m.cont = 0;
+        for op in &c.private_init {
+            op(&mut m, &env);
+        }
+        for input in &c.inputs {
+            match *input {
+                Input::VertexIndex { at } => m.r[at as usize] = [index; 4],
+                Input::InstanceIndex { at } => m.r[at as usize] = [0; 4],
+                Input::Location {
+                    at, location, len, ..
+                } => {
+                    let data = self.attributes[location as usize].as_deref();
+                    for k in 0..len as usize {
+                        let i = index as usize * len as usize + k;
+                        let v = data.and_then(|d| d.get(i)).copied().unwrap_or(0.0);
+                        m.r[at as usize + k] = [v.to_bits(); 4];
+                    }
+                }
+                // A vertex compile has no fragment inputs.
+                _ => {}
+            }
+        }
+        for op in &c.entry.locals_init {
+            op(&mut m, &env);
+        }
+        run_block(&c.entry.body, &mut m, &env, 0x1);
+        let o = c.output as usize;
+        let position = std::array::from_fn(|k| f32::from_bits(m.r[o + k][0]));
+        let mut n = 0;
+        for vo in &c.vertex_outputs {
+            for k in 0..vo.len as usize {
+                if let Some(slot) = out.get_mut(n) {
+                    *slot = f32::from_bits(m.r[vo.at as usize + k][0]);
+                }
+                n += 1;
+            }
+        }
+        let abort = m.abort;
+        MACHINES.with_borrow_mut(|ms| {
+            if ms.len() >= MACHINES_PER_THREAD {
+                ms.remove(0);
+            }
+            ms.push((p.id, m));
+        });
+        if let Some(site) = abort {
+            self.record(WgslError::IterationBudget {
+                file: p.file.clone(),
+                at: c.loops[site as usize].clone(),
+                budget: p.budget,
+            });
+            out.fill(0.0);
+            return [0.0; 4];
+        }
+        position
+    }
+}
+
+/// A vertex stage ([`WgslShader::vertex`]) draws as the library's vertex shader.
+impl VertexShader for WgslShader {
+    fn varying_count(&self) -> usize {
+        self.program
+            .compiled
+            .vertex_outputs
+            .iter()
+            .map(|o| o.len as usize)
+            .sum()
+    }
+    fn shade_vertex(&self, index: u32, varyings: &mut [f32]) -> glam::Vec4 {
+        glam::Vec4::from_array(self.run_vertex(index, varyings))
     }
 }
 

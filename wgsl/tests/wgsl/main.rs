@@ -9,6 +9,7 @@ mod errors;
 mod scene_materials;
 mod textures;
 mod uniforms;
+mod vertex;
 
 use quadraster::quad::{FragmentShader, LaneMask, Quad, F4};
 use quadraster_wgsl::{Options, WgslShader};
