@@ -5,7 +5,7 @@
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
 #   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
 #                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck,
-#                                        # crosscheck-deferred, crosscheck-wgsl, wgsl-speed
+#                                        # crosscheck-deferred, crosscheck-wgsl, crosscheck-foreign, wgsl-speed
 #
 # Timings are only comparable within one run: check the load (the stamp records the
 # load average before and after each step) and rerun on an idle machine.
@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred crosscheck-wgsl wgsl-speed)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred crosscheck-wgsl crosscheck-foreign wgsl-speed)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -149,13 +149,19 @@ for step in "${steps[@]}"; do
       run_step crosscheck-wgsl crosscheck/charts/wgsl_agreement.md \
         cargo run --release -p crosscheck --example wgsl_agreement -- \
         --out crosscheck/charts/wgsl_agreement.md ;;
+    crosscheck-foreign)
+      # WGSL shaders written by the wgpu authors, read from the wgpu crates' sources as
+      # cargo resolved them, through the WGSL executor against lavapipe (docs/wgsl.md).
+      run_step crosscheck-foreign crosscheck/charts/foreign_wgsl.md \
+        cargo run --release -p crosscheck --example foreign_wgsl -- \
+        --out crosscheck/charts/foreign_wgsl.md ;;
     wgsl-speed)
       # The WGSL executor on shader.wgsl against the Rust shader, ms per frame on the
       # cross-check's scenes (docs/wgsl.md, docs/performance.md). A timing: quiet machine.
       run_step wgsl-speed wgsl/charts/speed.md \
         cargo run --release -p crosscheck --example wgsl_speed -- --out wgsl/charts/speed.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred, crosscheck-wgsl, wgsl-speed)" >&2
+      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred, crosscheck-wgsl, crosscheck-foreign, wgsl-speed)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac

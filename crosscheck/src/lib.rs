@@ -4,6 +4,7 @@ pub mod agreement;
 pub mod compare;
 pub mod cpu;
 pub mod deferred;
+pub mod foreign;
 pub mod frame;
 pub mod gpu;
 pub mod modes;
