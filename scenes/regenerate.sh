@@ -3,7 +3,7 @@
 # machine, the commit and the date into scenes/regenerated.md (with each step's time).
 #
 #   bash scenes/regenerate.sh            # everything (each step's time goes into the stamp)
-#   bash scenes/regenerate.sh glints     # one step: perf, latency, cost, glints, glint-stability, specular,
+#   bash scenes/regenerate.sh glints     # one step: perf, latency, latency-wgsl, cost, glints, glint-stability, specular,
 #                                        # stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck,
 #                                        # crosscheck-deferred, crosscheck-wgsl, crosscheck-foreign, wgsl-speed
 #
@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 steps=("$@")
-[ ${#steps[@]} -eq 0 ] && steps=(perf latency cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred crosscheck-wgsl crosscheck-foreign wgsl-speed)
+[ ${#steps[@]} -eq 0 ] && steps=(perf latency latency-wgsl cost glints zk16-cells glint-normal-map glint-stability specular stability reference normal-map-filters deferred deferred-stability crosscheck crosscheck-deferred crosscheck-wgsl crosscheck-foreign wgsl-speed)
 
 cargo build --release --bin quadraster
 cargo build --release -p quadraster-lab --example cost_curves --example glint_table \
@@ -58,6 +58,12 @@ for step in "${steps[@]}"; do
       run_step latency scenes/perf/charts/latency.md \
         cargo run --release -p quadraster-lab --example latency -- --frames 7 --clicks 20 \
         --out scenes/perf/charts/latency.md ;;
+    latency-wgsl)
+      # Inspector clicks on the WGSL scene materials at 640x480, the floor issue 22 sets
+      # for the executor (docs/wgsl.md). A timing: quiet machine.
+      run_step latency-wgsl scenes/perf/charts/latency_wgsl.md \
+        cargo run --release -p quadraster-lab --example latency -- --only clicks \
+        --scene wgsl/ --size 640x480 --clicks 20 --out scenes/perf/charts/latency_wgsl.md ;;
     cost)
       run_step cost "scenes/perf/charts/cost_*" \
         cargo run --release -p quadraster-lab --example cost_curves -- --frames 5 ;;
@@ -161,7 +167,7 @@ for step in "${steps[@]}"; do
       run_step wgsl-speed wgsl/charts/speed.md \
         cargo run --release -p crosscheck --example wgsl_speed -- --out wgsl/charts/speed.md ;;
     *)
-      echo "unknown step '$step' (perf, latency, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred, crosscheck-wgsl, crosscheck-foreign, wgsl-speed)" >&2
+      echo "unknown step '$step' (perf, latency, latency-wgsl, cost, glints, zk16-cells, glint-normal-map, glint-stability, specular, stability, reference, normal-map-filters, deferred, deferred-stability, crosscheck, crosscheck-deferred, crosscheck-wgsl, crosscheck-foreign, wgsl-speed)" >&2
       rm -f "$rows"
       exit 2 ;;
   esac

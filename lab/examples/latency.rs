@@ -18,7 +18,9 @@
 //!   `Renderer::inspect` (what the browser inspector's `/api/pixel` calls), timed around the call: median and max. Every click's
 //!   final colour is checked bit for bit against the frame's pixel.
 //!
-//! `--scene PART` keeps the click scenes whose path holds PART; `--only oneshot|clicks`
+//! `--scene PART` keeps the click scenes whose path holds PART; `--size WxH` clicks them
+//! at that size instead of their own (the inspector's 640x480 floor for a WGSL scene:
+//! step `latency-wgsl`); `--only oneshot|clicks`
 //! runs one half; `--breakdown` prints a one-shot frame's stages taken apart (prepare,
 //! first frame on a fresh renderer, `to_rgb8`, drop) beside the steady frame, and
 //! writes nothing.
@@ -144,8 +146,8 @@ struct ClickRow {
     max: f64,
 }
 
-fn click_row(path: &Path, clicks: usize) -> ClickRow {
-    let scene = load(path, None);
+fn click_row(path: &Path, size: Option<(u32, u32)>, clicks: usize) -> ClickRow {
+    let scene = load(path, size);
     // WGSL scene materials compile through quadraster-wgsl, as `quadraster serve` does.
     let mut renderer =
         Renderer::with_shaders(&scene, &quadraster_wgsl::SceneShaders::default()).expect("prepare");
@@ -237,6 +239,8 @@ fn main() {
     let mut out = PathBuf::from("scenes/perf/charts/latency.md");
     let mut only = None;
     let mut scene_filter: Option<String> = None;
+    let mut click_size: Option<(u32, u32)> = None;
+    let command: Vec<String> = std::env::args().skip(1).collect();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = |name: &str| {
@@ -249,7 +253,16 @@ fn main() {
             "--out" => out = value("--out").into(),
             "--only" => only = Some(value("--only")),
             "--scene" => scene_filter = Some(value("--scene")),
-            _ => panic!("unknown argument {a} (--frames K, --clicks N, --out FILE, --only oneshot|clicks, --scene PART)"),
+            "--size" => {
+                let v = value("--size");
+                let (w, h) = v
+                    .split_once('x')
+                    .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                    .filter(|&(w, h): &(u32, u32)| w > 0 && h > 0)
+                    .unwrap_or_else(|| panic!("--size: WxH, got {v:?}"));
+                click_size = Some((w, h));
+            }
+            _ => panic!("unknown argument {a} (--frames K, --clicks N, --out FILE, --only oneshot|clicks, --scene PART, --size WxH)"),
         }
     }
     assert!(
@@ -259,8 +272,9 @@ fn main() {
     let mut md = String::new();
     md.push_str(&format!(
         "# Latency: one-shot frames and inspector clicks\n\n\
-         `cargo run --release -p quadraster-lab --example latency -- --frames {frames} --clicks {clicks}` \
-         (`scenes/regenerate.sh latency`); {} threads (rayon's default pool), load average at the start: {}.\n\n",
+         `cargo run --release -p quadraster-lab --example latency -- {}` \
+         (a step of `scenes/regenerate.sh`); {} threads (rayon's default pool), load average at the start: {}.\n\n",
+        command.join(" "),
         core_count(),
         loadavg()
     ));
@@ -294,10 +308,19 @@ fn main() {
     }
     if only.as_deref() != Some("oneshot") {
         md.push_str(&format!(
-            "## Inspector clicks (every committed scene at its own size, {clicks} clicks, ms)\n\n\
+            "## Inspector clicks ({}, {clicks} clicks, ms)\n\n\
              The frame column is the kept renderer's first colour frame (textures decoded, \
              target allocated), for scale.\n\n\
-             | scene | frame | click median | click max |\n|---|---|---|---|\n"
+             | scene | frame | click median | click max |\n|---|---|---|---|\n",
+            match (&scene_filter, click_size) {
+                (None, None) => "every committed scene at its own size".to_string(),
+                (f, size) => format!(
+                    "the committed scenes{}, at {}",
+                    f.as_ref()
+                        .map_or(String::new(), |f| format!(" whose path holds `{f}`")),
+                    size.map_or("their own sizes".to_string(), |(w, h)| format!("{w}x{h}"))
+                ),
+            }
         ));
         let mut files = Vec::new();
         scene_files(Path::new("scenes"), &mut files);
@@ -306,7 +329,7 @@ fn main() {
         }
         let mut worst: f64 = 0.0;
         for p in &files {
-            let r = click_row(p, clicks);
+            let r = click_row(p, click_size, clicks);
             worst = worst.max(r.max);
             let line = format!(
                 "| {} | {:.1} | {:.2} | {:.2} |\n",
