@@ -1,9 +1,10 @@
 //! WGSL shaders nobody here wrote, run by quadraster's WGSL executor and by wgpu on
-//! lavapipe: each shader's own `vs_main` and `fs_main`, unchanged, on a deterministic
-//! input (a generated 8-bit texture, uniforms set here), compared pixel by pixel.
+//! lavapipe: each shader's own `vs_main` and `fs_main`, unchanged (naga's `inverse`
+//! polyfill, a function, called by a wrapper written here), on a deterministic input
+//! (a generated 8-bit texture, uniforms set here), compared pixel by pixel.
 //!
 //! The shaders ship inside the wgpu crates cargo already downloads for this crate
-//! (wgpu 30, MIT OR Apache-2.0, by the wgpu authors); nothing of them is copied into
+//! (version 30, MIT OR Apache-2.0, by the gfx-rs developers); nothing of them is copied into
 //! this repository: [`locate`] finds each file in the package's source as cargo
 //! resolved it (`cargo metadata`), and a missing file is an error naming it.
 //! quadraster runs the vertex stage too ([`WgslShader::vertex`]) and rasterises its
