@@ -804,7 +804,8 @@ pub const UNORM8_STEP: f32 = 1.0 / 255.0;
 
 /// The tolerance of channel `c` of a pixel whose larger value is `mag`.
 ///
-/// [`Kind::Sampled`]: lavapipe filters an 8-bit texture in 8-bit arithmetic, so each
+/// [`Kind::Sampled`]: the model takes lavapipe to filter an 8-bit texture in 8-bit
+/// arithmetic (its weights are 8-bit: [`SUBTEXEL_BITS`]), so each
 /// of bilinear's two interpolations (along u, then v) may be off by one step of the
 /// format, `2 UNORM8_STEP`; each weight is quantised to `2^-SUBTEXEL_BITS`, moving the
 /// result by that times the step between the texels it weighs, at most the texture's
