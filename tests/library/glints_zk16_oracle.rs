@@ -7,17 +7,32 @@
 //! the level, indices, multilevel ids, cone index, size factor, `N`, `p`, count and
 //! `D`; per lane `D` and the cells visited.
 //!
-//! Tolerance: ids, cone indices and cell counts exactly; the real numbers to 1e-12
-//! relative (both sides are `f64` and evaluate the same formulas; the bound leaves
-//! room for a different association order, not for a different formula: the
-//! smallest published effect tested below, the search-area push, moves `p` by more
-//! than 1e-3 relative). A planted fault (the push dropped, `ceil(N)` dropped, the
-//! multilevel ids dropped) makes the oracle disagree with the kernel, which the last
-//! test checks, so a drift of the kernel from the published formulas fails by name.
+//! Tolerance: ids, cone indices and cells visited exactly. The kernel draws in `f32`,
+//! as the example does, the oracle in `f64`, so the draws are matched within bounds
+//! propagated from `f32` rounding ([`EPS`], about 17 ulps, on each step): `p` to its
+//! `f32` rounding; the size factor to `MLS_EPS (1 + variation |erfinv|)` on
+//! `mls = 1 + variation erfinv(..)` (the `f32` error of the `erfinv` term), divided
+//! by `1 - mls` where the example folds a negative `mls` (`fract(mls) / (1 - mls)`);
+//! `N` as the size; the count to `COUNT_ABS` (the `f32` error of the `log_0.9 p`
+//! fraction that mixes the two quantised binomials) plus the size's relative bound;
+//! `D` as the count over the expected count; a lane's `D` as the coverage-weighted
+//! sum of its cells' bounds. Two kinds of cell may leave these bounds, each counted
+//! and bounded in number: a count one step away (`u` within `f32` rounding of a step
+//! of the inverted CDF, `N` of an integer, or `N p` of the normal branch's 5; at most
+//! one count apart, [`MAX_STEP_SHARE`] of the cells) and a fold crossing (`mls`
+//! within its bound of an integer at or below 0, where `fract` jumps;
+//! [`MAX_FOLD_SHARE`]); a lane with either has its bound widened by exactly those
+//! cells' `D` differences. The smallest published effect tested below, the
+//! search-area push, moves `p` by more than 1e-3 relative, far outside the bounds. A
+//! planted fault (the push dropped, `ceil(N)` dropped, the multilevel ids dropped)
+//! makes the oracle disagree with the kernel, which the last test checks, so a drift
+//! of the kernel from the published formulas fails by name.
 
 use glam::{Vec2, Vec3};
 use quadraster::quad::{V2, V3};
-use quadraster::shading::glints::zirr_kaplanyan16::published::{lane_cells, lane_visit};
+use quadraster::shading::glints::zirr_kaplanyan16::published::{
+    lane_cells, lane_visit, CellSample,
+};
 use quadraster::shading::glints::zirr_kaplanyan16::{BRUSHED_METAL, GLITTER, SAND, SNOW};
 use quadraster::shading::glints::{GlintInput, GlintParams};
 
@@ -165,6 +180,16 @@ struct OCell {
     p: f64,
     count: f64,
     d: f64,
+    /// The `f32` bound of the size factor, and whether `mls` is within it of a
+    /// fold's jump.
+    size_tol: f64,
+    fold_edge: bool,
+    /// The expected count `eN mls` and the ratio-to-`D` factor.
+    expected: f64,
+    to_d: f64,
+    /// The cell's share of the lane's `D`: grid weight times coverage over the
+    /// grid's coverage sum.
+    share: f64,
 }
 
 /// The oracle's lane: `(D, cells)` and every cell.
@@ -245,6 +270,7 @@ fn oracle(
         let e = (t[long] + 0.5 * bx[long] - 0.5 * s).max(t[long]);
         let i0 = (b / s).floor();
         let (mut acc, mut wsum) = (0.0, 0.0);
+        let grid_start = cells.len();
         for col in 0..18 {
             if col as f64 * s >= e + s - i0 * s || visited >= 150 {
                 break;
@@ -279,11 +305,20 @@ fn oracle(
                     .wrapping_add(cone[0])
                     .wrapping_add(cone[1].wrapping_mul(577));
                 let vu = u01(pcg4d([vs as u32, m.seed, SIZE, 0])[0]);
-                let mut size = 1.0 + m.size_variation as f64 * erfinv(vu * 1.998 - 0.999);
-                if size <= 0.0 {
-                    size = (size - size.floor()) / (1.0 - size);
+                let ev = m.size_variation as f64 * erfinv(vu * 1.998 - 0.999);
+                let mls = 1.0 + ev;
+                let mls_tol = MLS_EPS * (1.0 + ev.abs());
+                let mut size = mls;
+                let mut size_tol = mls_tol;
+                let mut fold_edge = mls.abs() <= mls_tol;
+                if mls <= 0.0 {
+                    let fr = mls - mls.floor();
+                    size = fr / (1.0 - mls);
+                    size_tol = 2.0 * mls_tol / (1.0 - mls);
+                    fold_edge |= fr <= mls_tol || 1.0 - fr <= mls_tol;
                 }
                 let size = size.max(1e-12);
+                let size_tol = size_tol + EPS * size;
                 let e0 = m.density as f64 * s * s;
                 let trials = (e0 * size).max(e0.min(1.0));
                 let cu = u01(pcg4d([
@@ -309,11 +344,19 @@ fn oracle(
                     p,
                     count: k,
                     d,
+                    size_tol,
+                    fold_edge,
+                    expected: e0 * size,
+                    to_d: 1.0 / (std::f64::consts::PI * mr * mr),
+                    share: w,
                 });
             }
         }
         if wsum > 0.0 {
             total += wm * acc / wsum;
+        }
+        for c in &mut cells[grid_start..] {
+            c.share = if wsum > 0.0 { wm * c.share / wsum } else { 0.0 };
         }
     }
     (total, visited, cells)
@@ -389,14 +432,78 @@ fn samples() -> Vec<(GlintParams, Vec2, Vec2, Vec2, Vec3, f32)> {
     v
 }
 
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()) + 1e-300
+/// Relative `f32` bound of one step of the draws: about 17 ulps (`2^-24 = 6e-8`).
+const EPS: f64 = 1e-6;
+/// The `f32` error of the size's `variation erfinv(..)`, relative to `1 + |it|`.
+const MLS_EPS: f64 = 2e-6;
+/// The count's absolute `f32` bound: the error of the `log_0.9 p` mix fraction
+/// (`log_0.9 p` up to about 660, its `f32` ulp 6e-5).
+const COUNT_ABS: f64 = 1e-4;
+/// At most this share of the cells may have a count one step away.
+const MAX_STEP_SHARE: f64 = 1e-3;
+/// At most this share of the cells may cross a fold of the size factor.
+const MAX_FOLD_SHARE: f64 = 1e-4;
+
+/// How a kernel cell's draw compares with the oracle's.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Judged {
+    /// Every real number within its bound.
+    Within,
+    /// Size within its bound, the count at most one step away.
+    Step,
+    /// The size factor across a fold's jump.
+    Fold,
+    /// Outside every bound.
+    Off,
 }
 
-/// Matches the kernel against the oracle with `fault`; the mismatching samples.
-fn mismatches(fault: Fault) -> (usize, usize, String) {
-    let (mut bad, mut cells_total) = (0, 0);
-    let mut first = String::new();
+/// The kernel cell `k` against the oracle's `o`, and the bound of its `D`.
+fn judge(k: &CellSample, o: &OCell) -> (Judged, f64) {
+    let p_ok = (k.p - o.p).abs() <= (6e-8 + 1e-12) * o.p;
+    let size_ok = (k.size - o.size).abs() <= o.size_tol;
+    let rel_size = o.size_tol / o.size;
+    let trials_ok = (k.trials - o.trials).abs() <= o.trials * (rel_size + EPS);
+    let count_tol = COUNT_ABS + o.count * (rel_size + EPS);
+    let d_tol = o.to_d * (count_tol + o.count * (rel_size + EPS)) / o.expected + EPS * o.d;
+    let dc = (k.count - o.count).abs();
+    let dd = (k.d - o.d).abs();
+    let j = if !p_ok {
+        Judged::Off
+    } else if size_ok && trials_ok && dc <= count_tol && dd <= d_tol {
+        Judged::Within
+    } else if size_ok && trials_ok && dc <= 1.0 + count_tol {
+        Judged::Step
+    } else if !size_ok && o.fold_edge {
+        Judged::Fold
+    } else {
+        Judged::Off
+    };
+    (
+        j,
+        if j == Judged::Within {
+            d_tol
+        } else {
+            dd.max(d_tol)
+        },
+    )
+}
+
+/// The match of the kernel with the oracle over [`samples`].
+#[derive(Default)]
+struct Match {
+    cells: usize,
+    /// Lanes with a structural difference, an `Off` cell or `D` outside its bound.
+    bad: usize,
+    /// Lanes with a `Step` or `Fold` cell.
+    widened: usize,
+    steps: usize,
+    folds: usize,
+    first: String,
+}
+
+/// Matches the kernel against the oracle with `fault`.
+fn mismatches(fault: Fault) -> Match {
+    let mut r = Match::default();
     for (m, uv, dx, dy, h, ldh) in samples() {
         let input = GlintInput {
             uv: V2::splat(uv),
@@ -408,61 +515,104 @@ fn mismatches(fault: Fault) -> (usize, usize, String) {
         let kc = lane_cells(&m, &input, None, 0);
         let (kd, kn, _) = lane_visit(&m, uv, dx, dy, h, Some(ldh), None, |_| {});
         let (od, on, oc) = oracle(&m, uv, dx, dy, h, ldh as f64, fault);
-        cells_total += oc.len();
+        r.cells += oc.len();
         let mut why = None;
         if kn != on || kc.len() != oc.len() {
             why = Some(format!("cells {kn} vs {on}"));
         }
+        // The lane's bound: its cells' `D` bounds by their shares, and the `f32`
+        // rounding of the lane's `D`.
+        let mut lane_tol = 2f64.powi(-23) * od.abs() + 1e-30;
+        let mut widened = false;
         for (k, o) in kc.iter().zip(&oc) {
             if why.is_some() {
                 break;
             }
             if (k.level, k.ix, k.iy, k.id, k.cone) != (o.level, o.ix, o.iy, o.id, o.cone) {
                 why = Some(format!("cell {k:?} vs {o:?}"));
-            } else if !(close(k.size, o.size)
-                && close(k.trials, o.trials)
-                && close(k.p, o.p)
-                && close(k.count, o.count)
-                && close(k.d, o.d))
-            {
-                why = Some(format!(
-                    "cell draw: size {} / {}, N {} / {}, p {} / {}, count {} / {}, D {} / {}",
-                    k.size, o.size, k.trials, o.trials, k.p, o.p, k.count, o.count, k.d, o.d
-                ));
+                break;
+            }
+            let (j, d_tol) = judge(k, o);
+            lane_tol += o.share * d_tol;
+            match j {
+                Judged::Within => {}
+                Judged::Step => {
+                    r.steps += 1;
+                    widened = true;
+                }
+                Judged::Fold => {
+                    r.folds += 1;
+                    widened = true;
+                }
+                Judged::Off => {
+                    why = Some(format!(
+                        "cell draw: size {} / {} (bound {:e}), N {} / {}, p {} / {}, count {} / {}, D {} / {}",
+                        k.size, o.size, o.size_tol, k.trials, o.trials, k.p, o.p, k.count, o.count, k.d, o.d
+                    ));
+                }
             }
         }
-        if why.is_none() && !close(kd as f64, od as f32 as f64) {
-            why = Some(format!("lane D {kd} vs {od}"));
+        if why.is_none() && (kd as f64 - od as f32 as f64).abs() > lane_tol {
+            why = Some(format!("lane D {kd} vs {od} (bound {lane_tol:e})"));
         }
+        r.widened += widened as usize;
         if let Some(w) = why {
-            if bad == 0 {
-                first = format!("{w} (material seed {}, uv {uv}, {dx} {dy}, h {h})", m.seed);
+            if r.bad == 0 {
+                r.first = format!("{w} (material seed {}, uv {uv}, {dx} {dy}, h {h})", m.seed);
             }
-            bad += 1;
+            r.bad += 1;
         }
     }
-    (bad, cells_total, first)
+    r
 }
 
 #[test]
 fn kernel_matches_the_oracle_sample_by_sample() {
-    let (bad, cells, first) = mismatches(Fault::None);
+    let r = mismatches(Fault::None);
+    let cells = r.cells as f64;
     eprintln!(
-        "oracle: {} lanes, {cells} cells, {bad} mismatches {first}",
-        samples().len()
+        "oracle: {} lanes, {} cells, {} mismatches, {} lanes widened by {} count steps \
+         ({:.5}% of cells) and {} fold crossings ({:.5}%) {}",
+        samples().len(),
+        r.cells,
+        r.bad,
+        r.widened,
+        r.steps,
+        100.0 * r.steps as f64 / cells,
+        r.folds,
+        100.0 * r.folds as f64 / cells,
+        r.first
     );
-    assert!(cells > 50_000, "only {cells} cells compared");
-    assert_eq!(bad, 0, "first: {first}");
+    assert!(r.cells > 50_000, "only {} cells compared", r.cells);
+    assert_eq!(r.bad, 0, "first: {}", r.first);
+    assert!(
+        r.steps as f64 <= MAX_STEP_SHARE * cells,
+        "{} count steps",
+        r.steps
+    );
+    assert!(
+        r.folds as f64 <= MAX_FOLD_SHARE * cells,
+        "{} fold crossings",
+        r.folds
+    );
 }
 
 /// The match is sensitive: each planted fault, a published formula left out of the
 /// oracle, makes samples disagree (so the same fault in the kernel would fail the
-/// test above).
+/// test above): lanes outside the bounds, or more count steps than the bound allows.
 #[test]
 fn planted_faults_are_caught() {
     for fault in [Fault::NoSearchPush, Fault::NoCeil, Fault::NoMultilevelId] {
-        let (bad, _, first) = mismatches(fault);
-        eprintln!("planted {fault:?}: {bad} mismatching lanes; first: {first}");
-        assert!(bad > 100, "{fault:?}: only {bad} mismatches");
+        let r = mismatches(fault);
+        eprintln!(
+            "planted {fault:?}: {} mismatching lanes, {} count steps; first: {}",
+            r.bad, r.steps, r.first
+        );
+        assert!(
+            r.bad > 100 || r.steps as f64 > 10.0 * MAX_STEP_SHARE * r.cells as f64,
+            "{fault:?}: only {} mismatches, {} steps",
+            r.bad,
+            r.steps
+        );
     }
 }

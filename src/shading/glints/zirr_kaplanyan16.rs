@@ -137,7 +137,6 @@ use crate::wide::{LaneMask, F4};
 
 mod cells;
 mod draws;
-mod log_table;
 pub mod published;
 mod vmath;
 pub use published::ZirrKaplanyan16;

@@ -7,8 +7,9 @@
 //! a fixed buffer in the example's order with the rounded indices, the coverage
 //! weights and the grid's expected count; the hashes (the multilevel ids, the three
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
-//! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
-//! AVX2: two registers of four `f64`); the counts over the same batches of consecutive
+//! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (sixteen with
+//! AVX2 and AVX-512: two registers of eight `f32`); the counts over the same batches
+//! of consecutive
 //! cells (`approx_binomial`: the normal approximation where any lane of the batch
 //! takes it, the inversion where any does not, with the normal lanes done from its
 //! start); then the `D`s and the coverage weights, summed per lane and grid in the
@@ -16,15 +17,15 @@
 //! its count (a mask of the lanes still drawing), at most `EXACT_STEPS + 1` steps; the
 //! bracket's `ln(1 - p)` and odds come from a table of the quantised probabilities
 //! (`super::draws`, read with AVX2 gathers), and the `erfinv`'s second polynomial is
-//! computed where any lane needs it and selected. The size `erfinv`'s `ln` has libm's
-//! bits: on AVX2 a transcription of glibc's FMA `log` (`super::vmath`), on the portable
-//! level libm itself.
+//! computed where any lane needs it and selected. The draws are `f32` (the example's
+//! precision) with `super::vmath`'s `ln` and `exp`, IEEE basic operations only, so
+//! every level and every platform gives the same bits.
 //!
 //! Instructions and nanoseconds a cell: `scenes/glints/charts/zk16_cells.md`
 //! (`lab/examples/zk16_cells.rs`).
 //!
 //! The scalar path ([`super::published::lane_visit`], which the tests, the oracle and
-//! the inspector read) calls the same functions with one lane (`f64`), so both give
+//! the inspector read) calls the same functions with one lane (`f32`), so both give
 //! the same bits (the tests below check it over random lanes).
 
 use std::marker::PhantomData;
@@ -58,23 +59,23 @@ struct Batch {
     /// expected count and the coverage weight, and `2 lane + grid`.
     rx: [i32; LEN],
     ry: [i32; LEN],
-    var_u: [f64; LEN],
-    u: [f64; LEN],
-    expected0: [f64; LEN],
+    var_u: [f32; LEN],
+    u: [f32; LEN],
+    expected0: [f32; LEN],
     coverage: [f64; LEN],
     slot: [u8; LEN],
     /// Per cell, the lane's: its half-vector grid position, probability, ratio bound
     /// and ratio-to-`D` factor.
     hg0: [f64; LEN],
     hg1: [f64; LEN],
-    pmf: [f64; LEN],
-    clamp: [f64; LEN],
-    to_d: [f64; LEN],
+    pmf: [f32; LEN],
+    clamp: [f32; LEN],
+    to_d: [f32; LEN],
     /// The draws' intermediates: trial and expected counts, the count, and the cells
     /// of each branch.
-    trials: [f64; LEN],
-    expected: [f64; LEN],
-    count: [f64; LEN],
+    trials: [f32; LEN],
+    expected: [f32; LEN],
+    count: [f32; LEN],
     len: usize,
 }
 
@@ -191,8 +192,8 @@ impl Batch {
                 self.rx[j + 1] = x1;
                 self.ry[j] = y0i;
                 self.ry[j + 1] = y1i;
-                self.expected0[j] = expected0;
-                self.expected0[j + 1] = expected0;
+                self.expected0[j] = expected0 as f32;
+                self.expected0[j + 1] = expected0 as f32;
                 self.coverage[j] = wl * ws(y0);
                 self.coverage[j + 1] = wl * ws(y1);
                 self.slot[j] = s;
@@ -234,7 +235,7 @@ impl Batch {
     /// approximation's, then the inversion's), so that a batch computes one branch,
     /// not both: each lane's operations are those of `draw`, so the bits are.
     #[inline(always)]
-    fn flush<R: Real>(&mut self, variation: f64) -> ([f64; 8], [f64; 8]) {
+    fn flush<R: Real>(&mut self, variation: f32) -> ([f64; 8], [f64; 8]) {
         let n = self.len.min(CAP);
         let end = n.div_ceil(R::LANES) * R::LANES;
         // Pad the last batch with draws that take no branch of note (p = 0).
@@ -269,7 +270,7 @@ impl Batch {
         }
         let mut reflection = [0.0f64; 8];
         let mut weight = [0.0f64; 8];
-        let mut d = [0.0f64; 16];
+        let mut d = [0.0f32; 16];
         for i in (0..end).step_by(R::LANES) {
             cell_d(
                 R::load(&self.count, i),
@@ -281,7 +282,7 @@ impl Batch {
             #[allow(clippy::needless_range_loop)]
             for k in 0..R::LANES.min(n - i) {
                 let s = self.slot[i + k] as usize & 7;
-                reflection[s] += self.coverage[i + k] * d[k];
+                reflection[s] += self.coverage[i + k] * d[k] as f64;
                 weight[s] += self.coverage[i + k];
             }
         }
@@ -306,8 +307,8 @@ impl<R: Real> Kernel for QuadJob<'_, R> {
     }
 }
 
-/// The quad's `D`, cells and levels, at the process's SIMD level (four lanes a batch
-/// at `Avx2` and above, one on the portable level: the same bits).
+/// The quad's `D`, cells and levels, at the process's SIMD level (sixteen lanes a
+/// batch at `Avx2` and above, one on the portable level: the same bits).
 pub(super) fn evaluate_quad(
     params: &GlintParams,
     input: &GlintInput,
@@ -329,7 +330,7 @@ pub(super) fn evaluate_quad_at(
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx2 | SimdLevel::Avx512 => simd::dispatch(
             level,
-            QuadJob::<super::vmath::Pair<super::vmath::V4>> {
+            QuadJob::<super::vmath::Pair<super::vmath::V8>> {
                 params,
                 input,
                 smooth,
@@ -337,7 +338,7 @@ pub(super) fn evaluate_quad_at(
                 lanes_type: PhantomData,
             },
         ),
-        _ => QuadJob::<f64> {
+        _ => QuadJob::<f32> {
             params,
             input,
             smooth,
@@ -374,7 +375,7 @@ fn evaluate_in<R: Real>(
 ) -> GlintOutput {
     let mut out = GlintOutput::default();
     b.len = 0;
-    let variation = params.size_variation as f64;
+    let variation = params.size_variation;
     let material = MaterialPlan::new(params);
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
@@ -408,9 +409,9 @@ fn evaluate_in<R: Real>(
         let r = start..b.len.min(CAP);
         b.hg0[r.clone()].fill(setup.hg[0]);
         b.hg1[r.clone()].fill(setup.hg[1]);
-        b.pmf[r.clone()].fill(setup.pmf);
-        b.clamp[r.clone()].fill(plan.clamp);
-        b.to_d[r].fill(setup.to_d);
+        b.pmf[r.clone()].fill(setup.pmf as f32);
+        b.clamp[r.clone()].fill(plan.clamp as f32);
+        b.to_d[r].fill(setup.to_d as f32);
         out.cells[l] = iter;
         out.level.0[l] = plan.level;
         walked[l] = true;
@@ -466,7 +467,7 @@ mod tests {
 
     /// Draw inputs that reach every branch: the normal one, the inversion with and
     /// without its geometric tail, `p` at and above 1, `p` and `N` at 0, NaN and tiny.
-    fn draw_inputs(r: &mut Rng) -> [f64; 7] {
+    fn draw_inputs(r: &mut Rng) -> [f32; 7] {
         let pmf = match (r.f() * 10.0) as u32 {
             0 => 1.0,
             1 => 1.5,
@@ -481,8 +482,9 @@ mod tests {
             2 => 1e6 * r.f(),
             _ => r.range(0.0, 12.0).exp2(),
         };
+        // The tail's uniforms: the last 16 below 1 of the hashes' 24 bits.
         let u = if r.f() < 0.1 {
-            0.999_999_9 + 1e-7 * r.f()
+            1.0 - (1.0 + (16.0 * r.f()).floor()) / 16_777_216.0
         } else {
             r.f()
         };
@@ -495,6 +497,7 @@ mod tests {
             1.0 / (std::f64::consts::PI * 9e-4),
             r.range(0.0, 100.0),
         ]
+        .map(|x| x as f32)
     }
 
     #[test]
@@ -508,18 +511,18 @@ mod tests {
         }
         let mut r = Rng(3);
         let mut tails = 0;
-        for _ in 0..20_000 {
-            let mut cols = [[0.0f64; 4]; 7];
-            for l in 0..4 {
+        for _ in 0..10_000 {
+            let mut cols = [[0.0f32; 8]; 7];
+            for l in 0..8 {
                 let x = draw_inputs(&mut r);
                 for (col, &v) in cols.iter_mut().zip(&x) {
                     col[l] = v;
                 }
-                tails += (x[3] * x[2] < 5.0 && x[1] > 0.999_999_9) as u32;
+                tails += (x[3] * x[2] < 5.0 && x[1] > 0.999_999) as u32;
             }
             // The variation is per material: one for all lanes.
             let v = cols[6][0];
-            let s = |c: usize| super::super::vmath::V4::load(&cols[c], 0);
+            let s = |c: usize| super::super::vmath::V8::load(&cols[c], 0);
             let w = draw(
                 s(0),
                 s(1),
@@ -527,16 +530,16 @@ mod tests {
                 s(3),
                 s(4),
                 s(5),
-                super::super::vmath::V4::splat(v),
+                super::super::vmath::V8::splat(v),
             );
-            let mut got = [[0.0f64; 4]; 5];
+            let mut got = [[0.0f32; 8]; 5];
             for (k, x) in [w.size, w.expected, w.trials, w.count, w.d]
                 .into_iter()
                 .enumerate()
             {
                 x.store(&mut got[k], 0);
             }
-            for l in 0..4 {
+            for l in 0..8 {
                 let c = |k: usize| cols[k][l];
                 let e = draw(c(0), c(1), c(2), c(3), c(4), c(5), v);
                 let want = [e.size, e.expected, e.trials, e.count, e.d];

@@ -1,9 +1,13 @@
 //! The published kernel's cell draws (the size `erfinv`, the trial count, the
-//! binomial count and `D`), written once over [`Real`] lanes: one `f64` for the
-//! scalar lane walk, four or eight for the batched quad evaluation (`super::cells`),
-//! the same operations in the same order, so the same bits.
+//! binomial count and `D`), in `f32` as the example computes them, written once over
+//! [`Real`] lanes: one `f32` for the scalar lane walk, eight or sixteen for the
+//! batched quad evaluation (`super::cells`), the same operations in the same order,
+//! so the same bits.
 
-use std::f64::consts::SQRT_2;
+// Giles's coefficients keep their published digits (they round to the same floats).
+#![allow(clippy::excessive_precision)]
+
+use std::f32::consts::SQRT_2;
 
 use super::vmath::{exp, ln, ln_1p, powf, Real};
 
@@ -13,25 +17,15 @@ pub const NORMAL_ABOVE: f64 = 5.0;
 pub const EXACT_STEPS: u32 = 17;
 /// The ratio of neighbouring quantised probabilities.
 pub const P_QUANTUM: f64 = 0.9;
+/// `ln 0.9`, rounded to `f32`.
+const LN_QUANTUM: f32 = -0.105_360_515_657_826_3;
 
 /// The inverse error function: Giles's single-precision polynomial as the example
-/// evaluates it, in `f64` lanes (the second polynomial, for `w >= 5`, only where a
-/// lane needs it), with libm's `ln` (the size draw's).
+/// evaluates it (the second polynomial, for `w >= 5`, only where a lane needs it).
 #[inline(always)]
 pub(super) fn erfinv<R: Real>(x: R) -> R {
-    erfinv_with(x, true)
-}
-
-/// [`erfinv`] with its `ln` from libm (`libm`) or from [`super::vmath`].
-#[inline(always)]
-fn erfinv_with<R: Real>(x: R, libm: bool) -> R {
     let one = R::splat(1.0);
-    // The size draw `1 + variation erfinv(..)` loses up to four decimal digits to
-    // `fract` where it is negative (snow's variation is 100), so its `ln` is libm's,
-    // which the oracle's matches to the bit (a one-ulp polynomial misses the oracle's
-    // 1e-12 there); the normal branch's quantile loses none and uses the vector `ln`.
-    let y = (one - x) * (one + x);
-    let w = R::splat(0.0) - if libm { y.ln_libm() } else { ln(y) };
+    let w = R::splat(0.0) - ln((one - x) * (one + x));
     let small = w.lt(R::splat(5.0));
     let w1 = w - R::splat(2.5);
     let mut p = R::splat(2.810_226_36e-8);
@@ -86,7 +80,7 @@ pub(super) fn approx_binomial<R: Real>(u: R, n: R, p: R) -> R {
 /// [`NORMAL_ABOVE`] (NaN: not).
 #[inline(always)]
 pub(super) fn takes_normal<R: Real>(n: R, p: R) -> R::Mask {
-    R::splat(NORMAL_ABOVE).lt(p * n)
+    R::splat(NORMAL_ABOVE as f32).lt(p * n)
 }
 
 /// The normal approximation's count: `N p + sqrt(2) erfinv(2 u - 1) sqrt(N p (1 - p))`
@@ -97,7 +91,7 @@ pub(super) fn normal_count<R: Real>(u: R, n: R, p: R) -> R {
     let one = R::splat(1.0);
     let e = n * p;
     let sd = (n * p * (one - p).max(zero)).sqrt();
-    let z = erfinv_with(R::splat(-0.999_999) + R::splat(1.999_998) * u, false);
+    let z = erfinv(R::splat(-0.999_999) + R::splat(1.999_998) * u);
     let kn = e + R::splat(SQRT_2) * z * sd;
     kn.max(zero).min(n)
 }
@@ -111,7 +105,7 @@ pub(super) fn normal_count<R: Real>(u: R, n: R, p: R) -> R {
 pub(super) fn binomial_interp<R: Real>(u: R, n: R, p: R, skip: R::Mask) -> R {
     let zero = R::splat(0.0);
     let one = R::splat(1.0);
-    let ln_q = R::splat(P_QUANTUM.ln());
+    let ln_q = R::splat(LN_QUANTUM);
     let sure = one.le(p);
     let none = R::or(
         R::or(p.is_nan(), p.le(R::splat(1e-30))),
@@ -125,7 +119,7 @@ pub(super) fn binomial_interp<R: Real>(u: R, n: R, p: R, skip: R::Mask) -> R {
     // The bracket's probabilities depend on the integer `fq` alone: read from the
     // table where every drawing lane's `fq` is in it (the same bits: the table is
     // computed with the same functions), else computed.
-    let in_table = R::and(zero.le(fq), fq.lt(R::splat(QUANTA as f64)));
+    let in_table = R::and(zero.le(fq), fq.lt(R::splat(QUANTA as f32)));
     let (lq, odds) = if R::all(R::or(done, in_table)) {
         quanta_lookup(R::select(in_table, fq, zero))
     } else {
@@ -169,7 +163,8 @@ pub(super) fn binomial_interp<R: Real>(u: R, n: R, p: R, skip: R::Mask) -> R {
 }
 
 /// Quantised probabilities tabulated: `fq` in `0..QUANTA` covers `p` down to
-/// `0.9^QUANTA` (about 1e-47).
+/// `0.9^QUANTA` (about 1e-47, below the least `f32`: every drawing lane's `p` above
+/// 1e-30 is in it, unless `N` is below about 1e-17).
 const QUANTA: usize = 1024;
 
 /// The bracket of the quantised probability `p_hi = 0.9^fq` of integer `fq`:
@@ -178,21 +173,21 @@ const QUANTA: usize = 1024;
 fn quanta<R: Real>(fq: R) -> ([R; 2], [R; 2]) {
     let zero = R::splat(0.0);
     let one = R::splat(1.0);
-    let p_hi = exp(fq * R::splat(P_QUANTUM.ln()));
-    let ps = [p_hi * R::splat(P_QUANTUM), p_hi];
+    let p_hi = exp(fq * R::splat(LN_QUANTUM));
+    let ps = [p_hi * R::splat(P_QUANTUM as f32), p_hi];
     (
         [ln_1p(zero - ps[0]), ln_1p(zero - ps[1])],
         [ps[0] / (one - ps[0]), ps[1] / (one - ps[1])],
     )
 }
 
-/// [`quanta`] of `0..QUANTA`, one row (32 bytes) a quantum.
-fn quanta_table() -> &'static [[f64; 4]] {
-    static TABLE: std::sync::OnceLock<Vec<[f64; 4]>> = std::sync::OnceLock::new();
+/// [`quanta`] of `0..QUANTA`, one row (16 bytes) a quantum.
+fn quanta_table() -> &'static [[f32; 4]] {
+    static TABLE: std::sync::OnceLock<Vec<[f32; 4]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         (0..QUANTA)
             .map(|k| {
-                let (l, o) = quanta::<f64>(k as f64);
+                let (l, o) = quanta::<f32>(k as f32);
                 [l[0], l[1], o[0], o[1]]
             })
             .collect()
@@ -271,12 +266,12 @@ mod tests {
     fn the_quanta_table_holds_the_computed_bits() {
         let t = quanta_table();
         for (k, row) in t.iter().enumerate() {
-            let (l, o) = quanta::<f64>(k as f64);
-            let want = [l[0], l[1], o[0], o[1]].map(f64::to_bits);
-            assert_eq!(row.map(f64::to_bits), want, "quantum {k}");
-            let (l, o) = quanta_lookup::<f64>(k as f64);
+            let (l, o) = quanta::<f32>(k as f32);
+            let want = [l[0], l[1], o[0], o[1]].map(f32::to_bits);
+            assert_eq!(row.map(f32::to_bits), want, "quantum {k}");
+            let (l, o) = quanta_lookup::<f32>(k as f32);
             assert_eq!(
-                [l[0], l[1], o[0], o[1]].map(f64::to_bits),
+                [l[0], l[1], o[0], o[1]].map(f32::to_bits),
                 want,
                 "lookup {k}"
             );
@@ -290,23 +285,23 @@ mod tests {
         ignore = "needs AVX2, which the build host lacks"
     )]
     fn the_quanta_table_holds_the_avx2_bits() {
-        use super::super::vmath::V4;
+        use super::super::vmath::V8;
         if !crate::simd::SimdLevel::Avx2.is_supported() {
             panic!("built on a host with AVX2, run on a CPU without it");
         }
         // V4 needs AVX2: checked above.
-        for k in (0..QUANTA).step_by(4) {
-            let fq = [k as f64, k as f64 + 1.0, k as f64 + 2.0, k as f64 + 3.0];
-            let v = V4::load(&fq, 0);
+        for k in (0..QUANTA).step_by(8) {
+            let fq: [f32; 8] = std::array::from_fn(|j| (k + j) as f32);
+            let v = V8::load(&fq, 0);
             let (a, b) = (quanta(v), quanta_lookup(v));
-            let bits = |x: ([V4; 2], [V4; 2])| {
-                let mut out = [[0.0f64; 4]; 4];
+            let bits = |x: ([V8; 2], [V8; 2])| {
+                let mut out = [[0.0f32; 8]; 4];
                 for (o, c) in out.iter_mut().zip([x.0[0], x.0[1], x.1[0], x.1[1]]) {
                     c.store(o, 0);
                 }
-                out.map(|r| r.map(f64::to_bits))
+                out.map(|r| r.map(f32::to_bits))
             };
-            assert_eq!(bits(a), bits(b), "quanta {k}..{}", k + 4);
+            assert_eq!(bits(a), bits(b), "quanta {k}..{}", k + 8);
         }
     }
 }

@@ -5,13 +5,15 @@
 //! licence note and what differs from the `-stable` variant are in the parent
 //! module's docs ([`super`]); every step below names the row it implements.
 //!
-//! Everything is computed in `f64` (the example is `f32`): the `+100` texture offset
-//! and the binomial's `(1 - p)^N` keep their precision, and the test oracle
-//! (`tests/library/glints_zk16_oracle.rs`), also `f64`, matches it sample by sample.
-//! The draws (`super::draws`) are written once over lanes: [`lane_visit`] runs them
-//! one cell at a time, the quad evaluation (`super::cells`) batched across the quad's
-//! cells, the same operations in the same order, so the same bits; the `ln`, `exp`
-//! and `ln_1p` are `super::vmath`'s.
+//! The footprint, the walk and the hashes' inputs are computed in `f64` (the `+100`
+//! texture offset keeps its precision); the cell draws (size, trial count, count and
+//! `D`, `super::draws`) in `f32`, as the example computes them. The test oracle
+//! (`tests/library/glints_zk16_oracle.rs`), all `f64`, matches it sample by sample
+//! within the stated `f32` bounds. The draws are written once over lanes:
+//! [`lane_visit`] runs them one cell at a time, the quad evaluation (`super::cells`)
+//! batched across the quad's cells, the same operations in the same order, so the
+//! same bits; the `ln`, `exp` and `ln_1p` are `super::vmath`'s (IEEE basic operations
+//! only, no libm).
 
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
@@ -53,8 +55,8 @@ const TAG_COUNT: u32 = 0x51b3_09cf;
 
 /// A uniform in `[0, 1)` (the range of `fract(sin(x))`) of the integer `n`.
 #[inline]
-fn hash(n: i32, seed: u32, tag: u32) -> f64 {
-    unit(pcg4d([n as u32, seed, tag, 0])[0]) as f64
+fn hash(n: i32, seed: u32, tag: u32) -> f32 {
+    unit(pcg4d([n as u32, seed, tag, 0])[0])
 }
 
 /// The multilevel id of a cell index: its trailing zero bits removed, so a cell and
@@ -76,25 +78,27 @@ pub(super) fn rounded_index(i: i64) -> i32 {
 }
 
 /// The inverse error function, Giles's single-precision polynomial as the example
-/// evaluates it, here in `f64` with libm's `ln` (the size draw's, at every SIMD level).
+/// evaluates it, in `f32` (the argument rounded to `f32`).
 #[inline]
 pub fn erfinv(x: f64) -> f64 {
-    super::draws::erfinv(x)
+    super::draws::erfinv(x as f32) as f64
 }
 
 /// The count among `n` (real) trials with probability `p` for the uniform `u`:
 /// the normal approximation above `N p = 5` (with the `sqrt(2)` of the standard
-/// normal quantile, continuous, clamped to `[0, N]`), else [`binomial_interp`].
+/// normal quantile, continuous, clamped to `[0, N]`), else [`binomial_interp`];
+/// in `f32`, as the kernel draws (the arguments rounded to `f32`).
 pub fn approx_binomial(u: f64, n: f64, p: f64) -> f64 {
-    super::draws::approx_binomial(u, n, p)
+    super::draws::approx_binomial(u as f32, n as f32, p as f32) as f64
 }
 
 /// The example's stable binomial draw: `N` rounded up with `p` scaled by
 /// `N / ceil(N)` (the mean kept), `p` bracketed by the powers of 0.9 around it, the
 /// two binomials inverted from the same `u` (17 exact steps, then the example's
-/// geometric tail), mixed by the fractional part of `log_0.9 p`.
+/// geometric tail), mixed by the fractional part of `log_0.9 p`; in `f32`, as
+/// [`approx_binomial`].
 pub fn binomial_interp(u: f64, n: f64, p: f64) -> f64 {
-    super::draws::binomial_interp(u, n, p, false)
+    super::draws::binomial_interp(u as f32, n as f32, p as f32, false) as f64
 }
 
 /// The grid compression of an anisotropic material, `(min(m_x / m_y, 1),
@@ -352,8 +356,8 @@ pub(super) struct CellUniforms {
     pub iy: i64,
     pub id: [i32; 2],
     pub cone: [i32; 2],
-    pub var_u: f64,
-    pub u: f64,
+    pub var_u: f32,
+    pub u: f32,
 }
 
 /// The ids, the three hashes and the cone of cell `(ix, iy)` at `level`.
@@ -408,7 +412,8 @@ fn multilevel_id_branchless(i: i32) -> i32 {
 /// [`cell_uniforms`]'s `var_u` and `u` of `N` cells at once (structure of arrays:
 /// the rounded indices of [`rounded_index`], each cell's lane `hg`), the same
 /// integer and `f64` operations lane by lane, so the same bits; written as loops over
-/// the lanes for the compiler to keep in SIMD registers.
+/// the lanes for the compiler to keep in SIMD registers. The uniforms are `f32`
+/// (24 bits: exact).
 #[inline(always)]
 pub(super) fn uniforms_soa<const N: usize>(
     seed: u32,
@@ -416,7 +421,7 @@ pub(super) fn uniforms_soa<const N: usize>(
     ry: &[i32; N],
     hg0: &[f64; N],
     hg1: &[f64; N],
-) -> ([f64; N], [f64; N]) {
+) -> ([f32; N], [f32; N]) {
     let id0: [i32; N] = std::array::from_fn(|l| multilevel_id_branchless(rx[l]));
     let id1: [i32; N] = std::array::from_fn(|l| multilevel_id_branchless(ry[l]));
     let n: [u32; N] =
@@ -442,8 +447,8 @@ pub(super) fn uniforms_soa<const N: usize>(
     let size = pcg4d_soa([vn, [seed; N], [TAG_SIZE; N], [0; N]]);
     let count = pcg4d_soa([cn, [seed; N], [TAG_COUNT; N], [0; N]]);
     (
-        std::array::from_fn(|l| unit64(size[0][l])),
-        std::array::from_fn(|l| unit64(count[0][l])),
+        std::array::from_fn(|l| unit(size[0][l])),
+        std::array::from_fn(|l| unit(count[0][l])),
     )
 }
 
@@ -559,7 +564,7 @@ pub fn lane_visit(
         Err(r) => return r,
     };
     let (mut reflection, mut weight, mut gws) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
-    let iter = walk::<f64>(&plan, |g, grid_weight, expected0, coverage, c| {
+    let iter = walk::<f32>(&plan, |g, grid_weight, expected0, coverage, c| {
         let s = cell(&plan, expected0, &c);
         let s = CellSample {
             grid_weight,
@@ -589,11 +594,11 @@ fn cell(plan: &LanePlan, expected0: f64, c: &CellUniforms) -> CellSample {
     let s = super::draws::draw(
         c.var_u,
         c.u,
-        expected0,
-        plan.setup.pmf,
-        plan.clamp,
-        plan.setup.to_d,
-        plan.variation,
+        expected0 as f32,
+        plan.setup.pmf as f32,
+        plan.clamp as f32,
+        plan.setup.to_d as f32,
+        plan.variation as f32,
     );
     CellSample {
         level: c.level,
@@ -603,12 +608,12 @@ fn cell(plan: &LanePlan, expected0: f64, c: &CellUniforms) -> CellSample {
         cone: c.cone,
         grid_weight: 0.0,
         coverage: 0.0,
-        size: s.size,
-        expected: s.expected,
-        trials: s.trials,
-        p: plan.setup.pmf,
-        count: s.count,
-        d: s.d,
+        size: s.size as f64,
+        expected: s.expected as f64,
+        trials: s.trials as f64,
+        p: plan.setup.pmf as f32 as f64,
+        count: s.count as f64,
+        d: s.d as f64,
     }
 }
 
@@ -722,7 +727,7 @@ mod tests {
                     hg: [a, b],
                     to_d: 1.0,
                 };
-                let c = cell_uniforms::<f64>(&setup, seed, 0, ix, iy);
+                let c = cell_uniforms::<f32>(&setup, seed, 0, ix, iy);
                 assert_eq!(
                     (c.var_u.to_bits(), c.u.to_bits()),
                     (var_u[l].to_bits(), u[l].to_bits()),
