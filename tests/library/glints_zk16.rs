@@ -742,7 +742,7 @@ mod published {
     /// of the footprint) is brighter than the pixel's own image (the snow row of
     /// `scenes/glints/charts/glint_table.md`: reference 1.23x the Beckmann energy).
     /// Measured here on snow's size variation 100 with the test material's density:
-    /// 1.57x the pushed expectation at the footprint, 53.2x at a sixteenth of it
+    /// 1.57x the pushed expectation at the footprint, 53.3x at a sixteenth of it
     /// (both heavy-tailed; the draws are fixed, so the figures are too, and each is
     /// asserted to the rounding docs/glints.md shows: `SIZE_BIAS_AT_FOOTPRINT`,
     /// `SIZE_BIAS_AT_SIXTEENTH`). Without the bias (the stable variant's lognormal
@@ -780,11 +780,11 @@ mod published {
     /// The mean over the pushed expectation with snow's size variation, at the
     /// footprint and at a sixteenth of it, as measured (deterministic draws).
     const SIZE_BIAS_AT_FOOTPRINT: f64 = 1.57;
-    const SIZE_BIAS_AT_SIXTEENTH: f64 = 53.2;
+    const SIZE_BIAS_AT_SIXTEENTH: f64 = 53.3;
 }
 
-/// The published kernel's batched draws (`zirr_kaplanyan16::cells`: one `f64` lane on
-/// the portable level, eight on AVX2 and AVX-512) render the glint full-screen pass
+/// The published kernel's batched draws (`zirr_kaplanyan16::cells`: one `f32` lane on
+/// the portable level, sixteen on AVX2 and AVX-512) render the glint full-screen pass
 /// (sand, every cell through the kernel) to the same float bits on every SIMD level
 /// this CPU runs.
 #[test]

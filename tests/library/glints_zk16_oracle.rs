@@ -10,11 +10,14 @@
 //! Tolerance: ids, cone indices and cells visited exactly. The kernel draws in `f32`,
 //! as the example does, the oracle in `f64`, so the draws are matched within bounds
 //! propagated from `f32` rounding ([`EPS`], about 17 ulps, on each step): `p` to its
-//! `f32` rounding; the size factor to `MLS_EPS (1 + variation |erfinv|)` on
-//! `mls = 1 + variation erfinv(..)` (the `f32` error of the `erfinv` term), divided
-//! by `1 - mls` where the example folds a negative `mls` (`fract(mls) / (1 - mls)`);
-//! `N` as the size; the count to `COUNT_ABS` (the `f32` error of the `log_0.9 p`
-//! fraction that mixes the two quantised binomials) plus the size's relative bound;
+//! `f32` rounding; the size factor `mls = 1 + variation erfinv(x)` to
+//! `MLS_EPS (1 + variation |erfinv|)` (the `f32` error of the value) plus
+//! `variation erfinv'(x) 2^-23` (the `f32` rounding of the argument, through the
+//! slope), twice that over `1 - mls` where the example folds a negative `mls`
+//! (`fract(mls) / (1 - mls)`); `N` as the size; the count to `COUNT_ABS` (the `f32`
+//! error of the `log_0.9 p` fraction that mixes the two quantised binomials), the
+//! normal quantile's bound (its argument's rounding through the slope, as the size's)
+//! and the size's relative bound;
 //! `D` as the count over the expected count; a lane's `D` as the coverage-weighted
 //! sum of its cells' bounds. Two kinds of cell may leave these bounds, each counted
 //! and bounded in number: a count one step away (`u` within `f32` rounding of a step
@@ -116,17 +119,23 @@ fn erfinv(x: f64) -> f64 {
 /// `+-0.999999`, unrounded, clamped to `[0, N]`), else the two binomials at the powers of
 /// 0.9 around `p` from one uniform (17 exact steps, then the geometric tail), mixed by
 /// `fract(log_0.9 p)`.
-fn count(u: f64, n: f64, p: f64, fault: Fault) -> f64 {
+///
+/// Also the count's `f32` bound beyond [`COUNT_ABS`] and the size's: the normal
+/// quantile's, from the rounding of its argument (twice `2^-24`) through the slope
+/// of `erfinv` and [`MLS_EPS`] on its value.
+fn count(u: f64, n: f64, p: f64, fault: Fault) -> (f64, f64) {
     if p * n > 5.0 {
         let sd = (n * p * (1.0 - p).max(0.0)).sqrt();
-        let z = 2f64.sqrt() * erfinv(-0.999999 + 2.0 * 0.999999 * u);
-        return (n * p + z * sd).clamp(0.0, n);
+        let e = erfinv(-0.999999 + 2.0 * 0.999999 * u);
+        let z = 2f64.sqrt() * e;
+        let tol = 2f64.sqrt() * sd * (erfinv_slope(e) * 2f64.powi(-23) + MLS_EPS * e.abs());
+        return ((n * p + z * sd).clamp(0.0, n), tol);
     }
     if p >= 1.0 {
-        return n;
+        return (n, 0.0);
     }
     if p <= 1e-30 || n <= 0.0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let (n, p) = if fault == Fault::NoCeil {
         (n, p)
@@ -165,7 +174,12 @@ fn count(u: f64, n: f64, p: f64, fault: Fault) -> f64 {
         }
     }
     let f = e - e.floor();
-    k[1] * (1.0 - f) + k[0] * f
+    (k[1] * (1.0 - f) + k[0] * f, 0.0)
+}
+
+/// `d erfinv(x) / dx = sqrt(pi) / 2 exp(erfinv(x)^2)` at `erfinv(x) = e`.
+fn erfinv_slope(e: f64) -> f64 {
+    std::f64::consts::PI.sqrt() / 2.0 * (e * e).exp()
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -183,6 +197,8 @@ struct OCell {
     /// The `f32` bound of the size factor, and whether `mls` is within it of a
     /// fold's jump.
     size_tol: f64,
+    /// The normal quantile's `f32` bound on the count (0 for the inversion).
+    count_tol: f64,
     fold_edge: bool,
     /// The expected count `eN mls` and the ratio-to-`D` factor.
     expected: f64,
@@ -305,9 +321,13 @@ fn oracle(
                     .wrapping_add(cone[0])
                     .wrapping_add(cone[1].wrapping_mul(577));
                 let vu = u01(pcg4d([vs as u32, m.seed, SIZE, 0])[0]);
-                let ev = m.size_variation as f64 * erfinv(vu * 1.998 - 0.999);
+                let v = m.size_variation as f64;
+                let e = erfinv(vu * 1.998 - 0.999);
+                let ev = v * e;
                 let mls = 1.0 + ev;
-                let mls_tol = MLS_EPS * (1.0 + ev.abs());
+                // The argument's `f32` rounding (twice 2^-24) through the slope, and
+                // the `f32` error of the value.
+                let mls_tol = MLS_EPS * (1.0 + ev.abs()) + v * erfinv_slope(e) * 2f64.powi(-23);
                 let mut size = mls;
                 let mut size_tol = mls_tol;
                 let mut fold_edge = mls.abs() <= mls_tol;
@@ -327,7 +347,7 @@ fn oracle(
                     COUNT,
                     0,
                 ])[0]);
-                let k = count(cu, trials, p, fault);
+                let (k, count_tol) = count(cu, trials, p, fault);
                 let ratio = (k / (e0 * size)).min(m.dynamic_range as f64 * p);
                 let d = ratio / (std::f64::consts::PI * mr * mr);
                 acc += w * d;
@@ -345,6 +365,7 @@ fn oracle(
                     count: k,
                     d,
                     size_tol,
+                    count_tol,
                     fold_edge,
                     expected: e0 * size,
                     to_d: 1.0 / (std::f64::consts::PI * mr * mr),
@@ -440,7 +461,7 @@ const MLS_EPS: f64 = 2e-6;
 /// (`log_0.9 p` up to about 660, its `f32` ulp 6e-5).
 const COUNT_ABS: f64 = 1e-4;
 /// At most this share of the cells may have a count one step away.
-const MAX_STEP_SHARE: f64 = 1e-3;
+const MAX_STEP_SHARE: f64 = 5e-4;
 /// At most this share of the cells may cross a fold of the size factor.
 const MAX_FOLD_SHARE: f64 = 1e-4;
 
@@ -463,7 +484,7 @@ fn judge(k: &CellSample, o: &OCell) -> (Judged, f64) {
     let size_ok = (k.size - o.size).abs() <= o.size_tol;
     let rel_size = o.size_tol / o.size;
     let trials_ok = (k.trials - o.trials).abs() <= o.trials * (rel_size + EPS);
-    let count_tol = COUNT_ABS + o.count * (rel_size + EPS);
+    let count_tol = COUNT_ABS + o.count_tol + o.count * (rel_size + EPS);
     let d_tol = o.to_d * (count_tol + o.count * (rel_size + EPS)) / o.expected + EPS * o.d;
     let dc = (k.count - o.count).abs();
     let dd = (k.d - o.d).abs();
