@@ -784,7 +784,7 @@ mod published {
 }
 
 /// The published kernel's batched draws (`zirr_kaplanyan16::cells`: one `f32` lane on
-/// the portable level, sixteen on AVX2 and AVX-512) render the glint full-screen pass
+/// the portable level, eight on AVX2 and AVX-512) render the glint full-screen pass
 /// (sand, every cell through the kernel) to the same float bits on every SIMD level
 /// this CPU runs.
 #[test]

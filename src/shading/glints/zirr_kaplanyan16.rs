@@ -21,7 +21,7 @@
 //! | search-area push | `mix(pmf, 1, clamp(cone^2/(4 dot(l,h) h.z), 0, 1))`, then `min(pmf, 1)` | same; `dot(l, h)` from [`super::GlintInput::l_dot_h`] (1 when absent) | oracle (planted fault `NoSearchPush`) |
 //! | fractional N | `cN = ceil(N)`, `p *= N / cN` | same | oracle (planted fault `NoCeil`) |
 //! | normal branch | when `N p > 5`, `N p + erfinv(mix(-.999999, .999999, u)) sd`, clamped, unrounded | same with `sqrt(2)` (deviation) | `published_variance_over_seeds_is_the_binomials` (normal case within 0.01% of `N p (1 - p)`) |
-//! | exact branch | inversion at the two powers of 0.9 around `p`, 17 steps then a geometric tail, mixed by `fract(log_0.9 p)` | same, `(1 - p)^N` in `f64` | oracle; variance test (`N p = 1.47`) |
+//! | exact branch | inversion at the two powers of 0.9 around `p`, 17 steps then a geometric tail, mixed by `fract(log_0.9 p)` | same, in `f32` as the example (its `ln`, `exp` from IEEE basic operations) | oracle; variance test (`N p = 1.47`) |
 //! | sizes | `mls = 1 + variation erfinv(mix(-.999, .999, u))`, negatives to `fract(mls)/(1 - mls)`, `sN = max(eN mls, min(1, eN))`, `eN *= mls`, count `~ B(sN, pmf)`, `ratio = min(lN/eN, dynamicRange pmf)` | same (`size_variation = 0`: none) | oracle |
 //! | `D` | `ratio / (pi mr_x mr_y)` (the example's `pmfToBRDF` less the `1/4` and `G` the Cook-Torrance here applies) | same | expectation test |
 //! | half-vector bin | one bin a cell, `floor(h2/(mr + cone) + u2) + 533 u2`, `h2 = 0.75 h.xy/(h.z + 1)` | same, no crossfade | oracle (cone indices) |

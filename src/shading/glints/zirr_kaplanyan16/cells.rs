@@ -7,9 +7,9 @@
 //! a fixed buffer in the example's order with the rounded indices, the coverage
 //! weights and the grid's expected count; the hashes (the multilevel ids, the three
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
-//! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (sixteen with
-//! AVX2 and AVX-512: two registers of eight `f32`); the counts over the same batches
-//! of consecutive
+//! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
+//! AVX2 and AVX-512: one register of eight `f32`, which pads a quad's last batch less
+//! than two would); the counts over the same batches of consecutive
 //! cells (`approx_binomial`: the normal approximation where any lane of the batch
 //! takes it, the inversion where any does not, with the normal lanes done from its
 //! start); then the `D`s and the coverage weights, summed per lane and grid in the
@@ -307,7 +307,7 @@ impl<R: Real> Kernel for QuadJob<'_, R> {
     }
 }
 
-/// The quad's `D`, cells and levels, at the process's SIMD level (sixteen lanes a
+/// The quad's `D`, cells and levels, at the process's SIMD level (eight lanes a
 /// batch at `Avx2` and above, one on the portable level: the same bits).
 pub(super) fn evaluate_quad(
     params: &GlintParams,
@@ -330,7 +330,7 @@ pub(super) fn evaluate_quad_at(
         #[cfg(target_arch = "x86_64")]
         SimdLevel::Avx2 | SimdLevel::Avx512 => simd::dispatch(
             level,
-            QuadJob::<super::vmath::Pair<super::vmath::V8>> {
+            QuadJob::<super::vmath::V8> {
                 params,
                 input,
                 smooth,

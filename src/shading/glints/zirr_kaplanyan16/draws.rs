@@ -1,7 +1,7 @@
 //! The published kernel's cell draws (the size `erfinv`, the trial count, the
 //! binomial count and `D`), in `f32` as the example computes them, written once over
-//! [`Real`] lanes: one `f32` for the scalar lane walk, eight or sixteen for the
-//! batched quad evaluation (`super::cells`), the same operations in the same order,
+//! [`Real`] lanes: one `f32` for the scalar lane walk, eight for the batched quad
+//! evaluation (`super::cells`), the same operations in the same order,
 //! so the same bits.
 
 // Giles's coefficients keep their published digits (they round to the same floats).
