@@ -1,6 +1,8 @@
 //! Kept-renderer 8-bit frames of one scene, for profilers: one untimed frame, then
 //! `--frames N` timed ones, on `--threads T` (1 by default, so a profile reads as one
-//! thread's instructions).
+//! thread's instructions). With `--one-shot`, each timed frame is the one-shot
+//! `render::render` + `resolve::to_rgb8` instead (what a golden test or a CLI render
+//! pays), after a kept-renderer frame timed the same way for comparison.
 //!
 //! ```text
 //! cargo build --release --example frame_profile
@@ -15,6 +17,7 @@ fn main() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
     let mut path = None;
     let (mut frames, mut threads) = (3usize, 1usize);
+    let mut one_shot = false;
     while let Some(a) = args.next() {
         let mut value = |name: &str| -> Result<usize, String> {
             args.next()
@@ -24,6 +27,7 @@ fn main() -> Result<(), String> {
         match a.as_str() {
             "--frames" => frames = value("--frames")?,
             "--threads" => threads = value("--threads")?,
+            "--one-shot" => one_shot = true,
             _ => path = Some(a),
         }
     }
@@ -38,6 +42,30 @@ fn main() -> Result<(), String> {
             .map_err(|e| e.to_string())
     };
     frame(&mut renderer)?;
+    if one_shot {
+        use quadraster::resolve::{to_rgb8, Encoding};
+        let e = |e: quadraster::Error| e.to_string();
+        std::hint::black_box(to_rgb8(
+            &quadraster::render::render(&scene, &o).map_err(e)?.data,
+            Encoding::Radiance { exposure: 1.0 },
+        ));
+        for _ in 0..frames {
+            let t = Instant::now();
+            frame(&mut renderer)?;
+            let kept = t.elapsed();
+            let t = Instant::now();
+            let r = quadraster::render::render(&scene, &o).map_err(e)?;
+            std::hint::black_box(to_rgb8(&r.data, Encoding::Radiance { exposure: 1.0 }));
+            let shot = t.elapsed();
+            println!(
+                "kept {:.1} ms, one-shot {:.1} ms: {:.2}",
+                kept.as_secs_f64() * 1e3,
+                shot.as_secs_f64() * 1e3,
+                shot.as_secs_f64() / kept.as_secs_f64()
+            );
+        }
+        return Ok(());
+    }
     for _ in 0..frames {
         let t = Instant::now();
         let s = frame(&mut renderer)?;

@@ -161,6 +161,25 @@ impl<L: Lanes> AlphaMatrix<L> {
     pub fn adjugate_quadratic_form(&self, x: L, y: L) -> L {
         self.yy * x * x - L::splat(2.0) * self.xy * x * y + self.xx * y * y
     }
+    /// [`Self::det`], without the cross term when `DIAG` (see
+    /// [`Ndf::d_times_visibility_diag`]).
+    #[inline(always)]
+    fn det_k<const DIAG: bool>(&self) -> L {
+        if DIAG {
+            self.xx * self.yy
+        } else {
+            self.det()
+        }
+    }
+    /// [`Self::adjugate_quadratic_form`], without the cross term when `DIAG`.
+    #[inline(always)]
+    fn adjugate_quadratic_form_k<const DIAG: bool>(&self, x: L, y: L) -> L {
+        if DIAG {
+            self.yy * x * x + self.xx * y * y
+        } else {
+            self.adjugate_quadratic_form(x, y)
+        }
+    }
     /// Squared alphas of the diagonal, `(xx, yy)`, as alphas.
     #[inline(always)]
     pub fn diagonal_alphas(&self) -> (L, L) {
@@ -287,14 +306,14 @@ fn beckmann_lane(c: f32, q: f32, sqrt_det: f32) -> f32 {
 /// `A` is [`AlphaMatrix::clamped`] first; zero where `h.n <= 0`.
 #[inline(always)]
 pub fn d_ggx_matrix<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
-    d_ggx_clamped(h_t, h_b, h_n, &a.clamped())
+    d_ggx_clamped::<L, false>(h_t, h_b, h_n, &a.clamped())
 }
 
 /// [`d_ggx_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
-fn d_ggx_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
-    let det = a.det();
-    let q = a.adjugate_quadratic_form(h_t, h_b) / det;
+fn d_ggx_clamped<L: Lanes, const DIAG: bool>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
+    let det = a.det_k::<DIAG>();
+    let q = a.adjugate_quadratic_form_k::<DIAG>(h_t, h_b) / det;
     let t = h_n * h_n + q;
     let d = L::ONE / (L::splat(PI) * det.sqrt() * t * t);
     upper_and_finite(h_n, d)
@@ -305,14 +324,19 @@ fn d_ggx_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
 /// `A` is [`AlphaMatrix::clamped`] first; zero where `h.n <= 1e-8`.
 #[inline(always)]
 pub fn d_beckmann_matrix<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
-    d_beckmann_clamped(h_t, h_b, h_n, &a.clamped())
+    d_beckmann_clamped::<L, false>(h_t, h_b, h_n, &a.clamped())
 }
 
 /// [`d_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
-fn d_beckmann_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
-    let det = a.det();
-    let q = a.adjugate_quadratic_form(h_t, h_b) / det;
+fn d_beckmann_clamped<L: Lanes, const DIAG: bool>(
+    h_t: L,
+    h_b: L,
+    h_n: L,
+    a: &AlphaMatrix<L>,
+) -> L {
+    let det = a.det_k::<DIAG>();
+    let q = a.adjugate_quadratic_form_k::<DIAG>(h_t, h_b) / det;
     h_n.zip3(q, det.sqrt(), beckmann_lane)
 }
 
@@ -326,6 +350,19 @@ fn d_beckmann_clamped<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L
 pub fn projected_alpha2<L: Lanes>(w_t: L, w_b: L, a: &AlphaMatrix<L>) -> L {
     let r2 = w_t * w_t + w_b * w_b;
     let q = a.quadratic_form(w_t, w_b);
+    let mean = (a.xx + a.yy) * 0.5;
+    L::select(r2.gt(L::splat(1e-12)), q / r2, mean)
+}
+
+/// [`projected_alpha2`], for a diagonal `A` without its cross term when `DIAG`
+/// ([`Ndf::d_times_visibility_diag`]).
+#[inline(always)]
+fn projected_alpha2_k<L: Lanes, const DIAG: bool>(w_t: L, w_b: L, a: &AlphaMatrix<L>) -> L {
+    if !DIAG {
+        return projected_alpha2(w_t, w_b, a);
+    }
+    let r2 = w_t * w_t + w_b * w_b;
+    let q = a.xx * w_t * w_t + a.yy * w_b * w_b;
     let mean = (a.xx + a.yy) * 0.5;
     L::select(r2.gt(L::splat(1e-12)), q / r2, mean)
 }
@@ -399,15 +436,19 @@ pub type LocalDir<L = F4> = (L, L, L);
 /// callers may clamp `n.l` and `n.v` as the shader does. Zero where the denominator is.
 #[inline(always)]
 pub fn v_smith_ggx_matrix<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
-    v_smith_ggx_clamped(l, v, &a.clamped())
+    v_smith_ggx_clamped::<L, false>(l, v, &a.clamped())
 }
 
 /// [`v_smith_ggx_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
-fn v_smith_ggx_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
+fn v_smith_ggx_clamped<L: Lanes, const DIAG: bool>(
+    l: LocalDir<L>,
+    v: LocalDir<L>,
+    a: &AlphaMatrix<L>,
+) -> L {
     let (nl, nv) = (l.2, v.2);
-    let al = projected_alpha2(l.0, l.1, a) * sin2(nl);
-    let av = projected_alpha2(v.0, v.1, a) * sin2(nv);
+    let al = projected_alpha2_k::<L, DIAG>(l.0, l.1, a) * sin2(nl);
+    let av = projected_alpha2_k::<L, DIAG>(v.0, v.1, a) * sin2(nv);
     let den = nv * (nl * nl + al).sqrt() + nl * (nv * nv + av).sqrt();
     den.div_where_positive(0.5)
 }
@@ -418,15 +459,19 @@ fn v_smith_ggx_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix
 /// at grazing. Zero where the denominator is.
 #[inline(always)]
 pub fn v_smith_beckmann_matrix<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
-    v_smith_beckmann_clamped(l, v, &a.clamped())
+    v_smith_beckmann_clamped::<L, false>(l, v, &a.clamped())
 }
 
 /// [`v_smith_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
-fn v_smith_beckmann_clamped<L: Lanes>(l: LocalDir<L>, v: LocalDir<L>, a: &AlphaMatrix<L>) -> L {
+fn v_smith_beckmann_clamped<L: Lanes, const DIAG: bool>(
+    l: LocalDir<L>,
+    v: LocalDir<L>,
+    a: &AlphaMatrix<L>,
+) -> L {
     let (nl, nv) = (l.2.at_least(0.0), v.2.at_least(0.0));
-    let cl = cos_lambda_beckmann(nl, projected_alpha2(l.0, l.1, a));
-    let cv = cos_lambda_beckmann(nv, projected_alpha2(v.0, v.1, a));
+    let cl = cos_lambda_beckmann(nl, projected_alpha2_k::<L, DIAG>(l.0, l.1, a));
+    let cv = cos_lambda_beckmann(nv, projected_alpha2_k::<L, DIAG>(v.0, v.1, a));
     let den = (nl * nv + nv * cl + nl * cv) * 4.0;
     den.div_where_positive(1.0)
 }
@@ -470,9 +515,40 @@ impl Ndf {
     ) -> L {
         let a = a.clamped();
         match self {
-            Ndf::Ggx => d_ggx_clamped(h.0, h.1, h.2, &a) * v_smith_ggx_clamped(l, v, &a),
+            Ndf::Ggx => {
+                d_ggx_clamped::<L, false>(h.0, h.1, h.2, &a) * v_smith_ggx_clamped::<L, false>(l, v, &a)
+            }
             Ndf::Beckmann => {
-                d_beckmann_clamped(h.0, h.1, h.2, &a) * v_smith_beckmann_clamped(l, v, &a)
+                d_beckmann_clamped::<L, false>(h.0, h.1, h.2, &a)
+                    * v_smith_beckmann_clamped::<L, false>(l, v, &a)
+            }
+        }
+    }
+    /// [`Self::d_times_visibility`] for a diagonal `A` (cross term zero, as the
+    /// axis-aligned and isotropic NDF filters give it), bit for bit on finite input:
+    /// `clamped` turns a zero cross term into `+-0`, and in `det`, the quadratic forms
+    /// and the projected roughness a `+-0` cross product added to or subtracted from
+    /// the non-negative diagonal terms leaves their bits, so those terms are left out
+    /// (a square root, the cross term's clamp and eight multiplies a lane fewer).
+    #[inline(always)]
+    pub fn d_times_visibility_diag<L: Lanes>(
+        self,
+        h: LocalDir<L>,
+        l: LocalDir<L>,
+        v: LocalDir<L>,
+        a: &AlphaMatrix<L>,
+    ) -> L {
+        let a = AlphaMatrix::diag(
+            clamp_or_low_lanes(a.xx, MIN_ALPHA2, MAX_ALPHA2),
+            clamp_or_low_lanes(a.yy, MIN_ALPHA2, MAX_ALPHA2),
+        );
+        match self {
+            Ndf::Ggx => {
+                d_ggx_clamped::<L, true>(h.0, h.1, h.2, &a) * v_smith_ggx_clamped::<L, true>(l, v, &a)
+            }
+            Ndf::Beckmann => {
+                d_beckmann_clamped::<L, true>(h.0, h.1, h.2, &a)
+                    * v_smith_beckmann_clamped::<L, true>(l, v, &a)
             }
         }
     }
@@ -486,8 +562,8 @@ impl Ndf {
         a: &AlphaMatrix<L>,
     ) -> L {
         match self {
-            Ndf::Ggx => v_smith_ggx_clamped(l, v, a),
-            Ndf::Beckmann => v_smith_beckmann_clamped(l, v, a),
+            Ndf::Ggx => v_smith_ggx_clamped::<L, false>(l, v, a),
+            Ndf::Beckmann => v_smith_beckmann_clamped::<L, false>(l, v, a),
         }
     }
 }

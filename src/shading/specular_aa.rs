@@ -140,6 +140,18 @@ impl SpecularAa {
         matches!(self, SpecularAa::None)
     }
 
+    /// Whether [`Self::filter_footprint`] returns a diagonal matrix (cross term 0):
+    /// every method but the full Tokuyoshi 2021 filter.
+    #[inline(always)]
+    pub(crate) fn filters_diagonally(&self) -> bool {
+        !matches!(
+            self,
+            SpecularAa::Tokuyoshi21 {
+                axis_aligned: false
+            }
+        )
+    }
+
     /// The filtered roughness (squared alphas in the tangent frame) for the material's
     /// squared alphas `alpha2_t`, `alpha2_b`, at the half vector `h` (unit), shading
     /// normal `n` (unit) and tangent frame `t`, `b` of every lane of the quad. The

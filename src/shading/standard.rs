@@ -136,34 +136,26 @@ impl Surface<F8> {
     /// Two quads' standard varyings read straight into eight lanes: lane for lane the
     /// operations of [`Surface::from_quad`] (`a0 + p1 (a1 - a0) + p2 (a2 - a0)`, the
     /// differences rounded once per quad, then the normalisation), without building
-    /// two four-lane surfaces and joining them through memory, and with the zero-length
+    /// two four-lane surfaces and joining them through memory, each vertex row read
+    /// as one register ([`crate::wide::interpolate_rows`]), and with the zero-length
     /// test as a vector mask rather than four packed bits.
     #[inline(always)]
     pub(crate) fn from_pair(a: &Quad, b: &Quad) -> Surface<F8> {
-        let (ra, rb) = (standard_rows(a), standard_rows(b));
         let (p1, p2) = (
             F8::join(a.bary[1], b.bary[1]),
             F8::join(a.bary[2], b.bary[2]),
         );
-        // (A function, not a closure, on lane values: see radiance_general_with.)
-        let v = |i: usize| (&ra, &rb, i);
-        let raw_normal = V3::new(
-            pair_varying(v(varyings::NORMAL), p1, p2),
-            pair_varying(v(varyings::NORMAL + 1), p1, p2),
-            pair_varying(v(varyings::NORMAL + 2), p1, p2),
+        let [px, py, pz, nx, ny, nz, u, v] =
+            crate::wide::interpolate_rows(standard_rows(a), standard_rows(b), p1, p2);
+        const _: () = assert!(
+            varyings::POSITION == 0 && varyings::NORMAL == 3 && varyings::UV == 6
         );
+        let raw_normal = V3::new(nx, ny, nz);
         Surface {
-            position: V3::new(
-                pair_varying(v(varyings::POSITION), p1, p2),
-                pair_varying(v(varyings::POSITION + 1), p1, p2),
-                pair_varying(v(varyings::POSITION + 2), p1, p2),
-            ),
+            position: V3::new(px, py, pz),
             normal: normalize_or(raw_normal, V3::splat(Vec3::Z)),
             raw_normal,
-            uv: V2::new(
-                pair_varying(v(varyings::UV), p1, p2),
-                pair_varying(v(varyings::UV + 1), p1, p2),
-            ),
+            uv: V2::new(u, v),
         }
     }
 }
@@ -183,16 +175,6 @@ fn standard_rows<'q>(q: &Quad<'q>) -> StandardRows<'q> {
 
 #[cfg(target_arch = "x86_64")]
 type StandardRows<'q> = [&'q [f32; varyings::COUNT]; 3];
-
-/// Varying `i` of two quads ([`Quad::varying`] on each, lane for lane).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn pair_varying((ra, rb, i): (&StandardRows, &StandardRows, usize), p1: F8, p2: F8) -> F8 {
-    let (a0, b0) = (ra[0][i], rb[0][i]);
-    F8::splat2(a0, b0)
-        + p1 * F8::splat2(ra[1][i] - a0, rb[1][i] - b0)
-        + p2 * F8::splat2(ra[2][i] - a0, rb[2][i] - b0)
-}
 
 impl Surface {
     /// Reads the standard varyings of a quad.
@@ -623,6 +605,14 @@ impl StandardShader<'_> {
                         Some(filtered_smooth(ndf, input.h, &a))
                     };
                     L::glint_d(g, &input, smooth, lanes) * ndf.visibility(l_local, v_local, &a)
+                }
+                // A filter without a normal map's covariance whose matrix is diagonal:
+                // the same bits without the cross term's arithmetic.
+                _ if sigma.is_none()
+                    && !matches!(lobe, Lobe::Filtered(_))
+                    && specular_aa.filters_diagonally() =>
+                {
+                    ndf.d_times_visibility_diag(h_local, l_local, v_local, &a)
                 }
                 // D and V clamp A once between them (the same bits as d() * visibility()).
                 _ => ndf.d_times_visibility(h_local, l_local, v_local, &a),

@@ -65,6 +65,63 @@ impl F8 {
     }
 }
 
+/// Eight per-vertex floats of two quads' triangles interpolated at their lanes: lane
+/// for lane `r0[i] + p1 (r1[i] - r0[i]) + p2 (r2[i] - r0[i])`, the differences rounded
+/// once per quad ([`crate::quad::Quad::varying`]'s operations), each row read as one
+/// register. Element `i` of the first quad's rows fills lanes 0-3 and the second's
+/// lanes 4-7 with one in-lane permute of the rows' halves joined, instead of two
+/// scalar loads, two subtractions and a broadcast pair per varying: that setup was a
+/// quarter of the standard shader's pair kernel (callgrind, `k16_plane.toml`).
+#[inline(always)]
+pub(crate) fn interpolate_rows(
+    a: [&[f32; 8]; 3],
+    b: [&[f32; 8]; 3],
+    p1: F8,
+    p2: F8,
+) -> [F8; 8] {
+    // (Macros, not closures: a closure is a function of its own, not necessarily
+    // inlined into the AVX kernel.)
+    // SAFETY: see the module docs; each load reads one row of eight floats.
+    unsafe {
+        macro_rules! row {
+            ($r:expr) => {
+                _mm256_loadu_ps($r.as_ptr())
+            };
+        }
+        // [x_a[0..4], x_b[0..4]] and [x_a[4..8], x_b[4..8]].
+        macro_rules! halves {
+            ($xa:expr, $xb:expr) => {
+                (
+                    _mm256_permute2f128_ps::<0x20>($xa, $xb),
+                    _mm256_permute2f128_ps::<0x31>($xa, $xb),
+                )
+            };
+        }
+        let (a0, b0) = (row!(a[0]), row!(b[0]));
+        let (da1, db1) = (_mm256_sub_ps(row!(a[1]), a0), _mm256_sub_ps(row!(b[1]), b0));
+        let (da2, db2) = (_mm256_sub_ps(row!(a[2]), a0), _mm256_sub_ps(row!(b[2]), b0));
+        let (s0, d1, d2) = (halves!(a0, b0), halves!(da1, db1), halves!(da2, db2));
+        macro_rules! element {
+            ($half:tt, $imm:literal) => {{
+                let s = F8(_mm256_permute_ps::<$imm>(s0.$half));
+                let e1 = F8(_mm256_permute_ps::<$imm>(d1.$half));
+                let e2 = F8(_mm256_permute_ps::<$imm>(d2.$half));
+                s + p1 * e1 + p2 * e2
+            }};
+        }
+        [
+            element!(0, 0x00),
+            element!(0, 0x55),
+            element!(0, 0xAA),
+            element!(0, 0xFF),
+            element!(1, 0x00),
+            element!(1, 0x55),
+            element!(1, 0xAA),
+            element!(1, 0xFF),
+        ]
+    }
+}
+
 #[inline(always)]
 unsafe fn load4(a: F4) -> __m128 {
     _mm_loadu_ps(a.0.as_ptr())

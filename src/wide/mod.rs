@@ -38,7 +38,7 @@ mod vector;
 pub use derivatives::Derivatives;
 pub use f4::{LaneMask, F4};
 #[cfg(target_arch = "x86_64")]
-pub(crate) use f8::{PairMask, F8};
+pub(crate) use f8::{interpolate_rows, PairMask, F8};
 pub use vector::{V2, V3, V4};
 
 /// A set of lanes of a lane type: a bit per lane.
