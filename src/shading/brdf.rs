@@ -329,12 +329,7 @@ pub fn d_beckmann_matrix<L: Lanes>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -
 
 /// [`d_beckmann_matrix`] for an `A` already [`AlphaMatrix::clamped`].
 #[inline(always)]
-fn d_beckmann_clamped<L: Lanes, const DIAG: bool>(
-    h_t: L,
-    h_b: L,
-    h_n: L,
-    a: &AlphaMatrix<L>,
-) -> L {
+fn d_beckmann_clamped<L: Lanes, const DIAG: bool>(h_t: L, h_b: L, h_n: L, a: &AlphaMatrix<L>) -> L {
     let det = a.det_k::<DIAG>();
     let q = a.adjugate_quadratic_form_k::<DIAG>(h_t, h_b) / det;
     h_n.zip3(q, det.sqrt(), beckmann_lane)
@@ -516,7 +511,8 @@ impl Ndf {
         let a = a.clamped();
         match self {
             Ndf::Ggx => {
-                d_ggx_clamped::<L, false>(h.0, h.1, h.2, &a) * v_smith_ggx_clamped::<L, false>(l, v, &a)
+                d_ggx_clamped::<L, false>(h.0, h.1, h.2, &a)
+                    * v_smith_ggx_clamped::<L, false>(l, v, &a)
             }
             Ndf::Beckmann => {
                 d_beckmann_clamped::<L, false>(h.0, h.1, h.2, &a)
@@ -544,7 +540,8 @@ impl Ndf {
         );
         match self {
             Ndf::Ggx => {
-                d_ggx_clamped::<L, true>(h.0, h.1, h.2, &a) * v_smith_ggx_clamped::<L, true>(l, v, &a)
+                d_ggx_clamped::<L, true>(h.0, h.1, h.2, &a)
+                    * v_smith_ggx_clamped::<L, true>(l, v, &a)
             }
             Ndf::Beckmann => {
                 d_beckmann_clamped::<L, true>(h.0, h.1, h.2, &a)

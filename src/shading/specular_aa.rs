@@ -244,8 +244,10 @@ impl SpecularAa {
                 // half vector, its fine derivatives (the Jacobian of the footprint),
                 // the axis-aligned bounding rectangle, covariance 2 rect^2.
                 let (dx, dy) = (scaled(fp.dx, scale), scaled(fp.dy, scale));
-                let rect_x = ((dx.x.abs() + dy.x.abs()) * 0.5).min(L::splat(clamp));
-                let rect_y = ((dx.y.abs() + dy.y.abs()) * 0.5).min(L::splat(clamp));
+                // (`at_most`, one `minps`, is `min` here: the rectangle is never -0 or
+                // NaN-ordered differently, the clamp a number.)
+                let rect_x = ((dx.x.abs() + dy.x.abs()) * 0.5).at_most(clamp);
+                let rect_y = ((dx.y.abs() + dy.y.abs()) * 0.5).at_most(clamp);
                 AlphaMatrix::diag(
                     alpha2_t + rect_x * rect_x * 2.0,
                     alpha2_b + rect_y * rect_y * 2.0,
@@ -598,8 +600,13 @@ pub fn quad_tangent_frame(n: V3) -> (V3, V3) {
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(crate) fn quad_tangent_frame_pair(n: V3<F8>) -> (V3<F8>, V3<F8>) {
-    let (za, zb) = n.z.split();
-    let sv = F8::splat2(quad_frame_sign(za), quad_frame_sign(zb));
+    // quad_frame_sign of each quad in its own lanes: the same sequential sum, in
+    // registers.
+    let sv = F8::select(
+        n.z.quad_sum().ge(F8::ZERO),
+        F8::ONE,
+        F8::splat(-1.0),
+    );
     let (t, bt, near_singular) = frame_with_sign(n, sv);
     if near_singular.is_empty() {
         (t, bt)

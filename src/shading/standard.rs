@@ -147,9 +147,8 @@ impl Surface<F8> {
         );
         let [px, py, pz, nx, ny, nz, u, v] =
             crate::wide::interpolate_rows(standard_rows(a), standard_rows(b), p1, p2);
-        const _: () = assert!(
-            varyings::POSITION == 0 && varyings::NORMAL == 3 && varyings::UV == 6
-        );
+        const _: () =
+            assert!(varyings::POSITION == 0 && varyings::NORMAL == 3 && varyings::UV == 6);
         let raw_normal = V3::new(nx, ny, nz);
         Surface {
             position: V3::new(px, py, pz),

@@ -40,13 +40,6 @@ impl F8 {
         // SAFETY: see the module docs (F8 exists only under AVX dispatch).
         unsafe { F8(_mm256_set_m128(load4(b), load4(a))) }
     }
-    /// `a` in the first quad's four lanes, `b` in the second's: two quads' uniforms
-    /// without a round trip through memory.
-    #[inline(always)]
-    pub fn splat2(a: f32, b: f32) -> F8 {
-        // SAFETY: see the module docs (F8 exists only under AVX dispatch).
-        unsafe { F8(_mm256_set_m128(_mm_set1_ps(b), _mm_set1_ps(a))) }
-    }
     /// The first and the second quad's values.
     #[inline(always)]
     pub fn split(self) -> (F4, F4) {
@@ -73,12 +66,7 @@ impl F8 {
 /// scalar loads, two subtractions and a broadcast pair per varying: that setup was a
 /// quarter of the standard shader's pair kernel (callgrind, `k16_plane.toml`).
 #[inline(always)]
-pub(crate) fn interpolate_rows(
-    a: [&[f32; 8]; 3],
-    b: [&[f32; 8]; 3],
-    p1: F8,
-    p2: F8,
-) -> [F8; 8] {
+pub(crate) fn interpolate_rows(a: [&[f32; 8]; 3], b: [&[f32; 8]; 3], p1: F8, p2: F8) -> [F8; 8] {
     // (Macros, not closures: a closure is a function of its own, not necessarily
     // inlined into the AVX kernel.)
     // SAFETY: see the module docs; each load reads one row of eight floats.
@@ -399,6 +387,19 @@ impl Neg for F8 {
     fn neg(self) -> F8 {
         // SAFETY: see the module docs.
         unsafe { F8(_mm256_xor_ps(self.0, bits([0x8000_0000; 8]))) }
+    }
+}
+
+impl F8 {
+    /// Each quad's `((l0 + l1) + l2) + l3` in all four of its lanes (the order of
+    /// `iter().sum()` on its lanes, whose sign it has: a zero start only changes the
+    /// sign of a zero sum).
+    #[inline(always)]
+    pub fn quad_sum(self) -> F8 {
+        within_quads!(self, 0b00_00_00_00)
+            + within_quads!(self, 0b01_01_01_01)
+            + within_quads!(self, 0b10_10_10_10)
+            + within_quads!(self, 0b11_11_11_11)
     }
 }
 
