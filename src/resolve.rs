@@ -449,42 +449,63 @@ pub(crate) mod avx2 {
         _mm256_and_ps(v, _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff)))
     }
 
-    /// Eight pixels' codes as RGBA bytes (alpha 255) in pixel order, and for each of
-    /// the four registers (two pixels each) its near mask and clamped values.
+    /// Eight pixels' codes as RGBA bytes (alpha 255) in pixel order. The four loaded
+    /// registers (two RGBA pixels each) are transposed into one register of eight
+    /// reds, one of greens and one of blues (six shuffles), so the codes are computed
+    /// on 24 colour values rather than on 32 with the alphas, and each pixel's four
+    /// bytes are `r | g << 8 | b << 16 | 255 << 24` in one 32-bit lane.
     #[inline(always)]
     unsafe fn eight(table: &Srgb8Table, px: &[[f32; 4]], exposure: __m256) -> [u8; 32] {
         let p = px.as_ptr() as *const f32;
-        let mut v = [_mm256_setzero_ps(); 4];
-        let mut k = [_mm256_setzero_si256(); 4];
-        let mut near = 0i32;
-        for j in 0..4 {
-            v[j] = clamped(_mm256_loadu_ps(p.add(8 * j)), exposure);
-            let (kj, nj) = codes(v[j]);
-            k[j] = kj;
-            // Alpha lanes (3 and 7) are replaced by 255.
-            near |= (nj & 0x77) << (8 * j);
+        let x = [
+            _mm256_loadu_ps(p),
+            _mm256_loadu_ps(p.add(8)),
+            _mm256_loadu_ps(p.add(16)),
+            _mm256_loadu_ps(p.add(24)),
+        ];
+        // Within each 128-bit half (pixels 2j and 2j + 1 of register j): after the
+        // unpacks and shuffles, lane i of a channel register holds pixel PIXEL[i].
+        let t0 = _mm256_unpacklo_ps(x[0], x[1]);
+        let t1 = _mm256_unpackhi_ps(x[0], x[1]);
+        let t2 = _mm256_unpacklo_ps(x[2], x[3]);
+        let t3 = _mm256_unpackhi_ps(x[2], x[3]);
+        let rgb = [
+            _mm256_shuffle_ps::<0b01_00_01_00>(t0, t2),
+            _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
+            _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
+        ];
+        const PIXEL: [usize; 8] = [0, 2, 4, 6, 1, 3, 5, 7];
+        let mut v = [_mm256_setzero_ps(); 3];
+        let mut packed = _mm256_set1_epi32(0xff00_0000u32 as i32);
+        let mut near = [0i32; 3];
+        for c in 0..3 {
+            v[c] = clamped(rgb[c], exposure);
+            let (k, n) = codes(v[c]);
+            near[c] = n;
+            let shifted = match c {
+                0 => k,
+                1 => _mm256_slli_epi32::<8>(k),
+                _ => _mm256_slli_epi32::<16>(k),
+            };
+            packed = _mm256_or_si256(packed, shifted);
         }
-        // packus interleaves the 128-bit halves: dwords px0 px2 px4 px6 | px1 px3 px5 px7.
-        let b = _mm256_packus_epi16(
-            _mm256_packus_epi32(k[0], k[1]),
-            _mm256_packus_epi32(k[2], k[3]),
-        );
-        let b = _mm256_permutevar8x32_epi32(b, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
-        let b = _mm256_or_si256(b, _mm256_set1_epi32(0xff00_0000u32 as i32));
+        // Lanes in PIXEL order to pixel order.
+        let b = _mm256_permutevar8x32_epi32(packed, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
         let mut out = [0u8; 32];
         _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, b);
-        if near != 0 {
-            let mut vals = [0f32; 32];
-            for (j, vj) in v.iter().enumerate() {
-                _mm256_storeu_ps(vals.as_mut_ptr().add(8 * j), *vj);
-            }
-            let mut m = near as u32;
-            while m != 0 {
-                let lane = m.trailing_zeros() as usize;
-                m &= m - 1;
-                // Register j's lane l is pixel 2j + l / 4, channel l % 4: the same
-                // byte of `out`.
-                out[lane] = table.encode(vals[lane]);
+        if near != [0; 3] {
+            for c in 0..3 {
+                let mut m = near[c] as u32;
+                if m == 0 {
+                    continue;
+                }
+                let mut vals = [0f32; 8];
+                _mm256_storeu_ps(vals.as_mut_ptr(), v[c]);
+                while m != 0 {
+                    let lane = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    out[4 * PIXEL[lane] + c] = table.encode(vals[lane]);
+                }
             }
         }
         out

@@ -527,7 +527,7 @@ impl Ndf {
     /// the non-negative diagonal terms leaves their bits, so those terms are left out
     /// (a square root, the cross term's clamp and eight multiplies a lane fewer).
     #[inline(always)]
-    pub fn d_times_visibility_diag<L: Lanes>(
+    pub(crate) fn d_times_visibility_diag<L: Lanes>(
         self,
         h: LocalDir<L>,
         l: LocalDir<L>,

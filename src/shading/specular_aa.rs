@@ -602,11 +602,7 @@ pub fn quad_tangent_frame(n: V3) -> (V3, V3) {
 pub(crate) fn quad_tangent_frame_pair(n: V3<F8>) -> (V3<F8>, V3<F8>) {
     // quad_frame_sign of each quad in its own lanes: the same sequential sum, in
     // registers.
-    let sv = F8::select(
-        n.z.quad_sum().ge(F8::ZERO),
-        F8::ONE,
-        F8::splat(-1.0),
-    );
+    let sv = F8::select(n.z.quad_sum().ge(F8::ZERO), F8::ONE, F8::splat(-1.0));
     let (t, bt, near_singular) = frame_with_sign(n, sv);
     if near_singular.is_empty() {
         (t, bt)

@@ -54,7 +54,13 @@
 //! and registers than on the lights. The arithmetic is the same, operation for
 //! operation, so the bits are (`tests/quad_pairs.rs` compares every filter, NDF and
 //! parameter set against [`FragmentShader::shade`]). An original material without a
-//! texture gets a kernel of its own the same way (`OriginalPairJob`).
+//! texture gets a kernel of its own the same way (`OriginalPairJob`). In those kernels
+//! each quad's vertex row is one register load and each varying's broadcast one
+//! permute (`wide::interpolate_rows`), the tangent frame's branch is voted in
+//! registers, and a filter whose alpha matrix is diagonal (every one but the full
+//! Tokuyoshi 2021 filter, without a normal map) evaluates `D V` without the cross
+//! term (`Ndf::d_times_visibility_diag`): all of it the general path's operations on
+//! the values that reach the lanes, so the same bits.
 //!
 //! The crosscheck crate ports this shader to WGSL operation for operation, the
 //! original path and the general one (with `quad_tangent_frame` and mesh tangents),
@@ -137,7 +143,7 @@ impl Surface<F8> {
     /// operations of [`Surface::from_quad`] (`a0 + p1 (a1 - a0) + p2 (a2 - a0)`, the
     /// differences rounded once per quad, then the normalisation), without building
     /// two four-lane surfaces and joining them through memory, each vertex row read
-    /// as one register ([`crate::wide::interpolate_rows`]), and with the zero-length
+    /// as one register (`wide::interpolate_rows`), and with the zero-length
     /// test as a vector mask rather than four packed bits.
     #[inline(always)]
     pub(crate) fn from_pair(a: &Quad, b: &Quad) -> Surface<F8> {

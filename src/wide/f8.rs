@@ -63,8 +63,9 @@ impl F8 {
 /// once per quad ([`crate::quad::Quad::varying`]'s operations), each row read as one
 /// register. Element `i` of the first quad's rows fills lanes 0-3 and the second's
 /// lanes 4-7 with one in-lane permute of the rows' halves joined, instead of two
-/// scalar loads, two subtractions and a broadcast pair per varying: that setup was a
-/// quarter of the standard shader's pair kernel (callgrind, `k16_plane.toml`).
+/// scalar loads, two subtractions and a broadcast pair per varying (that set-up was
+/// the pair kernel's largest block of scalar work in a callgrind profile of
+/// `examples/frame_profile.rs` on `scenes/perf/k16_plane.toml`).
 #[inline(always)]
 pub(crate) fn interpolate_rows(a: [&[f32; 8]; 3], b: [&[f32; 8]; 3], p1: F8, p2: F8) -> [F8; 8] {
     // (Macros, not closures: a closure is a function of its own, not necessarily
