@@ -96,10 +96,7 @@ pub fn render_srgb8(
 ) -> Result<(Vec<u8>, DrawStats), Error> {
     one_shot(scene, |r| {
         // Zeroed pages from the allocator: the workers fault in the rows they write.
-        let mut out = crate::target::output_buffer(
-            0u8,
-            scene.width as usize * scene.height as usize * layout.channels(),
-        );
+        let mut out = vec![0u8; scene.width as usize * scene.height as usize * layout.channels()];
         let stats = r.render_srgb8_into(opts, layout, &mut out)?;
         Ok((out, stats))
     })

@@ -187,7 +187,7 @@ impl Format {
 pub fn to_rgb8(img: &Image, encoding: Encoding) -> image::RgbImage {
     use rayon::prelude::*;
     let w = img.width as usize;
-    let mut out = crate::target::output_buffer(0u8, w * img.height as usize * 3);
+    let mut out = vec![0u8; w * img.height as usize * 3];
     let rows = out
         .par_chunks_mut(w * 3)
         .zip(img.pixels.par_chunks(w.max(1)));

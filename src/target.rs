@@ -81,43 +81,6 @@ pub fn check_memory(bytes: u64) -> Result<(), String> {
     }
 }
 
-/// `n` copies of `zero` (all-zero bits: the allocator hands out untouched zeroed
-/// pages for a large one) as a frame's output buffer: a one-shot frame's float image
-/// (33 MB at 1080p) or 8-bit bytes. On Linux the buffer's whole 2 MiB spans are
-/// marked for transparent huge pages (`madvise(MADV_HUGEPAGE)`, where the system
-/// enables them on request), so the workers that write it first take one page fault
-/// per 2 MiB instead of one per 4 KiB: those faults were most of what a one-shot
-/// frame costs above a kept renderer's (`perf record` of `examples/frame_profile.rs
-/// --one-shot`). The contents are `vec![zero; n]`'s either way.
-pub(crate) fn output_buffer<T: Clone>(zero: T, n: usize) -> Vec<T> {
-    let v = vec![zero; n];
-    advise_huge_pages(v.as_ptr().cast(), std::mem::size_of_val(v.as_slice()));
-    v
-}
-
-#[cfg(target_os = "linux")]
-fn advise_huge_pages(ptr: *const u8, len: usize) {
-    use std::ffi::{c_int, c_void};
-    extern "C" {
-        fn madvise(addr: *mut c_void, len: usize, advice: c_int) -> c_int;
-    }
-    const MADV_HUGEPAGE: c_int = 14;
-    const HUGE: usize = 2 << 20;
-    let start = (ptr as usize).next_multiple_of(HUGE);
-    let end = (ptr as usize).saturating_add(len) / HUGE * HUGE;
-    if end > start {
-        // SAFETY: the range lies inside the live allocation `ptr..ptr + len`, starts
-        // on a page boundary, and the advice changes how its pages are backed, never
-        // their contents; a refusal (the kernel without THP) leaves it as it was.
-        unsafe {
-            madvise(start as *mut c_void, end - start, MADV_HUGEPAGE);
-        }
-    }
-}
-
-#[cfg(not(target_os = "linux"))]
-fn advise_huge_pages(_ptr: *const u8, _len: usize) {}
-
 /// A depth comparison, as in WebGPU's `CompareFunction`: a fragment passes when
 /// `fragment_depth OP stored_depth`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

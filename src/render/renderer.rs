@@ -224,13 +224,12 @@ impl<'s> Renderer<'s> {
     /// The colour view as a [`Rendered`], resolved by the draw's tile workers.
     fn render_color(&mut self, opts: &RenderOptions) -> Result<Rendered, Error> {
         let s = self.prepared.scene;
-        // Zeroed pages from the allocator (no fill pass), huge ones where the system
-        // gives them (output_buffer); each worker faults in the pages of the rows it
-        // writes.
+        // Zeroed pages from the allocator (no fill pass); each worker faults in the
+        // pages of the rows it writes.
         let mut data = Image {
             width: s.width,
             height: s.height,
-            pixels: crate::target::output_buffer([0.0; 4], s.width as usize * s.height as usize),
+            pixels: vec![[0.0; 4]; s.width as usize * s.height as usize],
         };
         let sink = ImageSink::new(&mut data);
         let finish = |tile: &crate::target::TileTarget<'_>| sink.write_tile(tile);
