@@ -40,13 +40,6 @@ impl F8 {
         // SAFETY: see the module docs (F8 exists only under AVX dispatch).
         unsafe { F8(_mm256_set_m128(load4(b), load4(a))) }
     }
-    /// `a` in the first quad's four lanes, `b` in the second's: two quads' uniforms
-    /// without a round trip through memory.
-    #[inline(always)]
-    pub fn splat2(a: f32, b: f32) -> F8 {
-        // SAFETY: see the module docs (F8 exists only under AVX dispatch).
-        unsafe { F8(_mm256_set_m128(_mm_set1_ps(b), _mm_set1_ps(a))) }
-    }
     /// The first and the second quad's values.
     #[inline(always)]
     pub fn split(self) -> (F4, F4) {
@@ -62,6 +55,59 @@ impl F8 {
     fn from_array(a: [f32; 8]) -> F8 {
         // SAFETY: as to_array.
         F8(unsafe { std::mem::transmute::<[f32; 8], __m256>(a) })
+    }
+}
+
+/// Eight per-vertex floats of two quads' triangles interpolated at their lanes: lane
+/// for lane `r0[i] + p1 (r1[i] - r0[i]) + p2 (r2[i] - r0[i])`, the differences rounded
+/// once per quad ([`crate::quad::Quad::varying`]'s operations), each row read as one
+/// register. Element `i` of the first quad's rows fills lanes 0-3 and the second's
+/// lanes 4-7 with one in-lane permute of the rows' halves joined, instead of two
+/// scalar loads, two subtractions and a broadcast pair per varying (that set-up was
+/// the pair kernel's largest block of scalar work in a callgrind profile of
+/// `examples/frame_profile.rs` on `scenes/perf/k16_plane.toml`).
+#[inline(always)]
+pub(crate) fn interpolate_rows(a: [&[f32; 8]; 3], b: [&[f32; 8]; 3], p1: F8, p2: F8) -> [F8; 8] {
+    // (Macros, not closures: a closure is a function of its own, not necessarily
+    // inlined into the AVX kernel.)
+    // SAFETY: see the module docs; each load reads one row of eight floats.
+    unsafe {
+        macro_rules! row {
+            ($r:expr) => {
+                _mm256_loadu_ps($r.as_ptr())
+            };
+        }
+        // [x_a[0..4], x_b[0..4]] and [x_a[4..8], x_b[4..8]].
+        macro_rules! halves {
+            ($xa:expr, $xb:expr) => {
+                (
+                    _mm256_permute2f128_ps::<0x20>($xa, $xb),
+                    _mm256_permute2f128_ps::<0x31>($xa, $xb),
+                )
+            };
+        }
+        let (a0, b0) = (row!(a[0]), row!(b[0]));
+        let (da1, db1) = (_mm256_sub_ps(row!(a[1]), a0), _mm256_sub_ps(row!(b[1]), b0));
+        let (da2, db2) = (_mm256_sub_ps(row!(a[2]), a0), _mm256_sub_ps(row!(b[2]), b0));
+        let (s0, d1, d2) = (halves!(a0, b0), halves!(da1, db1), halves!(da2, db2));
+        macro_rules! element {
+            ($half:tt, $imm:literal) => {{
+                let s = F8(_mm256_permute_ps::<$imm>(s0.$half));
+                let e1 = F8(_mm256_permute_ps::<$imm>(d1.$half));
+                let e2 = F8(_mm256_permute_ps::<$imm>(d2.$half));
+                s + p1 * e1 + p2 * e2
+            }};
+        }
+        [
+            element!(0, 0x00),
+            element!(0, 0x55),
+            element!(0, 0xAA),
+            element!(0, 0xFF),
+            element!(1, 0x00),
+            element!(1, 0x55),
+            element!(1, 0xAA),
+            element!(1, 0xFF),
+        ]
     }
 }
 
@@ -342,6 +388,19 @@ impl Neg for F8 {
     fn neg(self) -> F8 {
         // SAFETY: see the module docs.
         unsafe { F8(_mm256_xor_ps(self.0, bits([0x8000_0000; 8]))) }
+    }
+}
+
+impl F8 {
+    /// Each quad's `((l0 + l1) + l2) + l3` in all four of its lanes (the order of
+    /// `iter().sum()` on its lanes, whose sign it has: a zero start only changes the
+    /// sign of a zero sum).
+    #[inline(always)]
+    pub fn quad_sum(self) -> F8 {
+        within_quads!(self, 0b00_00_00_00)
+            + within_quads!(self, 0b01_01_01_01)
+            + within_quads!(self, 0b10_10_10_10)
+            + within_quads!(self, 0b11_11_11_11)
     }
 }
 
