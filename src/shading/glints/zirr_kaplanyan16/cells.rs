@@ -47,6 +47,11 @@ const CAP: usize = 4 * MAX_ITERATIONS as usize;
 /// Room past [`CAP`] for the padding of the last batch.
 const LEN: usize = CAP + 16;
 
+/// Cells padded past a quad's last: a batch of [`HASH_LANES`] or [`Real::LANES`]
+/// (at most eight) less one, rounded up.
+const PAD: usize = 8;
+const _: () = assert!(CAP + PAD <= LEN);
+
 /// Cells hashed together ([`uniforms_soa`]): eight `u32` lanes, one AVX2 register.
 const HASH_LANES: usize = 8;
 
@@ -144,6 +149,12 @@ impl Batch {
         let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
         let (tl, ts, skew) = (fp.tex[la], fp.tex[sa], fp.skew);
         let lower = R::floor1(fp.level);
+        let (hg0, hg1) = (plan.setup.hg[0], plan.setup.hg[1]);
+        let (pmf, clamp, to_d) = (
+            plan.setup.pmf as f32,
+            plan.clamp as f32,
+            plan.setup.to_d as f32,
+        );
         let start = self.len;
         for g in 0..2 {
             let mip = lower as i32 + g as i32;
@@ -198,6 +209,16 @@ impl Batch {
                 self.coverage[j + 1] = wl * ws(y1);
                 self.slot[j] = s;
                 self.slot[j + 1] = s;
+                self.hg0[j] = hg0;
+                self.hg0[j + 1] = hg0;
+                self.hg1[j] = hg1;
+                self.hg1[j + 1] = hg1;
+                self.pmf[j] = pmf;
+                self.pmf[j + 1] = pmf;
+                self.clamp[j] = clamp;
+                self.clamp[j + 1] = clamp;
+                self.to_d[j] = to_d;
+                self.to_d[j + 1] = to_d;
                 self.len += rows;
             }
         }
@@ -209,12 +230,11 @@ impl Batch {
     fn hash(&mut self, seed: u32) {
         let n = self.len.min(CAP);
         let end = n.div_ceil(HASH_LANES) * HASH_LANES;
-        for j in n..end {
-            self.rx[j] = 0;
-            self.ry[j] = 0;
-            self.hg0[j] = 0.0;
-            self.hg1[j] = 0.0;
-        }
+        // Fixed-width stores (n + PAD <= LEN): the cells past `end` are never read.
+        self.rx[n..n + PAD].fill(0);
+        self.ry[n..n + PAD].fill(0);
+        self.hg0[n..n + PAD].fill(0.0);
+        self.hg1[n..n + PAD].fill(0.0);
         for i in (0..end).step_by(HASH_LANES) {
             let r = i..i + HASH_LANES;
             let (var_u, u) = uniforms_soa::<HASH_LANES>(
@@ -239,15 +259,12 @@ impl Batch {
         let n = self.len.min(CAP);
         let end = n.div_ceil(R::LANES) * R::LANES;
         // Pad the last batch with draws that take no branch of note (p = 0).
-        for j in n..end {
-            self.var_u[j] = 0.0;
-            self.u[j] = 0.0;
-            self.expected0[j] = 0.0;
-            self.pmf[j] = 0.0;
-            self.clamp[j] = 0.0;
-            self.to_d[j] = 0.0;
-            self.count[j] = 0.0;
-        }
+        self.var_u[n..n + PAD].fill(0.0);
+        self.u[n..n + PAD].fill(0.0);
+        self.expected0[n..n + PAD].fill(0.0);
+        self.pmf[n..n + PAD].fill(0.0);
+        self.clamp[n..n + PAD].fill(0.0);
+        self.to_d[n..n + PAD].fill(0.0);
         let variation = R::splat(variation);
         for i in (0..end).step_by(R::LANES) {
             let (_, t, e) = sizes(
@@ -279,11 +296,12 @@ impl Batch {
                 R::load(&self.to_d, i),
             )
             .store(&mut d, 0);
-            #[allow(clippy::needless_range_loop)]
-            for k in 0..R::LANES.min(n - i) {
-                let s = self.slot[i + k] as usize & 7;
-                reflection[s] += self.coverage[i + k] * d[k] as f64;
-                weight[s] += self.coverage[i + k];
+            let m = R::LANES.min(n - i);
+            let (slot, coverage) = (&self.slot[i..i + m], &self.coverage[i..i + m]);
+            for ((&s, &c), &dk) in slot.iter().zip(coverage).zip(&d[..m]) {
+                let s = s as usize & 7;
+                reflection[s] += c * dk as f64;
+                weight[s] += c;
             }
         }
         (reflection, weight)
@@ -402,16 +420,8 @@ fn evaluate_in<R: Real>(
                 continue;
             }
         };
-        let start = b.len;
         let iter = b.walk::<R>(&plan, l, &mut grid_weight);
         debug_assert!(iter <= MAX_ITERATIONS);
-        let setup = plan.setup;
-        let r = start..b.len.min(CAP);
-        b.hg0[r.clone()].fill(setup.hg[0]);
-        b.hg1[r.clone()].fill(setup.hg[1]);
-        b.pmf[r.clone()].fill(setup.pmf as f32);
-        b.clamp[r.clone()].fill(plan.clamp as f32);
-        b.to_d[r].fill(setup.to_d as f32);
         out.cells[l] = iter;
         out.level.0[l] = plan.level;
         walked[l] = true;
