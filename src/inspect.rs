@@ -330,7 +330,7 @@ impl Recording<'_, '_, '_> {
     fn record(&self, q: &Quad) {
         let ctx = self.recorder.ctx;
         let shader = match &self.shader {
-            MaterialShading::Standard(s) => s,
+            MaterialShading::Standard(s) => &s.shader,
             MaterialShading::Custom(c) => return self.record_custom(q, *c),
         };
         let v = self

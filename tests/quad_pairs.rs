@@ -39,7 +39,7 @@ use quadraster::scene::Scene;
 use quadraster::shading::brdf::Ndf;
 use quadraster::shading::glints::GlintMethod;
 use quadraster::shading::specular_aa::SpecularAa;
-use quadraster::shading::standard::{varyings, ShaderLight, StandardShader};
+use quadraster::shading::standard::{varyings, ShaderLight, StandardDraw, StandardShader};
 use quadraster::simd::{self, SimdLevel};
 use quadraster::target::{CompareFunction, Target};
 
@@ -584,6 +584,11 @@ fn shade_pair_is_two_shades_bit_for_bit() {
     for &level in &levels {
         simd::set_level(level).unwrap();
         for (name, sh) in &variants {
+            // The shader as a colour draw runs it, prepared at this level: the same bits.
+            let draw = StandardDraw::new(StandardShader {
+                material: sh.material.clone(),
+                ..*sh
+            });
             for (object, (quads, pairs)) in draws.iter().enumerate() {
                 let alone: Vec<[u32; 16]> = quads
                     .iter()
@@ -591,8 +596,14 @@ fn shade_pair_is_two_shades_bit_for_bit() {
                     .collect();
                 for &(i, j) in pairs {
                     let [a, b] = sh.shade_pair(&quads[i].quad(), &quads[j].quad());
+                    let [da, db] = draw.shade_pair(&quads[i].quad(), &quads[j].quad());
                     checked += 1;
-                    for (which, got, k) in [("a", v4_bits(&a), i), ("b", v4_bits(&b), j)] {
+                    for (which, got, k) in [
+                        ("a", v4_bits(&a), i),
+                        ("b", v4_bits(&b), j),
+                        ("a prepared", v4_bits(&da), i),
+                        ("b prepared", v4_bits(&db), j),
+                    ] {
                         if got != alone[k] && failures.len() < 20 {
                             failures.push(format!(
                                 "{} {name}: object {object} pair ({i}, {j}) quad {which} \

@@ -14,7 +14,7 @@ use glam::{Mat4, Vec3};
 use crate::error::Error;
 use crate::quad::{FragmentShader, LaneMask, Quad};
 use crate::scene::Scene;
-use crate::shading::standard::{ShaderLight, StandardShader};
+use crate::shading::standard::{ShaderLight, StandardDraw};
 use crate::wide::V4;
 
 /// What a material's own shader reads of the frame being drawn.
@@ -97,9 +97,11 @@ pub trait ShaderFactory: Sync {
 
 /// A material's fragment shader in a colour draw: the standard shader, or the
 /// material's own.
+// Built once a draw and read by reference: boxing would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 pub enum MaterialShading<'a> {
-    /// [`StandardShader`] of the material's parameters.
-    Standard(StandardShader<'a>),
+    /// The standard shader of the material's parameters, prepared for the draw.
+    Standard(StandardDraw<'a>),
     /// The material's own shader.
     Custom(&'a dyn CustomShader),
 }

@@ -18,7 +18,7 @@ use super::{jitter_matrix, load_normal_maps, load_textures, material_sampler, sh
 use crate::error::{parameter, Error};
 use crate::scene::{Camera, Scene};
 use crate::shading::normal_map::{NormalMap, NormalMapParams};
-use crate::shading::standard::{ShaderLight, StandardMaterial, StandardShader};
+use crate::shading::standard::{ShaderLight, StandardDraw, StandardMaterial, StandardShader};
 use crate::texture::Texture;
 
 /// Everything a view's per-object shader may read, prepared once per scene.
@@ -144,7 +144,7 @@ impl<'a> PreparedScene<'a> {
     pub fn material_shader(&self, material: usize) -> MaterialShading<'_> {
         match self.custom.get(material).and_then(|c| c.as_deref()) {
             Some(c) => MaterialShading::Custom(c),
-            None => MaterialShading::Standard(self.standard_shader(material)),
+            None => MaterialShading::Standard(StandardDraw::new(self.standard_shader(material))),
         }
     }
 

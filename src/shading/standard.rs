@@ -526,6 +526,27 @@ impl StandardShader<'_> {
         lobe: Lobe<L>,
         lanes: L::Mask,
     ) -> V3<L> {
+        let u = LaneUniforms::new(self, base);
+        self.radiance_general_uniform(fixed, &u, None, s, t, b, sigma, lobe, lanes)
+    }
+
+    /// [`Self::radiance_general_fixed`] with the per-material setup `u` given, and for
+    /// a draw prepared ahead ([`StandardDraw`]) its lights' directions `pre`: a pair
+    /// kernel then reads them instead of recomputing them on every pair.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn radiance_general_uniform<L: PerQuad>(
+        &self,
+        fixed: Branches<'_>,
+        u: &LaneUniforms<L>,
+        pre: Option<&DrawUniforms>,
+        s: &Surface<L>,
+        t: V3<L>,
+        b: V3<L>,
+        sigma: Option<AlphaMatrix<L>>,
+        lobe: Lobe<L>,
+        lanes: L::Mask,
+    ) -> V3<L> {
         let Branches {
             specular_aa,
             ndf,
@@ -534,11 +555,7 @@ impl StandardShader<'_> {
         let n = s.normal;
         let v = normalize_or(V3::splat(self.eye) - s.position, n);
         let m = &self.material;
-        let metallic = L::splat(m.metallic);
-        let f0 = V3::splat(Vec3::splat(m.specular)) * (L::ONE - metallic) + base * metallic;
-        let (at2, ab2) = m.alpha2();
-        let (at2, ab2) = (L::splat(at2), L::splat(ab2));
-        let diffuse = base * lambert(L::ONE - metallic);
+        let (f0, diffuse, at2, ab2) = (u.f0, u.diffuse, u.at2, u.ab2);
         let ndv = n.dot(v).at_least(1e-4);
         let v_local = (v.dot(t), v.dot(b), ndv);
         // Glints read the footprint of the scaled uv (the same uv the texture sees).
@@ -553,9 +570,12 @@ impl StandardShader<'_> {
         } else {
             None
         };
-        let mut c = base * V3::splat(self.ambient);
-        for light in self.lights {
-            let (l, e) = light.incident(s.position);
+        let mut c = u.ambient;
+        for (i, light) in self.lights.iter().enumerate() {
+            let (l, e) = match pre {
+                Some(p) => p.incident(i, light, s.position),
+                None => light.incident(s.position),
+            };
             let h = normalize_or(l + v, n);
             let ndl = n.dot(l).at_least(0.0);
             let ndh = n.dot(h).at_least(0.0);
@@ -847,6 +867,148 @@ impl StandardShader<'_> {
     }
 }
 
+/// The general path's per-material setup at the lanes: the same operations on the
+/// same values whether a pair computes it or a draw prepares it ([`DrawUniforms`]).
+#[derive(Clone, Copy)]
+struct LaneUniforms<L> {
+    f0: V3<L>,
+    diffuse: V3<L>,
+    /// The ambient term, `base * ambient`.
+    ambient: V3<L>,
+    at2: L,
+    ab2: L,
+}
+
+impl<L: Lanes> LaneUniforms<L> {
+    #[inline(always)]
+    fn new(sh: &StandardShader<'_>, base: V3<L>) -> LaneUniforms<L> {
+        let m = &sh.material;
+        let metallic = L::splat(m.metallic);
+        let f0 = V3::splat(Vec3::splat(m.specular)) * (L::ONE - metallic) + base * metallic;
+        let (at2, ab2) = m.alpha2();
+        let diffuse = base * lambert(L::ONE - metallic);
+        LaneUniforms {
+            f0,
+            diffuse,
+            ambient: base * V3::splat(sh.ambient),
+            at2: L::splat(at2),
+            ab2: L::splat(ab2),
+        }
+    }
+}
+
+/// Directional lights whose direction a draw normalises once ([`DrawUniforms`]).
+const PREPARED_LIGHTS: usize = 4;
+
+/// What a draw of an untextured material fixes for every pair: the material's setup
+/// at its base colour and the first directional lights' unit directions, computed
+/// once in four lanes with the operations the pair kernel would run, so the same
+/// bits.
+#[derive(Clone, Copy, Debug)]
+struct DrawUniforms {
+    f0: Vec3,
+    diffuse: Vec3,
+    ambient: Vec3,
+    at2: f32,
+    ab2: f32,
+    /// `-direction.normalize_or_zero()` of light `i` where it is directional.
+    directions: [Vec3; PREPARED_LIGHTS],
+}
+
+impl DrawUniforms {
+    fn new(sh: &StandardShader<'_>) -> DrawUniforms {
+        let u = LaneUniforms::<F4>::new(sh, V3::splat(sh.material.base_color));
+        let lane0 = |v: V3| Vec3::new(v.x.lane(0), v.y.lane(0), v.z.lane(0));
+        let mut directions = [Vec3::ZERO; PREPARED_LIGHTS];
+        for (d, light) in directions.iter_mut().zip(sh.lights) {
+            if let ShaderLight::Directional { direction, .. } = *light {
+                *d = -direction.normalize_or_zero();
+            }
+        }
+        DrawUniforms {
+            f0: lane0(u.f0),
+            diffuse: lane0(u.diffuse),
+            ambient: lane0(u.ambient),
+            at2: u.at2.lane(0),
+            ab2: u.ab2.lane(0),
+            directions,
+        }
+    }
+
+    #[inline(always)]
+    fn lanes<L: Lanes>(&self) -> LaneUniforms<L> {
+        LaneUniforms {
+            f0: V3::splat(self.f0),
+            diffuse: V3::splat(self.diffuse),
+            ambient: V3::splat(self.ambient),
+            at2: L::splat(self.at2),
+            ab2: L::splat(self.ab2),
+        }
+    }
+
+    /// [`ShaderLight::incident`] of light `i`, its direction read where it was prepared.
+    #[inline(always)]
+    fn incident<L: Lanes>(&self, i: usize, light: &ShaderLight, p: V3<L>) -> (V3<L>, V3<L>) {
+        match *light {
+            ShaderLight::Directional { irradiance, .. } if i < PREPARED_LIGHTS => {
+                (V3::splat(self.directions[i]), V3::splat(irradiance))
+            }
+            _ => light.incident(p),
+        }
+    }
+}
+
+/// A [`StandardShader`] prepared for one draw: the specialised pair kernel its
+/// material takes and that kernel's uniform setup are chosen and computed once,
+/// where the draw starts, instead of on every pair of quads. It shades what its
+/// shader shades, bit for bit.
+pub struct StandardDraw<'a> {
+    /// The shader.
+    pub shader: StandardShader<'a>,
+    #[cfg(target_arch = "x86_64")]
+    kernel: Option<(crate::simd::SimdLevel, u8)>,
+    uniforms: DrawUniforms,
+}
+
+impl<'a> StandardDraw<'a> {
+    /// Prepares `shader` for a draw at the active [`crate::simd`] level.
+    pub fn new(shader: StandardShader<'a>) -> StandardDraw<'a> {
+        #[cfg(target_arch = "x86_64")]
+        let kernel = {
+            let level = crate::simd::level();
+            if level >= crate::simd::SimdLevel::Avx2 {
+                shader.material_kernel().map(|k| (level, k))
+            } else {
+                None
+            }
+        };
+        StandardDraw {
+            uniforms: DrawUniforms::new(&shader),
+            #[cfg(target_arch = "x86_64")]
+            kernel,
+            shader,
+        }
+    }
+}
+
+impl FragmentShader for StandardDraw<'_> {
+    #[inline]
+    fn shade(&self, q: &Quad) -> V4 {
+        self.shader.shade(q)
+    }
+
+    fn shade_pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+        #[cfg(target_arch = "x86_64")]
+        if let Some((level, k)) = self.kernel {
+            let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
+            if k == ORIGINAL_KERNEL || !(tangents(a) || tangents(b)) {
+                return smooth_pair(level, k, &self.shader, Some(&self.uniforms), a, b);
+            }
+        }
+        self.shader.shade_pair(a, b)
+    }
+}
+
 impl FragmentShader for StandardShader<'_> {
     fn shade(&self, q: &Quad) -> V4 {
         let s = Surface::from_quad(q);
@@ -871,7 +1033,7 @@ impl FragmentShader for StandardShader<'_> {
             if level >= crate::simd::SimdLevel::Avx2 {
                 // F8 needs AVX: only made at these levels (crate::wide).
                 if let Some(k) = self.smooth_kernel(a, b) {
-                    return smooth_pair(level, k, self, a, b);
+                    return smooth_pair(level, k, self, None, a, b);
                 }
                 return crate::simd::dispatch(level, PairJob { shader: self, a, b });
             }
@@ -946,17 +1108,27 @@ impl StandardShader<'_> {
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn smooth_kernel(&self, a: &Quad, b: &Quad) -> Option<u8> {
+        let k = self.material_kernel()?;
+        let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
+        if k != ORIGINAL_KERNEL && (tangents(a) || tangents(b)) {
+            return None;
+        }
+        Some(k)
+    }
+
+    /// [`Self::smooth_kernel`] as the material alone decides it: the general kernels
+    /// also need neither quad to carry mesh tangents.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn material_kernel(&self) -> Option<u8> {
         let m = &self.material;
         if m.is_original() && self.base_color_texture.is_none() {
             return Some(ORIGINAL_KERNEL);
         }
-        let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
         if m.is_original()
             || m.glints.is_some()
             || m.normal_map.is_some()
             || self.base_color_texture.is_some()
-            || tangents(a)
-            || tangents(b)
         {
             return None;
         }
@@ -981,12 +1153,13 @@ fn smooth_pair(
     level: crate::simd::SimdLevel,
     k: u8,
     shader: &StandardShader<'_>,
+    pre: Option<&DrawUniforms>,
     a: &Quad,
     b: &Quad,
 ) -> [V4; 2] {
     macro_rules! run {
         ($aa:literal, $beckmann:literal) => {
-            crate::simd::dispatch(level, SmoothPairJob::<$aa, $beckmann> { shader, a, b })
+            crate::simd::dispatch(level, SmoothPairJob::<$aa, $beckmann> { shader, pre, a, b })
         };
     }
     match k {
@@ -1042,6 +1215,8 @@ impl crate::simd::Kernel for OriginalPairJob<'_, '_, '_> {
 #[cfg(target_arch = "x86_64")]
 struct SmoothPairJob<'s, 'q, 'a, const AA: u8, const BECKMANN: bool> {
     shader: &'s StandardShader<'a>,
+    /// The draw's prepared setup, if it was prepared ([`StandardDraw`]).
+    pre: Option<&'s DrawUniforms>,
     a: &'q Quad<'q>,
     b: &'q Quad<'q>,
 }
@@ -1083,9 +1258,12 @@ impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
         };
         let s = Surface::from_pair(qa, qb);
         let (t, b) = quad_tangent_frame_pair(s.normal);
-        let base = V3::splat(sh.material.base_color);
+        let u = match self.pre {
+            Some(p) => p.lanes(),
+            None => LaneUniforms::new(sh, V3::splat(sh.material.base_color)),
+        };
         let lanes = PairMask::join(qa.live, qb.live);
-        let c = sh.radiance_general_fixed(fixed, &s, base, t, b, None, Lobe::Quad, lanes);
+        let c = sh.radiance_general_uniform(fixed, &u, self.pre, &s, t, b, None, Lobe::Quad, lanes);
         let (ca, cb) = c.split();
         [ca.extend(F4::ONE), cb.extend(F4::ONE)]
     }
