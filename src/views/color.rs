@@ -16,6 +16,7 @@ use crate::error::Error;
 use crate::frame::{display_of_radiance, draw_scene_then, FrameOptions, PreparedScene, Rendered};
 use crate::raster::{DrawBuffers, DrawOptions, DrawStats};
 use crate::resolve::Encoding;
+use crate::shading::standard::StandardDraw;
 use crate::target::{Image, Invocations, Target, TILE_SIZE};
 
 /// Draws the scene with its materials' standard shaders into `kept`'s target,
@@ -59,7 +60,7 @@ pub(crate) fn draw(
             ctx,
             target,
             &super::pipeline(opts),
-            |i| ctx.standard_shader(ctx.scene.objects[i].material),
+            |i| StandardDraw::new(ctx.standard_shader(ctx.scene.objects[i].material)),
             draw,
             finish,
         )
