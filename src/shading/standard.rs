@@ -967,6 +967,8 @@ pub struct StandardDraw<'a> {
     pub shader: StandardShader<'a>,
     #[cfg(target_arch = "x86_64")]
     kernel: Option<(crate::simd::SimdLevel, u8)>,
+    // Read by the x86-64 pair kernels only.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     uniforms: DrawUniforms,
 }
 
