@@ -772,8 +772,9 @@ impl WgslShader {
         (color, kept)
     }
 
-    /// Runs compiled program `c` (this shader's, or its trace compile) on `q`.
-    fn execute(&self, c: &Compiled, m: &mut Machine, q: &Quad) -> (V4, LaneMask) {
+    /// Resets machine `m` for a run of `c` and initialises its private variables;
+    /// returns the bindings the run reads.
+    fn start(&self, c: &Compiled, m: &mut Machine) -> Env<'_> {
         let env = Env {
             uniforms: &self.uniforms,
             resources: &self.resources,
@@ -786,6 +787,12 @@ impl WgslShader {
         for op in &c.private_init {
             op(m, &env);
         }
+        env
+    }
+
+    /// Runs compiled program `c` (this shader's, or its trace compile) on `q`.
+    fn execute(&self, c: &Compiled, m: &mut Machine, q: &Quad) -> (V4, LaneMask) {
+        let env = self.start(c, m);
         self.inputs(m, q);
         for op in &c.entry.locals_init {
             op(m, &env);
@@ -1009,18 +1016,7 @@ impl WgslShader {
                 Some(ms.swap_remove(i).1)
             })
             .unwrap_or_else(|| compile::machine(c, p.budget));
-        let env = Env {
-            uniforms: &self.uniforms,
-            resources: &self.resources,
-        };
-        m.iters = 0;
-        m.abort = None;
-        m.killed = 0;
-        m.brk = 0;
-        m.cont = 0;
-        for op in &c.private_init {
-            op(&mut m, &env);
-        }
+        let env = self.start(c, &mut m);
         for input in &c.inputs {
             match *input {
                 Input::VertexIndex { at } => m.r[at as usize] = [index; 4],
