@@ -263,6 +263,17 @@ impl Target {
         self.invocations = None;
     }
 
+    /// The clear the next draw writes, if one is pending.
+    pub(crate) fn pending_clear(&self) -> Option<[f32; 4]> {
+        self.pending_clear
+    }
+
+    /// Puts a clear back as pending: after a draw whose tiles went to a sink only
+    /// ([`TileTarget::with_scratch`]), the target holds the clear, not the frame.
+    pub(crate) fn restore_pending_clear(&mut self, clear: [f32; 4]) {
+        self.pending_clear = Some(clear);
+    }
+
     /// Writes a clear that no draw has written yet (a frame with no objects).
     pub(crate) fn flush_clear(&mut self) {
         use rayon::prelude::*;
@@ -439,7 +450,50 @@ pub(crate) struct TileTarget<'a> {
     pub pending_clear: Option<[f32; 4]>,
 }
 
+/// A worker's own tile of colour and depth, reused from frame to frame.
+struct ScratchTile {
+    color: Vec<[f32; 4]>,
+    depth: Vec<f32>,
+}
+
+thread_local! {
+    static SCRATCH_TILE: std::cell::Cell<Option<Box<ScratchTile>>> =
+        const { std::cell::Cell::new(None) };
+}
+
 impl TileTarget<'_> {
+    /// Runs `f` on a tile at this one's place and size, with this one's pending clear,
+    /// whose buffers are the calling thread's own (80 KiB, allocated once a thread):
+    /// a frame's only draw, whose tiles go to a sink and are never read back, clears,
+    /// draws and hands over each tile in memory that stays in the core's cache, where
+    /// the target's own tile is cold (a 1080p target is 41 MB, so each tile's clear
+    /// read and later wrote back its memory). The pixels are the same: the same
+    /// clear and the same draw.
+    pub fn with_scratch<R>(&self, f: impl FnOnce(&mut TileTarget<'_>) -> R) -> R {
+        // Taken out of the thread's slot and put back, so `f` runs here, not inside
+        // a closure of the thread-local (see `crate::simd`).
+        let mut s = SCRATCH_TILE.with(|c| c.take()).unwrap_or_else(|| {
+            Box::new(ScratchTile {
+                color: vec![[0.0; 4]; TILE_PIXELS],
+                depth: vec![0.0; TILE_PIXELS],
+            })
+        });
+        let ScratchTile { color, depth } = &mut *s;
+        let mut tile = TileTarget {
+            x0: self.x0,
+            y0: self.y0,
+            width: self.width,
+            height: self.height,
+            color,
+            depth,
+            invocations: None,
+            pending_clear: self.pending_clear,
+        };
+        let out = f(&mut tile);
+        SCRATCH_TILE.with(|c| c.set(Some(s)));
+        out
+    }
+
     /// Writes the pending clear, if any (once).
     #[inline]
     pub fn clear_if_pending(&mut self) {

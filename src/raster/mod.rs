@@ -188,6 +188,13 @@ pub(crate) fn draw_then<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
     };
     let total = bins.bins.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
+    // A frame's only draw (its clear still pending) whose tiles go to a sink: each
+    // tile is drawn in the worker's scratch tile (`TileTarget::with_scratch`) and the
+    // target keeps its clear.
+    let scratch = match (finish, target.pending_clear()) {
+        (Some(_), Some(c)) if target.invocations.is_none() => Some(c),
+        _ => None,
+    };
     let mut tiles = target.tiles_mut();
     // Chosen once per draw, on the calling thread, so every tile runs the same copy.
     let level = crate::simd::level();
@@ -196,24 +203,34 @@ pub(crate) fn draw_then<VS: VertexShader + ?Sized, FS: FragmentShader + ?Sized>(
         .zip(bins.bins.par_iter())
         .map(|(tile, bin)| {
             let mut s = QuadStats::default();
-            tile.clear_if_pending();
-            if !bin.is_empty() {
-                let job = tile::TileJob {
-                    draw: &draw,
-                    bin,
-                    tile,
-                    stats: &mut s,
-                };
-                crate::simd::dispatch(level, job);
-            }
-            if let Some(f) = finish {
-                f(tile);
+            let mut run = |tile: &mut TileTarget<'_>| {
+                tile.clear_if_pending();
+                if !bin.is_empty() {
+                    let job = tile::TileJob {
+                        draw: &draw,
+                        bin,
+                        tile,
+                        stats: &mut s,
+                    };
+                    crate::simd::dispatch(level, job);
+                }
+                if let Some(f) = finish {
+                    f(tile);
+                }
+            };
+            match scratch {
+                Some(_) => tile.with_scratch(run),
+                None => run(tile),
             }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             progress(n, total);
             s
         })
         .reduce(QuadStats::default, |a, b| a + b);
+    drop(tiles);
+    if let Some(c) = scratch {
+        target.restore_pending_clear(c);
+    }
     stats.time_raster_shade = t.elapsed();
     Ok(stats)
 }

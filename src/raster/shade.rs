@@ -192,7 +192,7 @@ impl<'v> QuadSlots<'v> {
         lx: u32,
         ly: u32,
         coverage: LaneMask,
-        e: &[[i64; 4]; 3],
+        e: &[[f64; 4]; 3],
         stats: &mut QuadStats,
     ) {
         let slot = &mut self.slots[self.held];
@@ -212,7 +212,7 @@ impl<'v> QuadSlots<'v> {
 }
 
 /// Sets up one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
-/// the exact edge values `e[edge][lane]` of its pixel centres, into `out`:
+/// the exact edge values `e[edge][lane]` of its pixel centres (integers, in `f64`), into `out`:
 /// barycentrics, depth and the early depth test. False if no lane passes (counted as
 /// depth-culled).
 #[allow(clippy::too_many_arguments)]
@@ -225,7 +225,7 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     lx: u32,
     ly: u32,
     coverage: LaneMask,
-    e: &[[i64; 4]; 3],
+    e: &[[f64; 4]; 3],
     stats: &mut QuadStats,
     out: &mut PendingQuad<'v>,
 ) -> bool {
@@ -235,7 +235,7 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     let mut b = [F4::ZERO; 3];
     for (bi, ei) in b.iter_mut().zip(e) {
         for (bl, &el) in bi.0.iter_mut().zip(ei) {
-            *bl = (el as f64 * t.inv_area2) as f32;
+            *bl = (el * t.inv_area2) as f32;
         }
     }
     let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];

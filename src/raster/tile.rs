@@ -9,7 +9,7 @@
 //! Quads are aligned to even coordinates (the bounding box and the tiles are), and
 //! every quad with at least one covered pixel is handed to [`super::shade`]. The
 //! exact integer edge values of the quad's four pixel centres travel with it, since
-//! they are also the barycentric numerators. Quads are shaded two at a time: one is
+//! they are also the barycentric numerators (in `f64`, exactly). Quads are shaded two at a time: one is
 //! held back until the next arrives, across blocks and triangles of the bin (see
 //! [`super::shade`] for why the order of depth tests is kept).
 //!
@@ -130,16 +130,29 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
     }
     // The box starts even and blocks are even-aligned, so qx0/qy0 are even unless the
     // box was clipped at an odd tile edge, which cannot happen (TILE_SIZE is even).
-    let mut qy = qy0 & !1;
+    let (sx, sy) = (qx0 & !1, qy0 & !1);
+    // The edge values of each quad's four pixel centres, in `f64`: every value is an
+    // integer below 2^50 in magnitude (`super::setup`), so each sum is exact and these
+    // are the `i64` values, converted. Stepping them by additions across the block keeps
+    // the quad's values in registers (one add per edge a quad) where evaluating and
+    // converting `i64`s lane by lane took a multiply, an add and a conversion a value.
+    let mut row = [[0.0f64; 4]; 3];
+    let mut step_x = [0.0f64; 3];
+    let mut step_y = [0.0f64; 3];
+    let mut bias = [0.0f64; 3];
+    for (k, edge) in t.edges.iter().enumerate() {
+        let v = edge.eval(sx as i64, sy as i64);
+        row[k] = [v, v + edge.a, v + edge.b, v + edge.a + edge.b].map(|x| x as f64);
+        step_x[k] = (2 * edge.a) as f64;
+        step_y[k] = (2 * edge.b) as f64;
+        bias[k] = edge.top_left_bias as f64;
+    }
+    let mut qy = sy;
     while qy < qy1 {
-        let mut qx = qx0 & !1;
+        let mut e = row;
+        let mut qx = sx;
         while qx < qx1 {
-            let mut e = [[0i64; 4]; 3];
-            for (k, edge) in t.edges.iter().enumerate() {
-                let v = edge.eval(qx as i64, qy as i64);
-                e[k] = [v, v + edge.a, v + edge.b, v + edge.a + edge.b];
-            }
-            let covered = if full { 0xF } else { coverage_bits(&e, t) };
+            let covered = if full { 0xF } else { coverage_bits(&e, &bias) };
             let (lx, ly) = (qx - tile.x0, qy - tile.y0);
             // Pixels past the box (when the box ends mid-quad) are outside the
             // triangle anyway; pixels past the target's edge are never covered: the
@@ -155,28 +168,37 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
                 }
                 slots.push(draw, t, rows, tile, lx, ly, coverage, &e, stats);
             }
+            for (ek, &s) in e.iter_mut().zip(&step_x) {
+                for v in ek.iter_mut() {
+                    *v += s;
+                }
+            }
             qx += 2;
+        }
+        for (rk, &s) in row.iter_mut().zip(&step_y) {
+            for v in rk.iter_mut() {
+                *v += s;
+            }
         }
         qy += 2;
     }
 }
 
-/// The lanes inside all three edges (`E + bias >= 0`). A lane is inside iff the OR of
-/// its three biased values has a clear sign bit, so the test is three adds, two ORs and
-/// one sign mask per quad, which vectorises (one 4 x i64 register per edge), where
-/// testing edge by edge and lane by lane does not: on Sponza's many small triangles
-/// the coverage test runs on most quads.
+/// The lanes inside all three edges (`E + bias >= 0`): three adds, three compares and
+/// two ANDs a quad on the edges' `f64` registers, which vectorise, where testing edge by
+/// edge and lane by lane does not (on Sponza's many small triangles the coverage test
+/// runs on most quads). The values are exact integers, so the test is the integer one.
 #[inline(always)]
-fn coverage_bits(e: &[[i64; 4]; 3], t: &SetupTriangle) -> u8 {
-    let mut or = [0i64; 4];
-    for (ek, edge) in e.iter().zip(&t.edges) {
-        for (o, &v) in or.iter_mut().zip(ek) {
-            *o |= v + edge.top_left_bias;
+fn coverage_bits(e: &[[f64; 4]; 3], bias: &[f64; 3]) -> u8 {
+    let mut inside = [true; 4];
+    for (ek, &b) in e.iter().zip(bias) {
+        for (i, &v) in inside.iter_mut().zip(ek) {
+            *i &= v + b >= 0.0;
         }
     }
     let mut m = 0u8;
-    for (lane, &o) in or.iter().enumerate() {
-        m |= ((o >= 0) as u8) << lane;
+    for (lane, &i) in inside.iter().enumerate() {
+        m |= (i as u8) << lane;
     }
     m
 }

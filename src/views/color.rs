@@ -65,7 +65,11 @@ pub(crate) fn draw(
             finish,
         )
     };
-    target.flush_clear();
+    // A frame drawn for a sink leaves the target with its clear pending (the draw
+    // used the workers' scratch tiles, `raster::draw_then`): nothing reads it.
+    if finish.is_none() {
+        target.flush_clear();
+    }
     stats
 }
 
