@@ -72,7 +72,8 @@ const BUCKET_SHIFT: u32 = 16;
 /// of 65536 consecutive floats. Code thresholds are at least 2.2 buckets apart
 /// everywhere in `[0, 1]` (checked when the table is built), so a bucket holds at
 /// most one: the code is the bucket's first code plus one where `v` is at or past the
-/// next threshold. No branch, no `powf`, 16 KB of codes and 1 KB of thresholds.
+/// next threshold. No branch, no `powf`, 16 KB of codes and 1 KB of thresholds (and
+/// the two packed in 64 KB of words for the AVX2 gather).
 /// A large share of the buckets of [0.05, 1] hold a threshold, so a search or a `powf`
 /// there would run on a large share of the pixels; the compare costs no more than the
 /// lookup.
@@ -82,6 +83,11 @@ pub struct Srgb8Table {
     /// `thresholds[k]`: the smallest bits whose code is at least `k` (`[0]` = 0,
     /// `[256]` = `u32::MAX`).
     thresholds: [u32; 257],
+    /// Both reads of a bucket in one word, for one gather a value (`avx2`): the base
+    /// code in bits 24..32, and in bits 0..17 the low 16 bits of the bucket's threshold
+    /// (the next code's) where it lies in the bucket, else `0x10000`, which no low
+    /// half reaches.
+    packed: Vec<u32>,
 }
 
 impl Srgb8Table {
@@ -111,18 +117,33 @@ impl Srgb8Table {
             );
         }
         let n = (one >> BUCKET_SHIFT) as usize + 1;
-        let base = (0..n)
+        let base: Vec<u8> = (0..n)
             .map(|b| encode_direct(f32::from_bits((b as u32) << BUCKET_SHIFT)))
             .collect();
-        Srgb8Table { base, thresholds }
+        let packed = (0..n)
+            .map(|b| {
+                let k: u8 = base[b];
+                let t = thresholds[k as usize + 1];
+                let low = if t >> BUCKET_SHIFT == b as u32 {
+                    t & 0xffff
+                } else {
+                    0x1_0000
+                };
+                (k as u32) << 24 | low
+            })
+            .collect();
+        Srgb8Table {
+            base,
+            thresholds,
+            packed,
+        }
     }
 
     /// The documented tone map of one channel, `round(255 * srgb(clamp(x * exposure,
     /// 0, 1)))` with NaN as 0: `max(0)` then `min(1)` (Rust's, which return the other
     /// operand for a NaN) give the same codes as the clamp without its NaN branch, and
     /// the sign bit is cleared for `-0.0` (code 0 either way), so the lookup needs no
-    /// fallback. (An AVX2 copy of the loop, its two reads as gathers, measured slower on
-    /// this project's AMD machine: 14.6 against 12.2 ms for an empty 1080p frame.)
+    /// fallback. (The AVX2 row loop, `avx2`, reads both as one word of `packed`.)
     #[inline(always)]
     pub fn tone_map(&self, x: f32, exposure: f32) -> u8 {
         #[allow(clippy::manual_clamp)] // clamp keeps NaN; max(0) makes it 0
@@ -336,105 +357,34 @@ pub(crate) fn tone_map_row(
     }
 }
 
-/// The tone map eight pixels at a time in AVX2, exactly [`Srgb8Table::tone_map`]'s
-/// codes without its two table reads a channel (gathers measured slower on AMD).
-///
-/// The linear segment (`v <= 0.0031308`) is the documented arithmetic itself,
-/// `(v * 12.92) * 255 + 0.5` truncated, operation for operation. On the power segment
-/// `y = (1.055 v^(1/2.4) - 0.055) 255 + 0.5` is approximated: `v = m 2^e`, `m^(5/12)`
-/// by a degree-7 Chebyshev fit on `[1, 2)` (relative error 3.5e-8 before f32
-/// rounding) and `2^(5e/12)` from a ten-entry table. The approximation is within
-/// [`avx2::Y_ERROR`] of the documented `y` (as `powf` computes it) everywhere on the
-/// segment (`tests::avx2_error_bound` measures it on a dense stride of floats, the
-/// error being a smooth curve plus a few ulps of rounding), so where its fraction is
-/// farther than [`avx2::NEAR`] (4x that) from an integer, its truncation is the
-/// documented code; the lanes that are nearer (about 0.4% of them) take
-/// [`Srgb8Table::encode`].
+/// The tone map eight pixels at a time in AVX2: [`Srgb8Table::tone_map`]'s codes, its
+/// two table reads a channel as one gather of eight words of the packed table
+/// (`Srgb8Table::packed`: the base code and the bucket's threshold in one word, so the
+/// second read does not wait on the first). The gather is cheaper than evaluating the
+/// transfer function: a polynomial approximation of the power segment (its lanes near a
+/// code boundary looked up) measured slower on the whole K16 plane frame, and
+/// two dependent gathers (the base code, then its threshold) slower than scalar reads.
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2 {
     use super::{PixelLayout, Srgb8Table};
     use std::arch::x86_64::*;
 
-    /// Bound on |approximated y - documented y| on the power segment, in code units
-    /// (`tests::avx2_error_bound` measures the largest).
-    pub(crate) const Y_ERROR: f32 = 2.5e-4;
-    /// Lanes whose approximated `y` lies within this of an integer take the table.
-    pub(crate) const NEAR: f32 = 4.0 * Y_ERROR;
-
-    /// `m^(5/12)` on `[1, 2)` in `t = 2m - 3`, Chebyshev-fitted, highest power first.
-    const POW_FIT: [f32; 8] = [
-        1.149_400_3e-5,
-        -4.286_558e-5,
-        1.435_515_3e-4,
-        -6.016_23e-4,
-        2.812_993_8e-3,
-        -1.598_917e-2,
-        0.164_451_88,
-        1.184_053_6,
-    ];
-
-    /// `y` approximated on eight clamped values (`[0, 1]`, sign bit clear), truncated
-    /// to codes, and the mask of the lanes nearer than [`NEAR`] to a code boundary.
+    /// [`Srgb8Table::tone_map`]'s codes of eight clamped values, one gather of the
+    /// packed table a value: `base + (low >= threshold)`.
     #[inline(always)]
-    unsafe fn codes(v: __m256) -> (__m256i, i32) {
-        let lin = _mm256_cmp_ps::<_CMP_LE_OQ>(v, _mm256_set1_ps(0.003_130_8));
-        let y_lin = _mm256_add_ps(
-            _mm256_mul_ps(
-                _mm256_mul_ps(v, _mm256_set1_ps(12.92)),
-                _mm256_set1_ps(255.0),
-            ),
-            _mm256_set1_ps(0.5),
-        );
-        let y = _mm256_blendv_ps(y_power(v), y_lin, lin);
-        let k = _mm256_cvttps_epi32(y);
-        let fr = _mm256_sub_ps(y, _mm256_cvtepi32_ps(k));
-        let near = _mm256_andnot_ps(
-            lin,
-            _mm256_or_ps(
-                _mm256_cmp_ps::<_CMP_LT_OQ>(fr, _mm256_set1_ps(NEAR)),
-                _mm256_cmp_ps::<_CMP_GT_OQ>(fr, _mm256_set1_ps(1.0 - NEAR)),
-            ),
-        );
-        (k, _mm256_movemask_ps(near))
-    }
-
-    /// The power segment's `y` approximated (see the module doc), for `v` in
-    /// `(0.0031308, 1]`.
-    #[inline(always)]
-    unsafe fn y_power(v: __m256) -> __m256 {
+    unsafe fn table_codes(table: &Srgb8Table, v: __m256) -> __m256i {
         let bits = _mm256_castps_si256(v);
-        // e + 9 (0..=9 on the power segment: v > 0.0031308 > 2^-9).
-        let idx = _mm256_sub_epi32(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(127 - 9));
-        let m = _mm256_castsi256_ps(_mm256_or_si256(
-            _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
-            _mm256_set1_epi32(0x3f80_0000),
-        ));
-        let t = _mm256_fmsub_ps(m, _mm256_set1_ps(2.0), _mm256_set1_ps(3.0));
-        let mut p = _mm256_set1_ps(POW_FIT[0]);
-        for c in &POW_FIT[1..] {
-            p = _mm256_fmadd_ps(p, t, _mm256_set1_ps(*c));
-        }
-        // 2^(5e/12), e = idx - 9.
-        let lo = _mm256_setr_ps(
-            0.074_325_45,
-            0.099_212_57,
-            0.132_432_9,
-            0.176_776_7,
-            0.235_968_58,
-            0.314_980_26,
-            0.420_448_2,
-            0.561_231,
+        let e = _mm256_i32gather_epi32::<4>(
+            table.packed.as_ptr() as *const i32,
+            _mm256_srli_epi32::<16>(bits),
         );
-        let hi = _mm256_setr_ps(0.749_153_5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0);
-        let scale = _mm256_blendv_ps(
-            _mm256_permutevar8x32_ps(lo, idx),
-            _mm256_permutevar8x32_ps(hi, idx),
-            _mm256_castsi256_ps(_mm256_cmpgt_epi32(idx, _mm256_set1_epi32(7))),
-        );
-        _mm256_fmadd_ps(
-            _mm256_mul_ps(p, scale),
-            _mm256_set1_ps(1.055 * 255.0),
-            _mm256_set1_ps(0.5 - 0.055 * 255.0),
+        let low = _mm256_and_si256(bits, _mm256_set1_epi32(0xffff));
+        let thr = _mm256_and_si256(e, _mm256_set1_epi32(0x1_ffff));
+        // -1 where low < threshold: code = base + 1 - (low < threshold).
+        let below = _mm256_cmpgt_epi32(thr, low);
+        _mm256_add_epi32(
+            _mm256_srli_epi32::<24>(e),
+            _mm256_add_epi32(below, _mm256_set1_epi32(1)),
         )
     }
 
@@ -464,7 +414,8 @@ pub(crate) mod avx2 {
             _mm256_loadu_ps(p.add(24)),
         ];
         // Within each 128-bit half (pixels 2j and 2j + 1 of register j): after the
-        // unpacks and shuffles, lane i of a channel register holds pixel PIXEL[i].
+        // unpacks and shuffles, lanes 0..8 of a channel register hold pixels 0, 2, 4,
+        // 6, 1, 3, 5, 7.
         let t0 = _mm256_unpacklo_ps(x[0], x[1]);
         let t1 = _mm256_unpackhi_ps(x[0], x[1]);
         let t2 = _mm256_unpacklo_ps(x[2], x[3]);
@@ -474,14 +425,9 @@ pub(crate) mod avx2 {
             _mm256_shuffle_ps::<0b11_10_11_10>(t0, t2),
             _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
         ];
-        const PIXEL: [usize; 8] = [0, 2, 4, 6, 1, 3, 5, 7];
-        let mut v = [_mm256_setzero_ps(); 3];
         let mut packed = _mm256_set1_epi32(0xff00_0000u32 as i32);
-        let mut near = [0i32; 3];
-        for c in 0..3 {
-            v[c] = clamped(rgb[c], exposure);
-            let (k, n) = codes(v[c]);
-            near[c] = n;
+        for (c, &x) in rgb.iter().enumerate() {
+            let k = table_codes(table, clamped(x, exposure));
             let shifted = match c {
                 0 => k,
                 1 => _mm256_slli_epi32::<8>(k),
@@ -489,25 +435,10 @@ pub(crate) mod avx2 {
             };
             packed = _mm256_or_si256(packed, shifted);
         }
-        // Lanes in PIXEL order to pixel order.
+        // Lanes to pixel order.
         let b = _mm256_permutevar8x32_epi32(packed, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
         let mut out = [0u8; 32];
         _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, b);
-        if near != [0; 3] {
-            for c in 0..3 {
-                let mut m = near[c] as u32;
-                if m == 0 {
-                    continue;
-                }
-                let mut vals = [0f32; 8];
-                _mm256_storeu_ps(vals.as_mut_ptr(), v[c]);
-                while m != 0 {
-                    let lane = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    out[4 * PIXEL[lane] + c] = table.encode(vals[lane]);
-                }
-            }
-        }
         out
     }
 
@@ -542,22 +473,6 @@ pub(crate) mod avx2 {
             }
         }
         n
-    }
-
-    /// The approximated `y` of one value on the power segment and the documented
-    /// one, as `powf` computes it (for the error-bound test).
-    #[cfg(test)]
-    pub(crate) fn y_both(v: f32) -> (f32, f32) {
-        let mut out = [0f32; 8];
-        // SAFETY: the tests call it only where the AVX2 level was detected.
-        unsafe { store_y(v, &mut out) };
-        (out[0], super::linear_to_srgb(v) * 255.0 + 0.5)
-    }
-
-    #[cfg(test)]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn store_y(v: f32, out: &mut [f32; 8]) {
-        _mm256_storeu_ps(out.as_mut_ptr(), y_power(_mm256_set1_ps(v)));
     }
 }
 
@@ -685,26 +600,6 @@ mod tests {
                 );
             }
         }
-    }
-
-    /// The AVX2 tone map's approximation of `y` stays within `Y_ERROR` of the
-    /// documented one on the power segment: every 13th float of `(0.0031308, 1]`
-    /// (80 million, the error a smooth curve plus rounding), and the largest is
-    /// printed.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_error_bound() {
-        if crate::simd::level() < crate::simd::SimdLevel::Avx2 {
-            return;
-        }
-        let (lo, hi) = (0.003_130_8f32.to_bits() + 1, 1.0f32.to_bits());
-        let mut worst = 0.0f32;
-        for b in (lo..=hi).step_by(13).chain([hi]) {
-            let (a, d) = avx2::y_both(f32::from_bits(b));
-            worst = worst.max((a - d).abs());
-        }
-        eprintln!("largest |approximated y - documented y|: {worst:e} code units");
-        assert!(worst <= avx2::Y_ERROR, "{worst:e}");
     }
 
     /// The row tone map (AVX2 where the CPU has it) gives the scalar table's bytes on
