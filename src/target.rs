@@ -123,26 +123,54 @@ impl CompareFunction {
 
     /// [`CompareFunction::passes`] of four lanes, as a lane mask (bit `l` for lane
     /// `l`). The function is matched once, not per lane, so each arm is one packed
-    /// compare.
+    /// compare: on x86-64 one SSE compare and a sign mask, whose predicates are Rust's
+    /// (ordered for `<`, `<=`, `==`, `>`, `>=`, false on a NaN; unordered for `!=`,
+    /// true on one), where the compiler made four scalar compares and shifts.
     #[inline(always)]
     pub fn passes_mask(self, fragment: [f32; 4], stored: [f32; 4]) -> u8 {
-        #[inline(always)]
-        fn mask(f: [f32; 4], s: [f32; 4], op: impl Fn(f32, f32) -> bool) -> u8 {
-            let mut m = 0u8;
-            for l in 0..4 {
-                m |= (op(f[l], s[l]) as u8) << l;
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE is part of x86-64; unaligned loads of four f32s from arrays
+            // of four.
+            unsafe {
+                let (f, s) = (
+                    _mm_loadu_ps(fragment.as_ptr()),
+                    _mm_loadu_ps(stored.as_ptr()),
+                );
+                let m = match self {
+                    CompareFunction::Never => return 0,
+                    CompareFunction::Less => _mm_cmplt_ps(f, s),
+                    CompareFunction::LessEqual => _mm_cmple_ps(f, s),
+                    CompareFunction::Equal => _mm_cmpeq_ps(f, s),
+                    CompareFunction::Greater => _mm_cmpgt_ps(f, s),
+                    CompareFunction::GreaterEqual => _mm_cmpge_ps(f, s),
+                    CompareFunction::NotEqual => _mm_cmpneq_ps(f, s),
+                    CompareFunction::Always => return 0xF,
+                };
+                _mm_movemask_ps(m) as u8
             }
-            m
         }
-        match self {
-            CompareFunction::Never => 0,
-            CompareFunction::Less => mask(fragment, stored, |f, s| f < s),
-            CompareFunction::LessEqual => mask(fragment, stored, |f, s| f <= s),
-            CompareFunction::Equal => mask(fragment, stored, |f, s| f == s),
-            CompareFunction::Greater => mask(fragment, stored, |f, s| f > s),
-            CompareFunction::GreaterEqual => mask(fragment, stored, |f, s| f >= s),
-            CompareFunction::NotEqual => mask(fragment, stored, |f, s| f != s),
-            CompareFunction::Always => 0xF,
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            #[inline(always)]
+            fn mask(f: [f32; 4], s: [f32; 4], op: impl Fn(f32, f32) -> bool) -> u8 {
+                let mut m = 0u8;
+                for l in 0..4 {
+                    m |= (op(f[l], s[l]) as u8) << l;
+                }
+                m
+            }
+            match self {
+                CompareFunction::Never => 0,
+                CompareFunction::Less => mask(fragment, stored, |f, s| f < s),
+                CompareFunction::LessEqual => mask(fragment, stored, |f, s| f <= s),
+                CompareFunction::Equal => mask(fragment, stored, |f, s| f == s),
+                CompareFunction::Greater => mask(fragment, stored, |f, s| f > s),
+                CompareFunction::GreaterEqual => mask(fragment, stored, |f, s| f >= s),
+                CompareFunction::NotEqual => mask(fragment, stored, |f, s| f != s),
+                CompareFunction::Always => 0xF,
+            }
         }
     }
 }
@@ -452,46 +480,46 @@ pub(crate) struct TileTarget<'a> {
 
 /// A worker's own tile of colour and depth, reused from frame to frame.
 struct ScratchTile {
-    color: Vec<[f32; 4]>,
-    depth: Vec<f32>,
+    color: [[f32; 4]; TILE_PIXELS],
+    depth: [f32; TILE_PIXELS],
 }
 
 thread_local! {
-    static SCRATCH_TILE: std::cell::Cell<Option<Box<ScratchTile>>> =
-        const { std::cell::Cell::new(None) };
+    // In the thread's static TLS block (zero-initialised, 80 KiB), not on the heap:
+    // as a heap block, freed neighbours let the allocator return its pages between
+    // frames, and every frame faulted them back in.
+    static SCRATCH_TILE: std::cell::RefCell<ScratchTile> = const {
+        std::cell::RefCell::new(ScratchTile {
+            color: [[0.0; 4]; TILE_PIXELS],
+            depth: [0.0; TILE_PIXELS],
+        })
+    };
 }
 
 impl TileTarget<'_> {
     /// Runs `f` on a tile at this one's place and size, with this one's pending clear,
-    /// whose buffers are the calling thread's own (80 KiB, allocated once a thread):
+    /// whose buffers are the calling thread's own (80 KiB of thread-local storage):
     /// a frame's only draw, whose tiles go to a sink and are never read back, clears,
     /// draws and hands over each tile in memory that stays in the core's cache, where
     /// the target's own tile is cold (a 1080p target is 41 MB, so each tile's clear
     /// read and later wrote back its memory). The pixels are the same: the same
     /// clear and the same draw.
     pub fn with_scratch<R>(&self, f: impl FnOnce(&mut TileTarget<'_>) -> R) -> R {
-        // Taken out of the thread's slot and put back, so `f` runs here, not inside
-        // a closure of the thread-local (see `crate::simd`).
-        let mut s = SCRATCH_TILE.with(|c| c.take()).unwrap_or_else(|| {
-            Box::new(ScratchTile {
-                color: vec![[0.0; 4]; TILE_PIXELS],
-                depth: vec![0.0; TILE_PIXELS],
-            })
-        });
-        let ScratchTile { color, depth } = &mut *s;
-        let mut tile = TileTarget {
-            x0: self.x0,
-            y0: self.y0,
-            width: self.width,
-            height: self.height,
-            color,
-            depth,
-            invocations: None,
-            pending_clear: self.pending_clear,
-        };
-        let out = f(&mut tile);
-        SCRATCH_TILE.with(|c| c.set(Some(s)));
-        out
+        SCRATCH_TILE.with(|s| {
+            let mut s = s.borrow_mut();
+            let ScratchTile { color, depth } = &mut *s;
+            let mut tile = TileTarget {
+                x0: self.x0,
+                y0: self.y0,
+                width: self.width,
+                height: self.height,
+                color,
+                depth,
+                invocations: None,
+                pending_clear: self.pending_clear,
+            };
+            f(&mut tile)
+        })
     }
 
     /// Writes the pending clear, if any (once).

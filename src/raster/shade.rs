@@ -246,12 +246,12 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
 
     // All four stored depths are read (the tile buffer is whole even at the target's
     // edge) and compared at once; uncovered lanes are masked off after.
-    let stored = [
-        tile.depth[idx[0]],
-        tile.depth[idx[1]],
-        tile.depth[idx[2]],
-        tile.depth[idx[3]],
-    ];
+    // Two row slices of two, checked once each (lanes 0, 1 and 2, 3 are adjacent).
+    let (top, bottom) = (
+        &tile.depth[idx[0]..idx[0] + 2],
+        &tile.depth[idx[2]..idx[2] + 2],
+    );
+    let stored = [top[0], top[1], bottom[0], bottom[1]];
     let live = LaneMask(draw.state.depth_compare.passes_mask(depth.0, stored)) & coverage;
     if live.is_empty() {
         stats.quads_depth_culled += 1;
