@@ -165,6 +165,36 @@ pub trait FragmentShader: Sync {
         let [x, y] = self.shade_pair(a, b);
         [(x, LaneMask::ALL), (y, LaneMask::ALL)]
     }
+
+    /// [`FragmentShader::shade_pair_kept`] over a batch of quads of one draw that share
+    /// no pixel (`out[i]` for `quads[i]`, the two slices as long), paired in order, the
+    /// last of an odd batch by [`FragmentShader::shade_kept`]. The rasterizer calls
+    /// this with up to [`crate::raster::QUAD_BATCH`] quads; a shader overrides it to
+    /// enter its kernel once a batch rather than once a pair. Its results must be the
+    /// default's, bit for bit.
+    #[inline(always)]
+    fn shade_batch_kept(&self, quads: &[Quad], out: &mut [(V4, LaneMask)]) {
+        shade_batch_in_pairs(self, quads, out)
+    }
+}
+
+/// [`FragmentShader::shade_batch_kept`]'s default: the batch a pair at a time.
+#[inline(always)]
+pub(crate) fn shade_batch_in_pairs<FS: FragmentShader + ?Sized>(
+    fs: &FS,
+    quads: &[Quad],
+    out: &mut [(V4, LaneMask)],
+) {
+    let mut pairs = quads.chunks_exact(2);
+    let mut outs = out.chunks_exact_mut(2);
+    for (p, o) in (&mut pairs).zip(&mut outs) {
+        let [x, y] = fs.shade_pair_kept(&p[0], &p[1]);
+        o[0] = x;
+        o[1] = y;
+    }
+    if let ([q], [o]) = (pairs.remainder(), outs.into_remainder()) {
+        *o = fs.shade_kept(q);
+    }
 }
 
 impl<F: Fn(&Quad) -> V4 + Sync + ?Sized> FragmentShader for F {

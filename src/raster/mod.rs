@@ -27,7 +27,7 @@ pub use assembly::{clip_and_setup, AssemblyBuffers};
 pub use bin::bin_triangles;
 pub use setup::CullMode;
 pub use setup::SetupTriangle;
-pub use shade::{Blend, PipelineState, QuadStats};
+pub use shade::{Blend, PipelineState, QuadStats, BATCH as QUAD_BATCH};
 pub use vertex::{run_vertex_stage, ClipSpaceVertices, VertexBuffer, VertexShader};
 
 /// A draw call the pipeline cannot run.

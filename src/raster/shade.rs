@@ -10,12 +10,13 @@
 //! 4. only live lanes write colour (replace or add) and, if enabled, depth; a lane the
 //!    shader discarded ([`FragmentShader::shade_kept`]) writes nothing.
 //!
-//! Between 2 and 3 a quad may wait: the tile loop holds one quad back and shades it
-//! together with the next ([`FragmentShader::shade_pair`], two quads in one AVX2
-//! register for the standard shader). A quad waits only while no later quad touches
-//! its pixels (the loop flushes it before preparing one at the same position, whose
-//! depth test must see it written), so the order of depth tests and writes at every
-//! pixel is the submission order, as without pairing.
+//! Between 2 and 3 a quad may wait: the tile loop holds up to [`BATCH`] prepared
+//! quads and shades them together ([`FragmentShader::shade_batch_kept`]: for the
+//! standard shader one entry into its pair kernel, two quads in one AVX2 register a
+//! pair). A quad waits only while no later quad touches its pixels (the loop shades
+//! and writes the batch before preparing a quad at a position it holds, whose depth
+//! test must see it written), so the order of depth tests and writes at every pixel is
+//! the submission order, as without batching.
 //!
 //! Per-triangle work stays out of the quad loop: the triangle's three vertex rows are
 //! cut once per triangle and tile ([`super::tile`]) and every quad only copies them. A
@@ -97,9 +98,9 @@ impl std::ops::Add for QuadStats {
     }
 }
 
-/// A covered quad that passed the early depth test, waiting for its colour.
-pub(crate) struct PendingQuad<'v> {
-    pub quad: Quad<'v>,
+/// Where a prepared quad's pixels go.
+#[derive(Clone, Copy)]
+pub(crate) struct QuadPlace {
     /// Tile-local position of the top-left pixel.
     pub lx: u32,
     pub ly: u32,
@@ -107,52 +108,64 @@ pub(crate) struct PendingQuad<'v> {
     idx: [usize; 4],
 }
 
-/// The tile loop's two quad slots: a prepared quad is held in the first until a
-/// second fills the other, then both are shaded as a pair
-/// ([`FragmentShader::shade_pair`]). Quads are prepared in place: moving a `Quad`
-/// (192 bytes) in and out of an `Option` showed as store-forwarding stalls (its
-/// piecewise stores feeding the wide loads that copy it); in place, with the position
-/// compared as one word, they do not.
+/// The most quads the tile loop prepares before it shades them together
+/// ([`FragmentShader::shade_batch_kept`]): eight pairs.
+pub const BATCH: usize = 16;
+
+/// Quads of a 64-pixel tile side.
+const QUADS_SIDE: u32 = crate::target::TILE_SIZE / 2;
+
+/// The tile loop's batch: prepared quads wait here until [`BATCH`] are held, or a
+/// quad arrives at a position one of them holds, or the tile ends; then the shader
+/// runs on all of them at once ([`FragmentShader::shade_batch_kept`]: one entry into a
+/// specialised kernel for up to eight pairs, not one a pair) and they are written in
+/// the order they came. Quads are prepared in place: moving a `Quad` (192 bytes) in
+/// and out of an `Option` showed as store-forwarding stalls (its piecewise stores
+/// feeding the wide loads that copy it); in place they do not.
 pub(crate) struct QuadSlots<'v> {
-    slots: [PendingQuad<'v>; 2],
-    /// Slots filled: 0 or 1 between calls.
+    quads: [Quad<'v>; BATCH],
+    places: [QuadPlace; BATCH],
+    /// The shader's results (kept here: not initialised again for every batch).
+    out: [(V4, LaneMask); BATCH],
+    /// Quads held.
     held: usize,
-    /// [`position_key`] of the quad in the first slot (one word: comparing the
-    /// slot's two `u32`s stalled on their separate stores).
-    held_at: u64,
+    /// One bit per quad position of the tile (32 x 32), set where a quad is held.
+    occupied: [u64; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
 }
 
-/// `(lx, ly)` as one word.
+/// The bit of [`QuadSlots::occupied`] of the quad at tile-local `(lx, ly)`.
 #[inline(always)]
-fn position_key(lx: u32, ly: u32) -> u64 {
-    (ly as u64) << 32 | lx as u64
+fn position_bit(lx: u32, ly: u32) -> (usize, u64) {
+    let q = (ly / 2) * QUADS_SIDE + lx / 2;
+    ((q / 64) as usize, 1u64 << (q % 64))
 }
 
 impl<'v> QuadSlots<'v> {
     #[inline(always)]
     pub fn new() -> QuadSlots<'v> {
-        let empty = || PendingQuad {
-            quad: Quad {
-                x: 0,
-                y: 0,
-                live: LaneMask::NONE,
-                coverage: LaneMask::NONE,
-                bary_linear: [F4::ZERO; 3],
-                bary: [F4::ZERO; 3],
-                depth: F4::ZERO,
-                inv_w: F4::ZERO,
-                front_facing: true,
-                primitive_id: 0,
-                varyings: [&[]; 3],
-            },
-            lx: 0,
-            ly: 0,
-            idx: [0; 4],
+        let empty = Quad {
+            x: 0,
+            y: 0,
+            live: LaneMask::NONE,
+            coverage: LaneMask::NONE,
+            bary_linear: [F4::ZERO; 3],
+            bary: [F4::ZERO; 3],
+            depth: F4::ZERO,
+            inv_w: F4::ZERO,
+            front_facing: true,
+            primitive_id: 0,
+            varyings: [&[]; 3],
         };
         QuadSlots {
-            slots: [empty(), empty()],
+            quads: [empty; BATCH],
+            places: [QuadPlace {
+                lx: 0,
+                ly: 0,
+                idx: [0; 4],
+            }; BATCH],
+            out: [(V4::default(), LaneMask::NONE); BATCH],
             held: 0,
-            held_at: u64::MAX,
+            occupied: [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
         }
     }
 
@@ -160,10 +173,11 @@ impl<'v> QuadSlots<'v> {
     /// another quad's depth test reads the depth there.
     #[inline(always)]
     pub fn holds_at(&self, lx: u32, ly: u32) -> bool {
-        self.held == 1 && self.held_at == position_key(lx, ly)
+        let (w, bit) = position_bit(lx, ly);
+        self.occupied[w] & bit != 0
     }
 
-    /// Shades the held quad, if any, on its own and writes it.
+    /// Shades the held quads, if any, and writes them in the order they came.
     #[inline(always)]
     pub fn flush<FS: FragmentShader + ?Sized>(
         &mut self,
@@ -171,16 +185,22 @@ impl<'v> QuadSlots<'v> {
         tile: &mut TileTarget<'_>,
         stats: &mut QuadStats,
     ) {
-        if self.held == 1 {
-            let p = &self.slots[0];
-            let (color, kept) = draw.shader.shade_kept(&p.quad);
-            write_quad(draw, tile, p, color, kept, stats);
-            self.held = 0;
+        let n = self.held;
+        if n == 0 {
+            return;
         }
+        let out = &mut self.out[..n];
+        draw.shader.shade_batch_kept(&self.quads[..n], out);
+        for ((q, p), &(color, kept)) in self.quads[..n].iter().zip(&self.places[..n]).zip(&*out) {
+            write_quad(draw, tile, q, p, color, kept, stats);
+        }
+        self.held = 0;
+        self.occupied = [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize];
     }
 
-    /// Prepares the quad at tile-local `(lx, ly)` ([`prepare_quad`]) in the free slot;
-    /// with two held, shades and writes both.
+    /// Prepares the quad at tile-local `(lx, ly)` ([`prepare_quad`]) in the next slot;
+    /// with the batch full, shades and writes it. The caller has flushed a quad held
+    /// at the same position ([`Self::holds_at`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn push<FS: FragmentShader + ?Sized>(
@@ -195,18 +215,16 @@ impl<'v> QuadSlots<'v> {
         e: &[[f64; 4]; 3],
         stats: &mut QuadStats,
     ) {
-        let slot = &mut self.slots[self.held];
-        if !prepare_quad(draw, t, rows, tile, lx, ly, coverage, e, stats, slot) {
+        let i = self.held;
+        let (quad, place) = (&mut self.quads[i], &mut self.places[i]);
+        if !prepare_quad(draw, t, rows, tile, lx, ly, coverage, e, stats, quad, place) {
             return;
         }
-        self.held += 1;
-        self.held_at = position_key(lx, ly);
-        if self.held == 2 {
-            let [a, b] = &self.slots;
-            let [(ca, ka), (cb, kb)] = draw.shader.shade_pair_kept(&a.quad, &b.quad);
-            write_quad(draw, tile, a, ca, ka, stats);
-            write_quad(draw, tile, b, cb, kb, stats);
-            self.held = 0;
+        let (w, bit) = position_bit(lx, ly);
+        self.occupied[w] |= bit;
+        self.held = i + 1;
+        if self.held == BATCH {
+            self.flush(draw, tile, stats);
         }
     }
 }
@@ -227,7 +245,8 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     coverage: LaneMask,
     e: &[[f64; 4]; 3],
     stats: &mut QuadStats,
-    out: &mut PendingQuad<'v>,
+    q: &mut Quad<'v>,
+    place: &mut QuadPlace,
 ) -> bool {
     // Screen-space barycentrics from the exact integers, rounded once.
     // (Loops, not array::from_fn: its closures are not inlined into the per-level
@@ -260,7 +279,6 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
 
     let weighted = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
     let inv_w = weighted[0] + weighted[1] + weighted[2];
-    let q = &mut out.quad;
     q.x = tile.x0 + lx;
     q.y = tile.y0 + ly;
     q.live = live;
@@ -276,9 +294,7 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     q.front_facing = t.front_facing;
     q.primitive_id = t.primitive_id;
     q.varyings = *rows;
-    out.lx = lx;
-    out.ly = ly;
-    out.idx = idx;
+    *place = QuadPlace { lx, ly, idx };
     true
 }
 
@@ -317,13 +333,14 @@ fn lane_pixels(c: &V4) -> [[f32; 4]; 4] {
 fn write_quad<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
     tile: &mut TileTarget<'_>,
-    p: &PendingQuad<'_>,
+    q: &Quad<'_>,
+    p: &QuadPlace,
     color: V4,
     kept: LaneMask,
     stats: &mut QuadStats,
 ) {
-    let (live, idx) = (p.quad.live & kept, p.idx);
-    let depth = p.quad.depth;
+    let (live, idx) = (q.live & kept, p.idx);
+    let depth = q.depth;
     if live == LaneMask::ALL && draw.state.blend == Blend::Replace && tile.invocations.is_none() {
         // The common quad (every lane live, colour replaced, no invocation counts):
         // its two rows as two slices each, checked once, without a branch per lane.

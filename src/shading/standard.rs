@@ -1009,6 +1009,20 @@ impl FragmentShader for StandardDraw<'_> {
         }
         self.shader.shade_pair(a, b)
     }
+
+    /// The batch in one entry into the draw's pair kernel, which runs its pairs in a
+    /// loop (the odd last quad paired with itself): the wrapper's checks, the kernel
+    /// dispatch and its entry are paid once a batch, not once a pair. Same bits.
+    fn shade_batch_kept(&self, quads: &[Quad], out: &mut [(V4, LaneMask)]) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some((level, k)) = self.kernel {
+            let tangents = |q: &Quad| q.varyings[0].len() >= varyings::COUNT_WITH_TANGENT;
+            if k == ORIGINAL_KERNEL || !quads.iter().any(tangents) {
+                return smooth_batch(level, k, &self.shader, Some(&self.uniforms), quads, out);
+            }
+        }
+        crate::quad::shade_batch_in_pairs(self, quads, out)
+    }
 }
 
 impl FragmentShader for StandardShader<'_> {
@@ -1178,6 +1192,130 @@ fn smooth_pair(
         10 => run!(5, false),
         11 => run!(5, true),
         _ => crate::simd::dispatch(level, OriginalPairJob { shader, a, b }),
+    }
+}
+
+/// [`smooth_pair`] over a batch (`out[i]` for `quads[i]`), in one dispatch
+/// ([`BatchJob`]).
+#[cfg(target_arch = "x86_64")]
+fn smooth_batch(
+    level: crate::simd::SimdLevel,
+    k: u8,
+    shader: &StandardShader<'_>,
+    pre: Option<&DrawUniforms>,
+    quads: &[Quad],
+    out: &mut [(V4, LaneMask)],
+) {
+    macro_rules! run {
+        ($pair:expr) => {
+            crate::simd::dispatch(
+                level,
+                BatchJob {
+                    quads,
+                    out,
+                    pair: $pair,
+                },
+            )
+        };
+        ($aa:literal, $beckmann:literal) => {
+            run!(SmoothPairs::<$aa, $beckmann> { shader, pre })
+        };
+    }
+    match k {
+        0 => run!(0, false),
+        1 => run!(0, true),
+        2 => run!(1, false),
+        3 => run!(1, true),
+        4 => run!(2, false),
+        5 => run!(2, true),
+        6 => run!(3, false),
+        7 => run!(3, true),
+        8 => run!(4, false),
+        9 => run!(4, true),
+        10 => run!(5, false),
+        11 => run!(5, true),
+        _ => run!(OriginalPairs { shader }),
+    }
+}
+
+/// One pair kernel, for [`BatchJob`] (a trait with always-inlined methods, not a
+/// closure: a closure is a function of its own, which need not be inlined into the
+/// AVX2 kernel).
+#[cfg(target_arch = "x86_64")]
+trait PairKernel {
+    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2];
+}
+
+/// [`SmoothPairJob`] as a [`PairKernel`].
+#[cfg(target_arch = "x86_64")]
+struct SmoothPairs<'s, 'a, const AA: u8, const BECKMANN: bool> {
+    shader: &'s StandardShader<'a>,
+    pre: Option<&'s DrawUniforms>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<const AA: u8, const BECKMANN: bool> PairKernel for SmoothPairs<'_, '_, AA, BECKMANN> {
+    #[inline(always)]
+    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+        use crate::simd::Kernel;
+        SmoothPairJob::<AA, BECKMANN> {
+            shader: self.shader,
+            pre: self.pre,
+            a,
+            b,
+        }
+        .run()
+    }
+}
+
+/// [`OriginalPairJob`] as a [`PairKernel`].
+#[cfg(target_arch = "x86_64")]
+struct OriginalPairs<'s, 'a> {
+    shader: &'s StandardShader<'a>,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl PairKernel for OriginalPairs<'_, '_> {
+    #[inline(always)]
+    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+        use crate::simd::Kernel;
+        OriginalPairJob {
+            shader: self.shader,
+            a,
+            b,
+        }
+        .run()
+    }
+}
+
+/// A pair kernel over a batch, as one [`crate::simd::Kernel`]: the pairs in order,
+/// the last of an odd batch paired with itself (its first half kept: a lane's bits
+/// do not depend on the other quad of its pair).
+#[cfg(target_arch = "x86_64")]
+struct BatchJob<'q, 'o, 'v, P> {
+    quads: &'q [Quad<'v>],
+    out: &'o mut [(V4, LaneMask)],
+    pair: P,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<P: PairKernel> crate::simd::Kernel for BatchJob<'_, '_, '_, P> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        let (quads, out) = (self.quads, self.out);
+        let n = quads.len().min(out.len());
+        let mut i = 0;
+        while i + 1 < n {
+            let [x, y] = self.pair.pair(&quads[i], &quads[i + 1]);
+            out[i] = (x, LaneMask::ALL);
+            out[i + 1] = (y, LaneMask::ALL);
+            i += 2;
+        }
+        if i < n {
+            let [x, _] = self.pair.pair(&quads[i], &quads[i]);
+            out[i] = (x, LaneMask::ALL);
+        }
     }
 }
 
