@@ -129,8 +129,12 @@ pub(crate) struct QuadSlots<'v> {
     out: [(V4, LaneMask); BATCH],
     /// Quads held.
     held: usize,
-    /// One bit per quad position of the tile (32 x 32), set where a quad is held.
+    /// One bit per quad position of the tile (32 x 32), set where a quad of an earlier
+    /// triangle is held ([`Self::begin_triangle`]): a triangle meets each of its own
+    /// quad positions once, so only those can be met again.
     occupied: [u64; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
+    /// Whether `occupied` has bits set.
+    check: bool,
 }
 
 /// The bit of [`QuadSlots::occupied`] of the quad at tile-local `(lx, ly)`.
@@ -166,6 +170,18 @@ impl<'v> QuadSlots<'v> {
             out: [(V4::default(), LaneMask::NONE); BATCH],
             held: 0,
             occupied: [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
+            check: false,
+        }
+    }
+
+    /// Marks the positions of the quads held (of earlier triangles) before a
+    /// triangle's quads arrive, so that [`Self::holds_at`] finds them.
+    #[inline(always)]
+    pub fn begin_triangle(&mut self) {
+        for p in &self.places[..self.held] {
+            let (w, bit) = position_bit(p.lx, p.ly);
+            self.occupied[w] |= bit;
+            self.check = true;
         }
     }
 
@@ -173,8 +189,10 @@ impl<'v> QuadSlots<'v> {
     /// another quad's depth test reads the depth there.
     #[inline(always)]
     pub fn holds_at(&self, lx: u32, ly: u32) -> bool {
-        let (w, bit) = position_bit(lx, ly);
-        self.occupied[w] & bit != 0
+        self.check && {
+            let (w, bit) = position_bit(lx, ly);
+            self.occupied[w] & bit != 0
+        }
     }
 
     /// Shades the held quads, if any, and writes them in the order they came.
@@ -195,12 +213,16 @@ impl<'v> QuadSlots<'v> {
             write_quad(draw, tile, q, p, color, kept, stats);
         }
         self.held = 0;
-        self.occupied = [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize];
+        if self.check {
+            self.occupied = [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize];
+            self.check = false;
+        }
     }
 
     /// Prepares the quad at tile-local `(lx, ly)` ([`prepare_quad`]) in the next slot;
     /// with the batch full, shades and writes it. The caller has flushed a quad held
-    /// at the same position ([`Self::holds_at`]).
+    /// at the same position ([`Self::holds_at`]) and called [`Self::begin_triangle`]
+    /// before the triangle's first quad.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn push<FS: FragmentShader + ?Sized>(
@@ -220,8 +242,6 @@ impl<'v> QuadSlots<'v> {
         if !prepare_quad(draw, t, rows, tile, lx, ly, coverage, e, stats, quad, place) {
             return;
         }
-        let (w, bit) = position_bit(lx, ly);
-        self.occupied[w] |= bit;
         self.held = i + 1;
         if self.held == BATCH {
             self.flush(draw, tile, stats);

@@ -81,6 +81,7 @@ pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
         if x0 >= x1 || y0 >= y1 {
             continue;
         }
+        slots.begin_triangle();
         // The triangle's vertex rows, cut once here rather than for every quad.
         let rows = [
             draw.vertices.row(t.vertex[0]),
