@@ -409,6 +409,25 @@ fn multilevel_id_branchless(i: i32) -> i32 {
     i.wrapping_shr(tz as u32)
 }
 
+/// `x as i32` (truncation toward 0, saturating, NaN to 0) in operations that
+/// vectorise: the clamp into the `i32` range by ordered compares (a NaN goes to the
+/// lower bound), an unchecked truncation, then the NaN lanes set to 0. Rust's `as`
+/// is compiled lane by lane with a branch for the NaN test in a loop over lanes.
+#[inline(always)]
+fn saturating_i32(x: f64) -> i32 {
+    const LO: f64 = i32::MIN as f64;
+    const HI: f64 = i32::MAX as f64;
+    let c = if x > LO { x } else { LO };
+    let c = if c < HI { c } else { HI };
+    // SAFETY: `c` is finite and within `[i32::MIN, i32::MAX]`, whose truncation fits.
+    let t = unsafe { c.to_int_unchecked::<i32>() };
+    if x.is_nan() {
+        0
+    } else {
+        t
+    }
+}
+
 /// [`cell_uniforms`]'s `var_u` and `u` of `N` cells at once (structure of arrays:
 /// the rounded indices of [`rounded_index`], each cell's lane `hg`), the same
 /// integer and `f64` operations lane by lane, so the same bits; written as loops over
@@ -430,11 +449,11 @@ pub(super) fn uniforms_soa<const N: usize>(
     let unit64 = |h: u32| (h >> 8) as i32 as f64 * (1.0 / 16_777_216.0);
     let cone0: [i32; N] = std::array::from_fn(|l| {
         let u = unit64(r[0][l]);
-        ((hg0[l] + u).floor() + 533.0 * u) as i32
+        saturating_i32((hg0[l] + u).floor() + 533.0 * u)
     });
     let cone1: [i32; N] = std::array::from_fn(|l| {
         let u = unit64(r[1][l]);
-        ((hg1[l] + u).floor() + 533.0 * u) as i32
+        saturating_i32((hg1[l] + u).floor() + 533.0 * u)
     });
     let vn: [u32; N] = std::array::from_fn(|l| {
         id0[l]
@@ -678,6 +697,47 @@ mod tests {
         }
         for i in edge {
             assert_eq!(multilevel_id_branchless(i), multilevel_id(i), "{i}");
+        }
+    }
+
+    #[test]
+    fn the_vectorisable_cast_equals_as() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1.0,
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+        ];
+        for k in [i32::MIN as f64, i32::MAX as f64] {
+            v.extend([
+                k,
+                k - 0.5,
+                k + 0.5,
+                k - 1.0,
+                k + 1.0,
+                k.next_up(),
+                k.next_down(),
+            ]);
+        }
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let f = f64::from_bits(x);
+            v.push(f);
+            v.push((x >> 11) as f64 / (1u64 << 53) as f64 * 6e9 - 3e9);
+        }
+        for f in v {
+            assert_eq!(saturating_i32(f), f as i32, "{f:e}");
         }
     }
 
