@@ -134,13 +134,14 @@ impl Batch {
             }
         }
         /// `rounded_index(v as i64)` of an integer-valued `|v| < SMALL`: `v + (v < 0)`
-        /// exact in `f64`, its low 32 bits those of the sum with `1.5 2^52` (whose unit
-        /// in the last place is 1), without the saturating conversion.
+        /// is the truncation of `v + 0.5` (exact in `f64`: the example's own
+        /// `int(uvi + 0.5)`), here without the saturating conversion's checks.
         const SMALL: f64 = (1u64 << 50) as f64;
         #[inline(always)]
         fn small_index(v: f64) -> i32 {
-            let a = v + if v < 0.0 { 1.0 } else { 0.0 };
-            (a + 6_755_399_441_055_744.0).to_bits() as u32 as i32
+            // SAFETY: `v` is finite and `|v| <= 2^50 + 1` (`is1` too): the truncation
+            // of `v + 0.5` fits an `i64`.
+            unsafe { (v + 0.5).to_int_unchecked::<i64>() as i32 }
         }
         const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
         let fp = &plan.fp;
