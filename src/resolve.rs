@@ -480,12 +480,15 @@ pub(crate) mod avx2 {
 /// as soon as its tile is drawn for the last time: the resolve of
 /// [`crate::target::Target::resolve_color`] fused into the frame's last draw (the
 /// tile still in cache, no pass over the target after the draws). The pixels equal
-/// `resolve_color`'s, bit for bit.
+/// `resolve_color`'s, bit for bit. The image starts uninitialised (so a reused
+/// allocation is neither zeroed nor faulted in again) and the sink counts the pixels
+/// written, which its owner checks before reading them.
 pub(crate) struct ImageSink<'a> {
     ptr: *mut [f32; 4],
     len: usize,
     width: usize,
-    _out: std::marker::PhantomData<&'a mut Image>,
+    written: std::sync::atomic::AtomicUsize,
+    _out: std::marker::PhantomData<&'a mut [std::mem::MaybeUninit<[f32; 4]>]>,
 }
 
 // SAFETY: workers write through `ptr` only in `write_tile`, each into the rows and
@@ -494,15 +497,24 @@ pub(crate) struct ImageSink<'a> {
 unsafe impl Sync for ImageSink<'_> {}
 
 impl<'a> ImageSink<'a> {
-    /// A sink over `out`, which must already be `width x height`.
-    pub(crate) fn new(out: &'a mut Image) -> ImageSink<'a> {
-        assert_eq!(out.pixels.len(), out.width as usize * out.height as usize);
+    /// A sink over the rows of `width` pixels of `out`.
+    pub(crate) fn new(
+        out: &'a mut [std::mem::MaybeUninit<[f32; 4]>],
+        width: usize,
+    ) -> ImageSink<'a> {
+        assert_eq!(out.len() % width.max(1), 0);
         ImageSink {
-            ptr: out.pixels.as_mut_ptr(),
-            len: out.pixels.len(),
-            width: out.width as usize,
+            ptr: out.as_mut_ptr() as *mut [f32; 4],
+            len: out.len(),
+            width,
+            written: std::sync::atomic::AtomicUsize::new(0),
             _out: std::marker::PhantomData,
         }
+    }
+
+    /// Pixels written so far (each tile's once, so the image is whole at its length).
+    pub(crate) fn written(&self) -> usize {
+        self.written.load(std::sync::atomic::Ordering::Acquire)
     }
 
     /// Copies `tile`'s colour into its place in the image.
@@ -513,10 +525,13 @@ impl<'a> ImageSink<'a> {
             let start = (tile.y0 as usize + y) * self.width + tile.x0 as usize;
             assert!(start + n <= self.len);
             // SAFETY: in bounds (checked above); the tile's row `y` is written by this
-            // worker only (see the Sync impl).
-            let dst = unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), n) };
-            dst.copy_from_slice(src);
+            // worker only (see the Sync impl); raw copies, as the destination may be
+            // uninitialised.
+            unsafe { std::ptr::copy_nonoverlapping(src.as_ptr(), self.ptr.add(start), n) };
         }
+        let pixels = n * tile.height as usize;
+        self.written
+            .fetch_add(pixels, std::sync::atomic::Ordering::Release);
     }
 }
 

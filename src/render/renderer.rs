@@ -224,14 +224,14 @@ impl<'s> Renderer<'s> {
     /// The colour view as a [`Rendered`], resolved by the draw's tile workers.
     fn render_color(&mut self, opts: &RenderOptions) -> Result<Rendered, Error> {
         let s = self.prepared.scene;
-        // Zeroed pages from the allocator (no fill pass); each worker faults in the
-        // pages of the rows it writes.
-        let mut data = Image {
-            width: s.width,
-            height: s.height,
-            pixels: vec![[0.0; 4]; s.width as usize * s.height as usize],
-        };
-        let sink = ImageSink::new(&mut data);
+        // Uninitialised: every pixel is written by the sink (checked below), so an
+        // allocation the allocator reuses (a previous frame's freed image) is neither
+        // zeroed nor faulted in again.
+        let n = s.width as usize * s.height as usize;
+        let mut pixels: Vec<std::mem::MaybeUninit<[f32; 4]>> = Vec::with_capacity(n);
+        // SAFETY: `MaybeUninit` needs no initialisation.
+        unsafe { pixels.set_len(n) };
+        let sink = ImageSink::new(&mut pixels, s.width as usize);
         let finish = |tile: &crate::target::TileTarget<'_>| sink.write_tile(tile);
         let stats = views::color::draw(
             &self.prepared,
@@ -241,6 +241,23 @@ impl<'s> Renderer<'s> {
             false,
             Some(&finish),
         )?;
+        // Every tile is finished once (drawn or not), so every pixel is written once.
+        assert_eq!(sink.written(), n, "the colour sink must see every pixel");
+        let mut pixels = std::mem::ManuallyDrop::new(pixels);
+        // SAFETY: all `n` pixels are initialised (above); `MaybeUninit<[f32; 4]>` and
+        // `[f32; 4]` have the same layout; the vector's memory is handed over whole.
+        let pixels = unsafe {
+            Vec::from_raw_parts(
+                pixels.as_mut_ptr() as *mut [f32; 4],
+                pixels.len(),
+                pixels.capacity(),
+            )
+        };
+        let data = Image {
+            width: s.width,
+            height: s.height,
+            pixels,
+        };
         Ok(Rendered {
             data,
             display_image: None,
