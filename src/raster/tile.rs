@@ -15,11 +15,10 @@
 //!
 //! The whole tile loop, down to the shader call, is `#[inline(always)]` and runs as a
 //! [`crate::simd`] kernel, compiled once per instruction-set level. Partially covered
-//! quads test coverage as the sign of the OR of their three biased edge values (one
-//! vector op per edge); the box mask doubles as the target's edge mask. Sponza at
-//! 1920x1080 (55 862 triangles set up, mostly small, half the quads depth-culled), one
-//! thread, callgrind, draw only: 522 M instructions on the portable level, 489 M with
-//! AVX2 (see [`crate::simd`]).
+//! quads test coverage with three compares of their biased `f64` edge values, one
+//! four-lane register an edge; the box mask doubles as the target's edge mask. Where
+//! the frame's instructions go, and what each of these choices saved, is in
+//! docs/performance.md.
 //!
 //! The tile is 64 pixels square (`TILE_SIZE` in `target.rs`), llvmpipe's size: 64 KiB
 //! of colour and 16 KiB of depth a tile, which stay in a core's L2 cache while its
