@@ -504,9 +504,14 @@ impl TileTarget<'_> {
     /// the target's own tile is cold (a 1080p target is 41 MB, so each tile's clear
     /// read and later wrote back its memory). The pixels are the same: the same
     /// clear and the same draw.
-    pub fn with_scratch<R>(&self, f: impl FnOnce(&mut TileTarget<'_>) -> R) -> R {
+    ///
+    /// Should the thread's scratch tile be in use already (a worker that waits inside
+    /// `f` may run another tile's job), `f` runs on this tile itself: the same pixels.
+    pub fn with_scratch<R>(&mut self, f: impl FnOnce(&mut TileTarget<'_>) -> R) -> R {
         SCRATCH_TILE.with(|s| {
-            let mut s = s.borrow_mut();
+            let Ok(mut s) = s.try_borrow_mut() else {
+                return f(self);
+            };
             let ScratchTile { color, depth } = &mut *s;
             let mut tile = TileTarget {
                 x0: self.x0,
