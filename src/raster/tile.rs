@@ -64,7 +64,7 @@ pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
 ) {
     let (tx0, ty0) = (tile.x0, tile.y0);
     let (tx1, ty1) = (tx0 + tile.width, ty0 + tile.height);
-    // The quad held back to be shaded with the next one (across triangles too).
+    // The quads held back to be shaded together (across blocks and triangles).
     let mut slots = QuadSlots::new();
     // Counted here and added once: through the caller's `&mut` every quad's counts
     // were a load and a store in the loop's critical path.
