@@ -1162,20 +1162,27 @@ impl StandardShader<'_> {
     }
 }
 
-/// Runs the specialised kernel `k` ([`StandardShader::smooth_kernel`]) on a pair.
+/// What runs on the specialised pair kernel that [`with_pair_kernel`] picks: one pair
+/// ([`smooth_pair`]) or a batch ([`smooth_batch`]).
+#[cfg(target_arch = "x86_64")]
+trait WithPairKernel {
+    type Output;
+    fn run<P: PairKernel>(self, pair: P) -> Self::Output;
+}
+
+/// Hands `w` the specialised kernel `k` ([`StandardShader::smooth_kernel`]) as a
+/// [`PairKernel`] type, so each kernel is compiled on its own.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn smooth_pair(
-    level: crate::simd::SimdLevel,
+fn with_pair_kernel<W: WithPairKernel>(
     k: u8,
     shader: &StandardShader<'_>,
     pre: Option<&DrawUniforms>,
-    a: &Quad,
-    b: &Quad,
-) -> [V4; 2] {
+    w: W,
+) -> W::Output {
     macro_rules! run {
         ($aa:literal, $beckmann:literal) => {
-            crate::simd::dispatch(level, SmoothPairJob::<$aa, $beckmann> { shader, pre, a, b })
+            w.run(SmoothPairs::<$aa, $beckmann> { shader, pre })
         };
     }
     match k {
@@ -1191,8 +1198,47 @@ fn smooth_pair(
         9 => run!(4, true),
         10 => run!(5, false),
         11 => run!(5, true),
-        _ => crate::simd::dispatch(level, OriginalPairJob { shader, a, b }),
+        _ => w.run(OriginalPairs { shader }),
     }
+}
+
+/// Runs the specialised kernel `k` ([`StandardShader::smooth_kernel`]) on a pair.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn smooth_pair(
+    level: crate::simd::SimdLevel,
+    k: u8,
+    shader: &StandardShader<'_>,
+    pre: Option<&DrawUniforms>,
+    a: &Quad,
+    b: &Quad,
+) -> [V4; 2] {
+    struct OnePair<'q, 'v, P> {
+        a: &'q Quad<'v>,
+        b: &'q Quad<'v>,
+        pair: P,
+    }
+    impl<P: PairKernel> crate::simd::Kernel for OnePair<'_, '_, P> {
+        type Output = [V4; 2];
+        #[inline(always)]
+        fn run(self) -> [V4; 2] {
+            self.pair.pair(self.a, self.b)
+        }
+    }
+    struct Run<'q, 'v> {
+        level: crate::simd::SimdLevel,
+        a: &'q Quad<'v>,
+        b: &'q Quad<'v>,
+    }
+    impl WithPairKernel for Run<'_, '_> {
+        type Output = [V4; 2];
+        #[inline(always)]
+        fn run<P: PairKernel>(self, pair: P) -> [V4; 2] {
+            let (a, b) = (self.a, self.b);
+            crate::simd::dispatch(self.level, OnePair { a, b, pair })
+        }
+    }
+    with_pair_kernel(k, shader, pre, Run { level, a, b })
 }
 
 /// [`smooth_pair`] over a batch (`out[i]` for `quads[i]`), in one dispatch
@@ -1206,36 +1252,20 @@ fn smooth_batch(
     quads: &[Quad],
     out: &mut [(V4, LaneMask)],
 ) {
-    macro_rules! run {
-        ($pair:expr) => {
-            crate::simd::dispatch(
-                level,
-                BatchJob {
-                    quads,
-                    out,
-                    pair: $pair,
-                },
-            )
-        };
-        ($aa:literal, $beckmann:literal) => {
-            run!(SmoothPairs::<$aa, $beckmann> { shader, pre })
-        };
+    struct Run<'q, 'o, 'v> {
+        level: crate::simd::SimdLevel,
+        quads: &'q [Quad<'v>],
+        out: &'o mut [(V4, LaneMask)],
     }
-    match k {
-        0 => run!(0, false),
-        1 => run!(0, true),
-        2 => run!(1, false),
-        3 => run!(1, true),
-        4 => run!(2, false),
-        5 => run!(2, true),
-        6 => run!(3, false),
-        7 => run!(3, true),
-        8 => run!(4, false),
-        9 => run!(4, true),
-        10 => run!(5, false),
-        11 => run!(5, true),
-        _ => run!(OriginalPairs { shader }),
+    impl WithPairKernel for Run<'_, '_, '_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<P: PairKernel>(self, pair: P) {
+            let (quads, out) = (self.quads, self.out);
+            crate::simd::dispatch(self.level, BatchJob { quads, out, pair })
+        }
     }
+    with_pair_kernel(k, shader, pre, Run { level, quads, out })
 }
 
 /// One pair kernel, for [`BatchJob`] (a trait with always-inlined methods, not a
