@@ -38,6 +38,9 @@ use super::published::{
 use super::vmath::Real;
 use super::MAX_EXPECTED;
 use crate::shading::glints::footprint::pow2_f64;
+
+#[cfg(target_arch = "x86_64")]
+mod columns;
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::simd::{self, Kernel, SimdLevel};
 use crate::wide::{LaneMask, F4};
@@ -68,7 +71,7 @@ struct Batch {
     u: [f32; LEN],
     expected0: [f32; LEN],
     coverage: [f64; LEN],
-    slot: [u8; LEN],
+    slot: [i32; LEN],
     /// Per cell, the lane's: its half-vector grid position, probability, ratio bound
     /// and ratio-to-`D` factor.
     hg0: [f64; LEN],
@@ -82,6 +85,126 @@ struct Batch {
     expected: [f32; LEN],
     count: [f32; LEN],
     len: usize,
+    /// The quad's grids, set lane by lane before the walk.
+    grids: Grids,
+}
+
+/// The quad's grids by `2 lane + grid` (the example's per-grid walk constants)
+/// and its lanes (what each of a lane's cells is buffered with), structure of
+/// arrays; a grid not walked has a NaN `end` (no column passes the loop test).
+#[repr(C, align(32))]
+struct Grids {
+    /// The cell width `2^mip` and its inverse.
+    size: [f64; 8],
+    inv: [f64; 8],
+    /// The first and last column centres' bounds along the long axis.
+    bg: [f64; 8],
+    eg: [f64; 8],
+    /// The first column's index, and the bound of `column size` (the loop's test).
+    first: [f64; 8],
+    end: [f64; 8],
+    /// The footprint centre along the long and the short axis, and the skew.
+    tl: [f64; 8],
+    ts: [f64; 8],
+    skew: [f64; 8],
+    /// The grid's expected count.
+    expected0: [f32; 8],
+    /// Per lane: 0 when u is the long axis, else 1; the half-vector grid position,
+    /// probability, ratio bound and ratio-to-`D` factor.
+    long_axis: [usize; 4],
+    hg0: [f64; 4],
+    hg1: [f64; 4],
+    pmf: [f32; 4],
+    clamp: [f32; 4],
+    to_d: [f32; 4],
+}
+
+impl Grids {
+    fn new() -> Grids {
+        Grids {
+            size: [1.0; 8],
+            inv: [1.0; 8],
+            bg: [0.0; 8],
+            eg: [0.0; 8],
+            first: [0.0; 8],
+            end: [f64::NAN; 8],
+            tl: [0.0; 8],
+            ts: [0.0; 8],
+            skew: [0.0; 8],
+            expected0: [0.0; 8],
+            long_axis: [0; 4],
+            hg0: [0.0; 4],
+            hg1: [0.0; 4],
+            pmf: [0.0; 4],
+            clamp: [0.0; 4],
+            to_d: [0.0; 4],
+        }
+    }
+
+    /// Sets lane `l`'s grids (0: the finer) from its plan, and their blend weights;
+    /// a grid of weight 0 (the level is an integer) is not walked.
+    #[inline(always)]
+    fn set_lane<R: Real>(&mut self, plan: &LanePlan, l: usize, grid_weight: &mut [f64; 8]) {
+        let fp = &plan.fp;
+        let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
+        self.long_axis[l] = la;
+        self.hg0[l] = plan.setup.hg[0];
+        self.hg1[l] = plan.setup.hg[1];
+        self.pmf[l] = plan.setup.pmf as f32;
+        self.clamp[l] = plan.clamp as f32;
+        self.to_d[l] = plan.setup.to_d as f32;
+        let lower = R::floor1(fp.level);
+        let tl = fp.tex[la];
+        let (uvb, uve) = (tl - 0.5 * fp.aacb[la], tl + 0.5 * fp.aacb[la]);
+        for g in 0..2 {
+            let s = 2 * l + g;
+            let mip = lower as i32 + g as i32;
+            let gw = 1.0 - (mip as f64 - fp.level).abs();
+            if gw <= 0.0 {
+                continue;
+            }
+            grid_weight[s] = gw;
+            let size = pow2_f64(mip);
+            let inv = pow2_f64(-mip);
+            let bg = (uvb + 0.5 * size).min(tl);
+            let eg = (uve - 0.5 * size).max(tl);
+            let first = R::floor1(bg * inv);
+            self.size[s] = size;
+            self.inv[s] = inv;
+            self.bg[s] = bg;
+            self.eg[s] = eg;
+            self.first[s] = first;
+            self.end[s] = eg + size - first * size;
+            self.tl[s] = tl;
+            self.ts[s] = fp.tex[sa];
+            self.skew[s] = fp.skew;
+            self.expected0[s] = (plan.density * size * size).min(MAX_EXPECTED as f64) as f32;
+        }
+    }
+}
+
+/// `f64::max(x, 0)` where the sign of a zero does not matter (here: each is
+/// subtracted from 1 or multiplied into a coverage that is, exactly as there).
+#[inline(always)]
+fn pos(x: f64) -> f64 {
+    if 0.0 < x {
+        x
+    } else {
+        0.0
+    }
+}
+
+/// Below this, a cell index's `rounded_index(v as i64)` is [`small_index`].
+const SMALL: f64 = (1u64 << 50) as f64;
+
+/// `rounded_index(v as i64)` of an integer-valued `|v| < SMALL`: `v + (v < 0)` is
+/// the truncation of `v + 0.5` (exact in `f64`: the example's own `int(uvi + 0.5)`),
+/// here without the saturating conversion's checks.
+#[inline(always)]
+fn small_index(v: f64) -> i32 {
+    // SAFETY: `v` is finite and `|v| <= 2^50 + 1` (`is1` too): the truncation of
+    // `v + 0.5` fits an `i64`.
+    unsafe { (v + 0.5).to_int_unchecked::<i64>() as i32 }
 }
 
 thread_local! {
@@ -107,123 +230,109 @@ impl Batch {
             expected: [0.0; LEN],
             count: [0.0; LEN],
             len: 0,
+            grids: Grids::new(),
         })
+    }
+
+    /// Buffers the quad's cells ([`Batch::grids`]) and returns each lane's cell
+    /// count: with AVX2 all grids at once, a column a step ([`columns`]), where
+    /// every index fits an `i32` (else, and without AVX2, lane by lane).
+    #[inline(always)]
+    fn walk_quad<R: Real>(&mut self) -> [u32; 4] {
+        #[cfg(target_arch = "x86_64")]
+        if R::LANES == 8 {
+            // SAFETY: `R` has eight lanes only at the AVX2 and AVX-512 levels, whose
+            // kernels run on CPUs with AVX2 and POPCNT (`evaluate_quad_at`).
+            if let Some(cells) = unsafe { columns::walk_quad(self) } {
+                return cells;
+            }
+            self.len = 0;
+        }
+        let mut cells = [0; 4];
+        for (l, c) in cells.iter_mut().enumerate() {
+            *c = self.walk::<R>(l);
+        }
+        cells
     }
 
     /// Buffers lane `l`'s cells in the example's order (finer grid first, columns
     /// along the long axis, rows across), the operations of `walk_cells` for each,
-    /// so the same cells and bits; sets the lane's grid weights and returns the cells.
+    /// so the same cells and bits, one column at a time ([`Batch::column`]); returns
+    /// the cells.
+    #[inline(always)]
+    fn walk<R: Real>(&mut self, l: usize) -> u32 {
+        const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
+        let start = self.len;
+        for s in [2 * l, 2 * l + 1] {
+            let mut column = 0;
+            while column < MAX_COLUMNS && self.column::<R>(s, column) {
+                column += 1;
+            }
+        }
+        (self.len - start) as u32
+    }
+
+    /// Buffers column `column` of grid `s` (both rows written, `len` advanced by
+    /// those inside); false, buffering nothing, past the grid's last column.
     ///
     /// A column's band holds at most two rows (`floor(c / size) size` is within a
     /// cell below its centre `c`, so the third row starts past `c + size`), so a
     /// column is straight-line code: both rows written, `len` advanced by the rows
     /// inside (a prefix). Two grids of [`MAX_COLUMNS`] columns of two rows stay
     /// under [`MAX_ITERATIONS`], which the walk therefore need not test.
-    // The negated comparisons are the example's loop conditions: a NaN ends the walk.
+    // The negated comparison is the example's loop condition: a NaN ends the walk.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     #[inline(always)]
-    fn walk<R: Real>(&mut self, plan: &LanePlan, l: usize, grid_weight: &mut [f64; 8]) -> u32 {
-        // f64::max(x, 0) where the sign of a zero does not matter (here: each is
-        // subtracted from 1 or multiplied into a coverage that is, exactly as there).
-        #[inline(always)]
-        fn pos(x: f64) -> f64 {
-            if 0.0 < x {
-                x
-            } else {
-                0.0
-            }
+    fn column<R: Real>(&mut self, s: usize, column: u32) -> bool {
+        let g = &self.grids;
+        let (size, inv) = (g.size[s], g.inv[s]);
+        if !((column as f64) * size < g.end[s]) {
+            return false;
         }
-        /// `rounded_index(v as i64)` of an integer-valued `|v| < SMALL`: `v + (v < 0)`
-        /// is the truncation of `v + 0.5` (exact in `f64`: the example's own
-        /// `int(uvi + 0.5)`), here without the saturating conversion's checks.
-        const SMALL: f64 = (1u64 << 50) as f64;
-        #[inline(always)]
-        fn small_index(v: f64) -> i32 {
-            // SAFETY: `v` is finite and `|v| <= 2^50 + 1` (`is1` too): the truncation
-            // of `v + 0.5` fits an `i64`.
-            unsafe { (v + 0.5).to_int_unchecked::<i64>() as i32 }
+        let (l, bg, eg) = (s / 2, g.bg[s], g.eg[s]);
+        let il = g.first[s] + column as f64;
+        let x = il * size;
+        let c = g.ts[s] + g.skew[s] * (x - g.tl[s]);
+        let wl = pos(1.0 - pos((bg - x) * inv)) * pos(1.0 - pos((x - eg) * inv));
+        let is0 = R::floor1(c * inv);
+        let is1 = is0 + 1.0;
+        let (y0, y1) = (is0 * size, is1 * size);
+        let cs = c + size;
+        debug_assert!(!((is1 + 1.0) * size < cs));
+        let rows = (y0 < cs) as usize + (y0 < cs && y1 < cs) as usize;
+        let ws = |y: f64| pos(1.0 - pos((c - y) * inv)) * pos(1.0 - pos((y - c) * inv));
+        let (rl, r0, r1) = if il.abs() < SMALL && is0.abs() < SMALL {
+            (small_index(il), small_index(is0), small_index(is1))
+        } else {
+            let r = |v: f64| rounded_index(v as i64);
+            (r(il), r(is0), r(is1))
+        };
+        let ((x0, y0i), (x1, y1i)) = if g.long_axis[l] == 0 {
+            ((rl, r0), (rl, r1))
+        } else {
+            ((r0, rl), (r1, rl))
+        };
+        let (expected0, hg0, hg1) = (g.expected0[s], g.hg0[l], g.hg1[l]);
+        let (pmf, clamp, to_d) = (g.pmf[l], g.clamp[l], g.to_d[l]);
+        // j + 1 < CAP: a lane buffers at most 2 MAX_COLUMNS 2 cells.
+        let j = self.len.min(CAP - 2);
+        self.rx[j] = x0;
+        self.rx[j + 1] = x1;
+        self.ry[j] = y0i;
+        self.ry[j + 1] = y1i;
+        self.coverage[j] = wl * ws(y0);
+        self.coverage[j + 1] = wl * ws(y1);
+        for k in j..j + 2 {
+            self.expected0[k] = expected0;
+            self.slot[k] = s as i32;
+            self.hg0[k] = hg0;
+            self.hg1[k] = hg1;
+            self.pmf[k] = pmf;
+            self.clamp[k] = clamp;
+            self.to_d[k] = to_d;
         }
-        const _: () = assert!(2 * MAX_COLUMNS * 2 <= MAX_ITERATIONS);
-        let fp = &plan.fp;
-        let (la, sa) = (fp.long_axis, 1 - fp.long_axis);
-        let uvb = [fp.tex[0] - 0.5 * fp.aacb[0], fp.tex[1] - 0.5 * fp.aacb[1]];
-        let uve = [fp.tex[0] + 0.5 * fp.aacb[0], fp.tex[1] + 0.5 * fp.aacb[1]];
-        let (tl, ts, skew) = (fp.tex[la], fp.tex[sa], fp.skew);
-        let lower = R::floor1(fp.level);
-        let (hg0, hg1) = (plan.setup.hg[0], plan.setup.hg[1]);
-        let (pmf, clamp, to_d) = (
-            plan.setup.pmf as f32,
-            plan.clamp as f32,
-            plan.setup.to_d as f32,
-        );
-        let start = self.len;
-        for g in 0..2 {
-            let mip = lower as i32 + g as i32;
-            let gw = 1.0 - (mip as f64 - fp.level).abs();
-            if gw <= 0.0 {
-                continue;
-            }
-            let s = (2 * l + g) as u8;
-            grid_weight[s as usize] = gw;
-            let size = pow2_f64(mip);
-            let inv = pow2_f64(-mip);
-            let bg = (uvb[la] + 0.5 * size).min(tl);
-            let eg = (uve[la] - 0.5 * size).max(tl);
-            let first = R::floor1(bg * inv);
-            let expected0 = (plan.density * size * size).min(MAX_EXPECTED as f64);
-            let end = eg + size - first * size;
-            for column in 0..MAX_COLUMNS {
-                if !((column as f64) * size < end) {
-                    break;
-                }
-                let il = first + column as f64;
-                let x = il * size;
-                let c = ts + skew * (x - tl);
-                let wl = pos(1.0 - pos((bg - x) * inv)) * pos(1.0 - pos((x - eg) * inv));
-                let is0 = R::floor1(c * inv);
-                let is1 = is0 + 1.0;
-                let (y0, y1) = (is0 * size, is1 * size);
-                let cs = c + size;
-                debug_assert!(!((is1 + 1.0) * size < cs));
-                let rows = (y0 < cs) as usize + (y0 < cs && y1 < cs) as usize;
-                let ws = |y: f64| pos(1.0 - pos((c - y) * inv)) * pos(1.0 - pos((y - c) * inv));
-                let (rl, r0, r1) = if il.abs() < SMALL && is0.abs() < SMALL {
-                    (small_index(il), small_index(is0), small_index(is1))
-                } else {
-                    let r = |v: f64| rounded_index(v as i64);
-                    (r(il), r(is0), r(is1))
-                };
-                let ((x0, y0i), (x1, y1i)) = if la == 0 {
-                    ((rl, r0), (rl, r1))
-                } else {
-                    ((r0, rl), (r1, rl))
-                };
-                // j + 1 < CAP: a lane buffers at most 2 MAX_COLUMNS 2 cells.
-                let j = self.len.min(CAP - 2);
-                self.rx[j] = x0;
-                self.rx[j + 1] = x1;
-                self.ry[j] = y0i;
-                self.ry[j + 1] = y1i;
-                self.expected0[j] = expected0 as f32;
-                self.expected0[j + 1] = expected0 as f32;
-                self.coverage[j] = wl * ws(y0);
-                self.coverage[j + 1] = wl * ws(y1);
-                self.slot[j] = s;
-                self.slot[j + 1] = s;
-                self.hg0[j] = hg0;
-                self.hg0[j + 1] = hg0;
-                self.hg1[j] = hg1;
-                self.hg1[j + 1] = hg1;
-                self.pmf[j] = pmf;
-                self.pmf[j + 1] = pmf;
-                self.clamp[j] = clamp;
-                self.clamp[j + 1] = clamp;
-                self.to_d[j] = to_d;
-                self.to_d[j + 1] = to_d;
-                self.len += rows;
-            }
-        }
-        (self.len - start) as u32
+        self.len += rows;
+        true
     }
 
     /// Hashes the buffered cells, [`HASH_LANES`] at a time, into `var_u` and `u`.
@@ -398,6 +507,7 @@ fn evaluate_in<R: Real>(
     let material = MaterialPlan::new(params);
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
+    b.grids.end = [f64::NAN; 8];
     #[allow(clippy::needless_range_loop)]
     for l in 0..4 {
         if !lanes.contains(l) {
@@ -421,11 +531,16 @@ fn evaluate_in<R: Real>(
                 continue;
             }
         };
-        let iter = b.walk::<R>(&plan, l, &mut grid_weight);
-        debug_assert!(iter <= MAX_ITERATIONS);
-        out.cells[l] = iter;
+        b.grids.set_lane::<R>(&plan, l, &mut grid_weight);
         out.level.0[l] = plan.level;
         walked[l] = true;
+    }
+    let cells = b.walk_quad::<R>();
+    for l in 0..4 {
+        if walked[l] {
+            debug_assert!(cells[l] <= MAX_ITERATIONS);
+            out.cells[l] = cells[l];
+        }
     }
     b.hash(params.seed);
     let (reflection, weight) = b.flush::<R>(variation);
@@ -598,6 +713,42 @@ mod tests {
         (input, smooth)
     }
 
+    /// Checks the quad on every level against the scalar lanes; returns its cells.
+    fn assert_quad_matches(
+        params: &GlintParams,
+        input: &GlintInput,
+        smooth: Option<F4>,
+        lanes: LaneMask,
+        what: &str,
+    ) -> u64 {
+        let mut cells = 0;
+        for level in SimdLevel::supported() {
+            let out = evaluate_quad_at(level, params, input, smooth, lanes);
+            for l in 0..4 {
+                if !lanes.contains(l) {
+                    continue;
+                }
+                let (d, n, lv) = lane_visit(
+                    params,
+                    input.uv.lane(l),
+                    input.duv_dx.lane(l),
+                    input.duv_dy.lane(l),
+                    input.h.lane(l),
+                    input.l_dot_h.map(|x| x.0[l]),
+                    smooth.map(|s| s.0[l]),
+                    |_| {},
+                );
+                assert_eq!(
+                    (d.to_bits(), n, lv.to_bits()),
+                    (out.d.0[l].to_bits(), out.cells[l], out.level.0[l].to_bits()),
+                    "{level:?}, {what}, lane {l}"
+                );
+                cells += n as u64;
+            }
+        }
+        cells
+    }
+
     #[test]
     fn batched_quads_equal_the_scalar_lanes_on_every_level() {
         let mut r = Rng(17);
@@ -606,33 +757,35 @@ mod tests {
             for q in 0..400 {
                 let (input, smooth) = quad(&mut r);
                 let lanes = LaneMask(if q % 7 == 0 { 0b1011 } else { 0b1111 });
-                for level in SimdLevel::supported() {
-                    let out = evaluate_quad_at(level, &params, &input, smooth, lanes);
-                    for l in 0..4 {
-                        if !lanes.contains(l) {
-                            continue;
-                        }
-                        let (d, n, lv) = lane_visit(
-                            &params,
-                            input.uv.lane(l),
-                            input.duv_dx.lane(l),
-                            input.duv_dy.lane(l),
-                            input.h.lane(l),
-                            input.l_dot_h.map(|x| x.0[l]),
-                            smooth.map(|s| s.0[l]),
-                            |_| {},
-                        );
-                        assert_eq!(
-                            (d.to_bits(), n, lv.to_bits()),
-                            (out.d.0[l].to_bits(), out.cells[l], out.level.0[l].to_bits()),
-                            "{level:?}, quad {q}, lane {l}"
-                        );
-                        cells += n as u64;
-                    }
-                }
+                cells += assert_quad_matches(&params, &input, smooth, lanes, &format!("quad {q}"));
             }
         }
         // Enough cells that every batch size and flush boundary is crossed.
         assert!(cells > 50_000, "{cells} cells");
+    }
+
+    /// The quads the random ones seldom reach: column centres on a row boundary (one
+    /// row a column, which the AVX2 walk packs out), and cell indices past `i32`
+    /// (which it leaves to the lane-by-lane walk).
+    #[test]
+    fn grid_line_and_far_quads_equal_the_scalar_lanes() {
+        for (uv, d, what) in [
+            (Vec2::new(0.25, 0.5), 1.0 / 64.0, "rows on grid lines"),
+            (Vec2::new(3.0e6, -2.5e6), 1.0 / 1024.0, "indices past i32"),
+        ] {
+            for params in [SAND, SNOW, GLITTER, BRUSHED_METAL] {
+                let lanes_uv: [Vec2; 4] =
+                    std::array::from_fn(|i| uv + Vec2::new((i & 1) as f32, (i >> 1) as f32) * d);
+                let input = GlintInput {
+                    uv: V2::from_lanes(lanes_uv),
+                    duv_dx: V2::from_lanes([Vec2::new(d, 0.0); 4]),
+                    duv_dy: V2::from_lanes([Vec2::new(0.0, d); 4]),
+                    h: V3::from_lanes([Vec3::new(0.05, -0.02, 1.0).normalize(); 4]),
+                    l_dot_h: None,
+                };
+                let cells = assert_quad_matches(&params, &input, None, LaneMask(0b1111), what);
+                assert!(cells > 0, "{what}: no cells");
+            }
+        }
     }
 }
