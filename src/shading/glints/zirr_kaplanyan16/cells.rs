@@ -41,6 +41,8 @@ use crate::shading::glints::footprint::pow2_f64;
 
 #[cfg(target_arch = "x86_64")]
 mod columns;
+#[cfg(target_arch = "x86_64")]
+mod plans;
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
 use crate::simd::{self, Kernel, SimdLevel};
 use crate::wide::{LaneMask, F4};
@@ -508,9 +510,34 @@ fn evaluate_in<R: Real>(
     let mut grid_weight = [0.0f64; 8];
     let mut walked = [false; 4];
     b.grids.end = [f64::NAN; 8];
+    // With AVX2 the lanes whose plan is a walk are planned together; the others
+    // (and every lane without AVX2) one by one below.
+    #[allow(unused_mut)]
+    let mut rest = lanes;
+    #[cfg(target_arch = "x86_64")]
+    if R::LANES == 8 {
+        // SAFETY: `R` has eight lanes only at the AVX2 and AVX-512 levels, whose
+        // kernels run on CPUs with AVX2 (`evaluate_quad_at`).
+        let planned = unsafe {
+            plans::plan_quad(
+                &mut b.grids,
+                params,
+                &material,
+                input,
+                smooth,
+                lanes,
+                &mut out.level.0,
+                &mut grid_weight,
+            )
+        };
+        for (l, w) in walked.iter_mut().enumerate() {
+            *w = (planned >> l) & 1 == 1;
+        }
+        rest = LaneMask(lanes.0 & !planned);
+    }
     #[allow(clippy::needless_range_loop)]
     for l in 0..4 {
-        if !lanes.contains(l) {
+        if !rest.contains(l) {
             continue;
         }
         let plan: LanePlan = match lane_plan(
@@ -762,6 +789,47 @@ mod tests {
         }
         // Enough cells that every batch size and flush boundary is crossed.
         assert!(cells > 50_000, "{cells} cells");
+    }
+
+    /// Quads whose lanes mix walks with lanes that are not (a half vector below the
+    /// horizon or not finite, a uv or a derivative not finite, a footprint past the
+    /// coarsest level), half vectors not of unit length, and smooth `D`s that are 0,
+    /// negative or NaN: the lanes planned together and those planned one by one
+    /// give the scalar lanes' bits.
+    #[test]
+    fn mixed_and_hostile_lanes_equal_the_scalar_lanes() {
+        let mut r = Rng(29);
+        let mut cells = 0;
+        for params in [SAND, SNOW, GLITTER, BRUSHED_METAL] {
+            for q in 0..200 {
+                let (mut input, mut smooth) = quad(&mut r);
+                let l = q % 4;
+                let bad = (q / 4) % 7;
+                match bad {
+                    0 => input.h.z.0[l] = -0.3,
+                    1 => input.h.x.0[l] = f32::NAN,
+                    2 => input.uv.y.0[l] = f32::INFINITY,
+                    3 => input.duv_dx.x.0[l] = f32::NAN,
+                    4 => {
+                        input.duv_dx.x.0[l] = 1e9;
+                        input.duv_dy.y.0[l] = 1e9;
+                    }
+                    5 => input.h.z.0[l] = 1e-5,
+                    _ => {}
+                }
+                // Half vectors scaled off unit length (normalised in the plan).
+                let k = r.range(0.5, 2.0) as f32;
+                for c in [&mut input.h.x, &mut input.h.y, &mut input.h.z] {
+                    c.0[(l + 1) % 4] *= k;
+                }
+                if let Some(s) = smooth.as_mut() {
+                    s.0[(l + 2) % 4] = [0.0, -1.0, f32::NAN][q % 3];
+                }
+                let what = format!("quad {q}, lane {l} hostile ({bad})");
+                cells += assert_quad_matches(&params, &input, smooth, LaneMask::ALL, &what);
+            }
+        }
+        assert!(cells > 10_000, "{cells} cells");
     }
 
     /// The quads the random ones seldom reach: column centres on a row boundary (one

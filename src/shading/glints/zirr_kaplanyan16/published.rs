@@ -223,6 +223,7 @@ fn finite_or_zero(v: Vec2) -> [f64; 2] {
 
 impl PublishedFootprint {
     /// The footprint of the lane at `uv` with the fine derivatives, compressed by `aniso`.
+    #[inline(always)]
     pub fn new(uv: Vec2, duv_dx: Vec2, duv_dy: Vec2, aniso: [f64; 2]) -> Self {
         let (dx, dy) = (finite_or_zero(duv_dx), finite_or_zero(duv_dy));
         let aacb = [
@@ -315,7 +316,7 @@ pub(super) struct LanePlan {
 
 /// The lane's plan, or its result where it visits no cell (`D`, 0 cells, level).
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub(super) fn lane_plan(
     params: &GlintParams,
     material: &MaterialPlan,

@@ -30,11 +30,11 @@ const PACK_F64: [[i32; 8]; 16] = {
     let mut t = [[0i32; 8]; 16];
     let mut m = 0;
     while m < 16 {
-        let (mut k, mut i) = (0, 0);
+        let (mut k, mut i) = (0usize, 0i32);
         while i < 4 {
             if (m >> i) & 1 == 1 {
-                t[m][2 * k] = 2 * i as i32;
-                t[m][2 * k + 1] = 2 * i as i32 + 1;
+                t[m][2 * k] = 2 * i;
+                t[m][2 * k + 1] = 2 * i + 1;
                 k += 1;
             }
             i += 1;
@@ -50,10 +50,10 @@ const PACK_I32: [[i32; 4]; 16] = {
     let mut t = [[0i32; 4]; 16];
     let mut m = 0;
     while m < 16 {
-        let (mut k, mut i) = (0, 0);
+        let (mut k, mut i) = (0usize, 0i32);
         while i < 4 {
             if (m >> i) & 1 == 1 {
-                t[m][k] = i as i32;
+                t[m][k] = i;
                 k += 1;
             }
             i += 1;
