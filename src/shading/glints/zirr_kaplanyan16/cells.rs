@@ -89,6 +89,9 @@ struct Batch {
     len: usize,
     /// The quad's grids, set lane by lane before the walk.
     grids: Grids,
+    /// Per slot, the sum of its cells' coverage weights in the order they are walked
+    /// (summed by the walk).
+    weight: [f64; 8],
 }
 
 /// The quad's grids by `2 lane + grid` (the example's per-grid walk constants)
@@ -233,6 +236,7 @@ impl Batch {
             count: [0.0; LEN],
             len: 0,
             grids: Grids::new(),
+            weight: [0.0; 8],
         })
     }
 
@@ -322,8 +326,12 @@ impl Batch {
         self.rx[j + 1] = x1;
         self.ry[j] = y0i;
         self.ry[j + 1] = y1i;
-        self.coverage[j] = wl * ws(y0);
-        self.coverage[j + 1] = wl * ws(y1);
+        let (c0, c1) = (wl * ws(y0), wl * ws(y1));
+        self.coverage[j] = c0;
+        self.coverage[j + 1] = c1;
+        // The cells inside, in order (`+ 0.0` leaves a sum of non-negative terms).
+        self.weight[s] += if rows >= 1 { c0 } else { 0.0 };
+        self.weight[s] += if rows == 2 { c1 } else { 0.0 };
         for k in j..j + 2 {
             self.expected0[k] = expected0;
             self.slot[k] = s as i32;
@@ -398,8 +406,10 @@ impl Batch {
             .store(&mut self.count, i);
         }
         let mut reflection = [0.0f64; 8];
-        let mut weight = [0.0f64; 8];
         let mut d = [0.0f32; 16];
+        // The padding adds `0 * 0` to slot 0 (its `D` is 0: nothing is expected).
+        self.coverage[n..n + PAD].fill(0.0);
+        self.slot[n..n + PAD].fill(0);
         for i in (0..end).step_by(R::LANES) {
             cell_d(
                 R::load(&self.count, i),
@@ -408,15 +418,12 @@ impl Batch {
                 R::load(&self.to_d, i),
             )
             .store(&mut d, 0);
-            let m = R::LANES.min(n - i);
-            let (slot, coverage) = (&self.slot[i..i + m], &self.coverage[i..i + m]);
-            for ((&s, &c), &dk) in slot.iter().zip(coverage).zip(&d[..m]) {
-                let s = s as usize & 7;
-                reflection[s] += c * dk as f64;
-                weight[s] += c;
+            let (slot, coverage) = (&self.slot[i..i + R::LANES], &self.coverage[i..i + R::LANES]);
+            for k in 0..R::LANES {
+                reflection[slot[k] as usize & 7] += coverage[k] * d[k] as f64;
             }
         }
-        (reflection, weight)
+        (reflection, self.weight)
     }
 }
 
@@ -505,6 +512,7 @@ fn evaluate_in<R: Real>(
 ) -> GlintOutput {
     let mut out = GlintOutput::default();
     b.len = 0;
+    b.weight = [0.0; 8];
     let variation = params.size_variation;
     let material = MaterialPlan::new(params);
     let mut grid_weight = [0.0f64; 8];

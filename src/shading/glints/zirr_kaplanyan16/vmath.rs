@@ -324,16 +324,34 @@ mod avx2 {
                 return [V8::splat(0.0); 4];
             }
             unsafe {
-                // Clamped into the table (NaN: 0), so that every gathered address is in it.
+                // Clamped into the table (NaN: 0), so that every row read is in it.
                 let last = _mm256_set1_ps((t.len() - 1) as f32);
                 let k = _mm256_min_ps(_mm256_max_ps(i.0, _mm256_setzero_ps()), last);
-                let k = _mm256_slli_epi32::<2>(_mm256_cvttps_epi32(k));
-                let base = t.as_ptr() as *const f32;
+                // Eight row loads and a transpose, not four gathers: in a perf
+                // profile of a ZK16 frame on Zen 3 the gathers drew about 7% of the
+                // samples for 0.3% of the instructions.
+                let mut k8 = [0i32; 8];
+                _mm256_storeu_si256(k8.as_mut_ptr().cast(), _mm256_cvttps_epi32(k));
+                let row = |j: usize| _mm_loadu_ps(t.as_ptr().add(k8[j] as usize).cast());
+                let pair = |j: usize| {
+                    _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(row(j)), row(j + 4))
+                };
+                let (a, b, c, d) = (pair(0), pair(1), pair(2), pair(3));
+                let (ab_lo, ab_hi) = (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+                let (cd_lo, cd_hi) = (_mm256_unpacklo_ps(c, d), _mm256_unpackhi_ps(c, d));
+                let col = |x: __m256, y: __m256, hi: bool| {
+                    let (x, y) = (_mm256_castps_pd(x), _mm256_castps_pd(y));
+                    V8(_mm256_castpd_ps(if hi {
+                        _mm256_unpackhi_pd(x, y)
+                    } else {
+                        _mm256_unpacklo_pd(x, y)
+                    }))
+                };
                 [
-                    V8(_mm256_i32gather_ps::<4>(base, k)),
-                    V8(_mm256_i32gather_ps::<4>(base.add(1), k)),
-                    V8(_mm256_i32gather_ps::<4>(base.add(2), k)),
-                    V8(_mm256_i32gather_ps::<4>(base.add(3), k)),
+                    col(ab_lo, cd_lo, false),
+                    col(ab_lo, cd_lo, true),
+                    col(ab_hi, cd_hi, false),
+                    col(ab_hi, cd_hi, true),
                 ]
             }
         }

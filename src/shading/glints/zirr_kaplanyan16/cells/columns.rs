@@ -97,6 +97,8 @@ pub(super) unsafe fn walk_quad(b: &mut Batch) -> Option<[u32; 4]> {
     let pos = |x: __m256d| _mm256_max_pd(x, zero);
     let lt = |a: __m256d, b: __m256d| _mm256_cmp_pd::<_CMP_LT_OQ>(a, b);
     let mut cells = [0u32; 4];
+    // Per slot, the sum of the coverage weights of its cells (row 0, then row 1).
+    let mut weight = [zero; 2];
     let mut live = [true; 2];
     for k in 0..MAX_COLUMNS {
         let col = splat(k as f64);
@@ -158,6 +160,11 @@ pub(super) unsafe fn walk_quad(b: &mut Batch) -> Option<[u32; 4]> {
                 )
             };
             let (cov0, cov1) = (_mm256_mul_pd(wl, ws(y0)), _mm256_mul_pd(wl, ws(y1)));
+            // `+ 0.0` where a cell is outside leaves a sum of non-negative terms.
+            weight[h] = _mm256_add_pd(
+                _mm256_add_pd(weight[h], _mm256_and_pd(row0, cov0)),
+                _mm256_and_pd(row1, cov1),
+            );
             let index = |v: __m256d| _mm256_cvttpd_epi32(_mm256_add_pd(v, half));
             let (rl, r0, r1) = (index(il), index(is0), index(is1));
             // A lane's four cells (grid 0 rows 0 and 1, grid 1 rows 0 and 1):
@@ -230,5 +237,7 @@ pub(super) unsafe fn walk_quad(b: &mut Batch) -> Option<[u32; 4]> {
             break;
         }
     }
+    _mm256_storeu_pd(b.weight.as_mut_ptr(), weight[0]);
+    _mm256_storeu_pd(b.weight[4..].as_mut_ptr(), weight[1]);
     Some(cells)
 }
