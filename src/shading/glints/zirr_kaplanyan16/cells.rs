@@ -1,22 +1,25 @@
 //! The published kernel's quad evaluation, batching the cell draws of `super::draws`
 //! across the quad's cells.
 //!
-//! A quad is evaluated in phases, each over all the quad's cells at once: the walk
-//! (per lane, a column at a time in straight-line code: a column's band holds at most
-//! two rows, both are written and the buffer's length advances by those inside) fills
-//! a fixed buffer in the example's order with the rounded indices, the coverage
-//! weights and the grid's expected count; the hashes (the multilevel ids, the three
+//! A quad is evaluated in phases, each over all the quad's cells at once: the lane
+//! plans (with AVX2 four lanes side by side, [`plans`]); the walk (with AVX2 the
+//! quad's eight grids side by side, a column of every grid a step, [`columns`]; else
+//! lane by lane, a column at a time in straight-line code: a column's band holds at
+//! most two rows, both are written and the buffer's length advances by those
+//! inside), which fills a fixed buffer with the rounded indices, the coverage
+//! weights and the grid's expected count, each grid's cells in the example's order,
+//! and sums each grid's coverage weights; the hashes (the multilevel ids, the three
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
 //! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
 //! AVX2 and AVX-512: one register of eight `f32`, which pads a quad's last batch less
 //! than two would); the counts over the same batches of consecutive
 //! cells (`approx_binomial`: the normal approximation where any lane of the batch
 //! takes it, the inversion where any does not, with the normal lanes done from its
-//! start); then the `D`s and the coverage weights, summed per lane and grid in the
+//! start); then the `D`s times the coverage weights, summed per lane and grid in the
 //! walk's order. The binomial's inversion loop runs until every lane of a batch has
 //! its count (a mask of the lanes still drawing), at most `EXACT_STEPS + 1` steps; the
 //! bracket's `ln(1 - p)` and odds come from a table of the quantised probabilities
-//! (`super::draws`, read with AVX2 gathers), and the `erfinv`'s second polynomial is
+//! (`super::draws`), and the `erfinv`'s second polynomial is
 //! computed where any lane needs it and selected. The draws are `f32` (the example's
 //! precision) with `super::vmath`'s `ln` and `exp`, IEEE basic operations only, so
 //! every level and every platform gives the same bits.
