@@ -90,7 +90,7 @@ struct Batch {
     expected: [f32; LEN],
     count: [f32; LEN],
     len: usize,
-    /// The quad's grids, set lane by lane before the walk.
+    /// The quad's grids, set before the walk.
     grids: Grids,
     /// Per slot, the sum of its cells' coverage weights in the order they are walked
     /// (summed by the walk).

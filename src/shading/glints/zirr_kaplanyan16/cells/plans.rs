@@ -2,9 +2,9 @@
 //! lanes for the footprint, the half vector's part and the grids.
 //!
 //! A lane's plan (`published::lane_plan`, then `Grids::set_lane`) is a few dozen
-//! scalar `f64` operations and two libm calls, done once a lane for eight to twenty
-//! cells; lane by lane its selects and stores cost about as much as a cell's draws.
-//! The four lanes' operations are the same, so they run side by side with the same
+//! scalar `f64` operations, selects and stores and two libm calls, done once a lane
+//! for its cells, between the vector phases. The four lanes' operations are the
+//! same, so they run side by side with the same
 //! IEEE operations in the same order (no fused multiply-add; each `f64::min`/`max`
 //! as the compare and NaN select that Rust lowers it to; `log2` and `exp` from the
 //! same libm, lane by lane), so the same bits. A
