@@ -7,8 +7,6 @@
 //! always shaded by one worker in submission order, the result does not depend on how
 //! many threads there are. The resolve copies tiles back into rows.
 
-use crate::wide::LaneMask;
-
 /// Width and height of a screen tile in pixels. llvmpipe uses 64 as well; quads
 /// (2x2, even-aligned) never straddle a tile because 64 is even. 32 and 128 measured
 /// no faster (the table is in `crate::raster::tile`).
@@ -539,13 +537,6 @@ impl TileTarget<'_> {
     #[inline]
     pub fn index(x: u32, y: u32) -> usize {
         (y * TILE_SIZE + x) as usize
-    }
-    /// Lanes of the quad at tile-local `(x, y)` that lie inside the target.
-    #[inline]
-    pub fn inside_mask(&self, x: u32, y: u32) -> LaneMask {
-        let right = x + 1 < self.width;
-        let below = y + 1 < self.height;
-        LaneMask(1 | (right as u8) << 1 | (below as u8) << 2 | ((right && below) as u8) << 3)
     }
 }
 

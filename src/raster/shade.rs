@@ -28,7 +28,7 @@
 use super::setup::SetupTriangle;
 use super::vertex::VertexBuffer;
 use crate::quad::{FragmentShader, Quad, LANE_OFFSETS};
-use crate::target::{CompareFunction, TileTarget};
+use crate::target::{CompareFunction, Invocations, TileTarget, TILE_PIXELS, TILE_SIZE};
 use crate::wide::{LaneMask, F4, V4};
 
 /// How a fragment's colour combines with the target's.
@@ -98,14 +98,90 @@ impl std::ops::Add for QuadStats {
     }
 }
 
-/// Where a prepared quad's pixels go.
+/// Where a prepared quad's pixels go: the tile-local position of its top-left pixel
+/// (its buffer indices follow, [`quad_index`]).
 #[derive(Clone, Copy)]
 pub(crate) struct QuadPlace {
-    /// Tile-local position of the top-left pixel.
     pub lx: u32,
     pub ly: u32,
-    /// Tile-buffer index of each lane.
-    idx: [usize; 4],
+}
+
+/// A tile's buffers as the tile loop reads and writes them: whole tiles of
+/// `TILE_PIXELS` (every [`TileTarget`] is), so that the index of a quad's pixels
+/// ([`quad_index`]) is in bounds by its arithmetic and the quad loop carries no
+/// bounds check; the lengths are checked once a tile, where the view is made.
+pub(crate) struct TileView<'t> {
+    /// The tile's top-left pixel.
+    pub x0: u32,
+    pub y0: u32,
+    /// Pixels of the tile inside the target.
+    pub width: u32,
+    pub height: u32,
+    pub color: &'t mut [[f32; 4]; TILE_PIXELS],
+    pub depth: &'t mut [f32; TILE_PIXELS],
+    pub invocations: Option<&'t mut [Invocations]>,
+}
+
+impl<'t> TileView<'t> {
+    /// The view of `tile`'s buffers.
+    #[inline(always)]
+    pub fn new(tile: &'t mut TileTarget<'_>) -> TileView<'t> {
+        TileView {
+            x0: tile.x0,
+            y0: tile.y0,
+            width: tile.width,
+            height: tile.height,
+            color: (&mut *tile.color)
+                .try_into()
+                .expect("a tile's colour holds TILE_PIXELS pixels"),
+            depth: (&mut *tile.depth)
+                .try_into()
+                .expect("a tile's depth holds TILE_PIXELS pixels"),
+            invocations: tile.invocations.as_deref_mut(),
+        }
+    }
+
+    /// Lanes of the quad at tile-local `(x, y)` that lie inside the target.
+    #[inline]
+    pub fn inside_mask(&self, x: u32, y: u32) -> LaneMask {
+        let right = x + 1 < self.width;
+        let below = y + 1 < self.height;
+        LaneMask(1 | (right as u8) << 1 | (below as u8) << 2 | ((right && below) as u8) << 3)
+    }
+}
+
+const _: () =
+    assert!(TILE_SIZE.is_power_of_two() && TILE_PIXELS == (TILE_SIZE * TILE_SIZE) as usize);
+
+/// Tile-buffer index of the top-left pixel of the quad at tile-local `(lx, ly)`: its
+/// lanes are at `+0`, `+1`, `+TILE_SIZE`, `+TILE_SIZE + 1` ([`TileTarget::index`]).
+/// Quads sit at even positions inside the tile, where the masks change nothing; they
+/// bound the index by `TILE_PIXELS - TILE_SIZE - 2`, which is what lets the compiler
+/// drop the checks of the four pixels' reads and writes.
+#[inline(always)]
+fn quad_index(lx: u32, ly: u32) -> usize {
+    debug_assert!(lx % 2 == 0 && ly % 2 == 0 && lx < TILE_SIZE && ly < TILE_SIZE);
+    const EVEN: u32 = TILE_SIZE - 2;
+    ((ly & EVEN) * TILE_SIZE + (lx & EVEN)) as usize
+}
+
+/// What a `Quad` takes from its triangle: the same for all the triangle's quads, so
+/// written into the slots once a triangle ([`QuadSlots::begin_triangle`]) rather than
+/// once a quad.
+#[derive(Clone, Copy)]
+struct TriangleFields<'v> {
+    front_facing: bool,
+    primitive_id: u32,
+    varyings: [&'v [f32]; 3],
+}
+
+impl<'v> TriangleFields<'v> {
+    #[inline(always)]
+    fn set(&self, q: &mut Quad<'v>) {
+        q.front_facing = self.front_facing;
+        q.primitive_id = self.primitive_id;
+        q.varyings = self.varyings;
+    }
 }
 
 /// The most quads the tile loop prepares before it shades them together
@@ -135,6 +211,11 @@ pub(crate) struct QuadSlots<'v> {
     occupied: [u64; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
     /// Whether `occupied` has bits set.
     check: bool,
+    /// The triangle whose quads arrive now.
+    triangle: TriangleFields<'v>,
+    /// Slots below this one hold an earlier triangle's fields: the slots from `held`
+    /// on take the triangle's where it begins, these once they are shaded.
+    stale: usize,
 }
 
 /// The bit of [`QuadSlots::occupied`] of the quad at tile-local `(lx, ly)`.
@@ -162,27 +243,40 @@ impl<'v> QuadSlots<'v> {
         };
         QuadSlots {
             quads: [empty; BATCH],
-            places: [QuadPlace {
-                lx: 0,
-                ly: 0,
-                idx: [0; 4],
-            }; BATCH],
+            places: [QuadPlace { lx: 0, ly: 0 }; BATCH],
             out: [(V4::default(), LaneMask::NONE); BATCH],
             held: 0,
             occupied: [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize],
             check: false,
+            triangle: TriangleFields {
+                front_facing: true,
+                primitive_id: 0,
+                varyings: [&[]; 3],
+            },
+            stale: 0,
         }
     }
 
     /// Marks the positions of the quads held (of earlier triangles) before a
-    /// triangle's quads arrive, so that [`Self::holds_at`] finds them.
+    /// triangle's quads arrive, so that [`Self::holds_at`] finds them, and gives the
+    /// free slots the triangle's fields (its vertex rows `rows`, cut once per triangle
+    /// and tile).
     #[inline(always)]
-    pub fn begin_triangle(&mut self) {
+    pub fn begin_triangle(&mut self, t: &SetupTriangle, rows: [&'v [f32]; 3]) {
         for p in &self.places[..self.held] {
             let (w, bit) = position_bit(p.lx, p.ly);
             self.occupied[w] |= bit;
             self.check = true;
         }
+        self.triangle = TriangleFields {
+            front_facing: t.front_facing,
+            primitive_id: t.primitive_id,
+            varyings: rows,
+        };
+        for q in &mut self.quads[self.held..] {
+            self.triangle.set(q);
+        }
+        self.stale = self.held;
     }
 
     /// Whether a quad is held at tile-local `(lx, ly)`: it must be written before
@@ -200,7 +294,7 @@ impl<'v> QuadSlots<'v> {
     pub fn flush<FS: FragmentShader + ?Sized>(
         &mut self,
         draw: &DrawState<'_, FS>,
-        tile: &mut TileTarget<'_>,
+        tile: &mut TileView<'_>,
         stats: &mut QuadStats,
     ) {
         let n = self.held;
@@ -209,10 +303,26 @@ impl<'v> QuadSlots<'v> {
         }
         let out = &mut self.out[..n];
         draw.shader.shade_batch_kept(&self.quads[..n], out);
+        // The draw's write state, read once a batch.
+        let replace = draw.state.blend == Blend::Replace && tile.invocations.is_none();
+        let depth_write = draw.state.depth_write;
+        let mut whole = 0u64;
         for ((q, p), &(color, kept)) in self.quads[..n].iter().zip(&self.places[..n]).zip(&*out) {
-            write_quad(draw, tile, q, p, color, kept, stats);
+            let live = q.live & kept;
+            if replace && live == LaneMask::ALL {
+                write_whole_quad(tile, p, color, q.depth, depth_write);
+                whole += 1;
+            } else {
+                write_quad(draw, tile, live, q.depth, p, color, stats);
+            }
         }
+        stats.quads_shaded += n as u64;
+        stats.live_lanes += 4 * whole;
         self.held = 0;
+        for q in &mut self.quads[..self.stale] {
+            self.triangle.set(q);
+        }
+        self.stale = 0;
         if self.check {
             self.occupied = [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize];
             self.check = false;
@@ -229,8 +339,7 @@ impl<'v> QuadSlots<'v> {
         &mut self,
         draw: &DrawState<'v, FS>,
         t: &SetupTriangle,
-        rows: &[&'v [f32]; 3],
-        tile: &mut TileTarget<'_>,
+        tile: &mut TileView<'_>,
         lx: u32,
         ly: u32,
         coverage: LaneMask,
@@ -239,7 +348,7 @@ impl<'v> QuadSlots<'v> {
     ) {
         let i = self.held;
         let (quad, place) = (&mut self.quads[i], &mut self.places[i]);
-        if !prepare_quad(draw, t, rows, tile, lx, ly, coverage, e, stats, quad, place) {
+        if !prepare_quad(draw, t, tile, lx, ly, coverage, e, stats, quad, place) {
             return;
         }
         self.held = i + 1;
@@ -252,14 +361,14 @@ impl<'v> QuadSlots<'v> {
 /// Sets up one quad at tile-local `(lx, ly)` whose covered lanes are `coverage`, given
 /// the exact edge values `e[edge][lane]` of its pixel centres (integers, in `f64`), into `out`:
 /// barycentrics, depth and the early depth test. False if no lane passes (counted as
-/// depth-culled).
+/// depth-culled). The triangle's own fields are the slot's already
+/// ([`QuadSlots::begin_triangle`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
-    rows: &[&'v [f32]; 3],
-    tile: &TileTarget<'_>,
+    tile: &TileView<'_>,
     lx: u32,
     ly: u32,
     coverage: LaneMask,
@@ -278,19 +387,12 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
         }
     }
     let depth = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
-    let mut idx = [0usize; 4];
-    for l in 0..4 {
-        idx[l] = TileTarget::index(lx + LANE_OFFSETS[l].0, ly + LANE_OFFSETS[l].1);
-    }
-
     // All four stored depths are read (the tile buffer is whole even at the target's
     // edge) and compared at once; uncovered lanes are masked off after.
-    // Two row slices of two, checked once each (lanes 0, 1 and 2, 3 are adjacent).
-    let (top, bottom) = (
-        &tile.depth[idx[0]..idx[0] + 2],
-        &tile.depth[idx[2]..idx[2] + 2],
-    );
-    let stored = [top[0], top[1], bottom[0], bottom[1]];
+    let top = quad_index(lx, ly);
+    let bottom = top + TILE_SIZE as usize;
+    let d = &tile.depth;
+    let stored = [d[top], d[top + 1], d[bottom], d[bottom + 1]];
     let live = LaneMask(draw.state.depth_compare.passes_mask(depth.0, stored)) & coverage;
     if live.is_empty() {
         stats.quads_depth_culled += 1;
@@ -311,10 +413,7 @@ fn prepare_quad<'v, FS: FragmentShader + ?Sized>(
     ];
     q.depth = depth;
     q.inv_w = inv_w;
-    q.front_facing = t.front_facing;
-    q.primitive_id = t.primitive_id;
-    q.varyings = *rows;
-    *place = QuadPlace { lx, ly, idx };
+    *place = QuadPlace { lx, ly };
     true
 }
 
@@ -347,36 +446,43 @@ fn lane_pixels(c: &V4) -> [[f32; 4]; 4] {
     }
 }
 
-/// Writes a shaded quad's live lanes that the shader kept (colour, replace or add, and
-/// depth if enabled) and counts it; discarded lanes count as helpers.
+/// Writes a shaded quad whose four lanes are live and whose colour replaces the
+/// target's (nearly every quad inside a triangle): its two rows as two pixels each,
+/// without a branch per lane. The values written are those of [`write_quad`].
+#[inline(always)]
+fn write_whole_quad(
+    tile: &mut TileView<'_>,
+    p: &QuadPlace,
+    color: V4,
+    depth: F4,
+    depth_write: bool,
+) {
+    let px = lane_pixels(&color);
+    let top = quad_index(p.lx, p.ly);
+    let bottom = top + TILE_SIZE as usize;
+    tile.color[top..top + 2].copy_from_slice(&px[..2]);
+    tile.color[bottom..bottom + 2].copy_from_slice(&px[2..]);
+    if depth_write {
+        tile.depth[top..top + 2].copy_from_slice(&depth.0[..2]);
+        tile.depth[bottom..bottom + 2].copy_from_slice(&depth.0[2..]);
+    }
+}
+
+/// Writes a shaded quad's lanes `live` (live and kept by the shader: colour, replace
+/// or add, and depth if enabled) and counts its lanes; the others count as helpers.
+/// The caller counts the quad.
 #[inline(always)]
 fn write_quad<FS: FragmentShader + ?Sized>(
     draw: &DrawState<'_, FS>,
-    tile: &mut TileTarget<'_>,
-    q: &Quad<'_>,
+    tile: &mut TileView<'_>,
+    live: LaneMask,
+    depth: F4,
     p: &QuadPlace,
     color: V4,
-    kept: LaneMask,
     stats: &mut QuadStats,
 ) {
-    let (live, idx) = (q.live & kept, p.idx);
-    let depth = q.depth;
-    if live == LaneMask::ALL && draw.state.blend == Blend::Replace && tile.invocations.is_none() {
-        // The common quad (every lane live, colour replaced, no invocation counts):
-        // its two rows as two slices each, checked once, without a branch per lane.
-        // The values written are those of the loop below.
-        let px = lane_pixels(&color);
-        let (top, bottom) = (idx[0], idx[2]);
-        tile.color[top..top + 2].copy_from_slice(&px[..2]);
-        tile.color[bottom..bottom + 2].copy_from_slice(&px[2..]);
-        if draw.state.depth_write {
-            tile.depth[top..top + 2].copy_from_slice(&depth.0[..2]);
-            tile.depth[bottom..bottom + 2].copy_from_slice(&depth.0[2..]);
-        }
-        stats.quads_shaded += 1;
-        stats.live_lanes += 4;
-        return;
-    }
+    let top = quad_index(p.lx, p.ly);
+    let idx = LANE_OFFSETS.map(|(x, y)| top + (y * TILE_SIZE + x) as usize);
     let inside = tile.inside_mask(p.lx, p.ly);
     for l in 0..4 {
         if live.contains(l) {
@@ -398,7 +504,6 @@ fn write_quad<FS: FragmentShader + ?Sized>(
             }
         }
     }
-    stats.quads_shaded += 1;
     stats.live_lanes += live.count() as u64;
     stats.helper_lanes += 4 - live.count() as u64;
 }

@@ -27,7 +27,7 @@
 
 use super::bin::{edge_max, edge_min};
 use super::setup::SetupTriangle;
-use super::shade::{DrawState, QuadSlots, QuadStats};
+use super::shade::{DrawState, QuadSlots, QuadStats, TileView};
 use crate::quad::FragmentShader;
 use crate::target::{TileTarget, TILE_SIZE};
 use crate::wide::LaneMask;
@@ -62,6 +62,7 @@ pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
     tile: &mut TileTarget<'_>,
     stats: &mut QuadStats,
 ) {
+    let tile = &mut TileView::new(tile);
     let (tx0, ty0) = (tile.x0, tile.y0);
     let (tx1, ty1) = (tx0 + tile.width, ty0 + tile.height);
     // The quads held back to be shaded together (across blocks and triangles).
@@ -80,19 +81,19 @@ pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
         if x0 >= x1 || y0 >= y1 {
             continue;
         }
-        slots.begin_triangle();
         // The triangle's vertex rows, cut once here rather than for every quad.
         let rows = [
             draw.vertices.row(t.vertex[0]),
             draw.vertices.row(t.vertex[1]),
             draw.vertices.row(t.vertex[2]),
         ];
+        slots.begin_triangle(t, rows);
         let mut by = y0 & !(BLOCK_SIZE - 1);
         while by < y1 {
             let mut bx = x0 & !(BLOCK_SIZE - 1);
             while bx < x1 {
                 let clip = (x0, y0, x1, y1);
-                rasterize_block(draw, t, &rows, tile, &mut slots, stats, bx, by, clip);
+                rasterize_block(draw, t, tile, &mut slots, stats, bx, by, clip);
                 bx += BLOCK_SIZE;
             }
             by += BLOCK_SIZE;
@@ -107,8 +108,7 @@ pub(crate) fn rasterize_tile<'v, FS: FragmentShader + ?Sized>(
 fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
     draw: &DrawState<'v, FS>,
     t: &SetupTriangle,
-    rows: &[&'v [f32]; 3],
-    tile: &mut TileTarget<'_>,
+    tile: &mut TileView<'_>,
     slots: &mut QuadSlots<'v>,
     stats: &mut QuadStats,
     bx: u32,
@@ -147,18 +147,69 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
         step_y[k] = (2 * edge.b) as f64;
         bias[k] = edge.top_left_bias as f64;
     }
+    // A block inside all three edges and inside the box (most of a large triangle's):
+    // every quad's four lanes are covered, known without a test a quad.
+    let edges = BlockEdges {
+        row,
+        step_x,
+        step_y,
+        bias,
+    };
+    let quads = (sx, sy, qx1, qy1);
+    if full && (qx0, qy0, qx1, qy1) == (bx, by, bx + BLOCK_SIZE, by + BLOCK_SIZE) {
+        block_quads::<true, FS>(draw, t, tile, slots, stats, &edges, true, quads, (x1, y1));
+    } else {
+        block_quads::<false, FS>(draw, t, tile, slots, stats, &edges, full, quads, (x1, y1));
+    }
+}
+
+/// A block's edge values at its first quad's pixel centres, their steps from quad to
+/// quad, and the edges' top-left biases, all exact integers in `f64`.
+struct BlockEdges {
+    row: [[f64; 4]; 3],
+    step_x: [f64; 3],
+    step_y: [f64; 3],
+    bias: [f64; 3],
+}
+
+/// The quads of a block from `(sx, sy)` up to `(qx1, qy1)`, handed to the slots where
+/// a lane is covered; `full` where the block is inside all three edges, `INTERIOR`
+/// where it is also inside the box (`x1`, `y1`), so every lane is covered.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn block_quads<'v, const INTERIOR: bool, FS: FragmentShader + ?Sized>(
+    draw: &DrawState<'v, FS>,
+    t: &SetupTriangle,
+    tile: &mut TileView<'_>,
+    slots: &mut QuadSlots<'v>,
+    stats: &mut QuadStats,
+    edges: &BlockEdges,
+    full: bool,
+    (sx, sy, qx1, qy1): (u32, u32, u32, u32),
+    (x1, y1): (u32, u32),
+) {
+    let mut row = edges.row;
     let mut qy = sy;
     while qy < qy1 {
         let mut e = row;
         let mut qx = sx;
         while qx < qx1 {
-            let covered = if full { 0xF } else { coverage_bits(&e, &bias) };
             let (lx, ly) = (qx - tile.x0, qy - tile.y0);
-            // Pixels past the box (when the box ends mid-quad) are outside the
-            // triangle anyway; pixels past the target's edge are never covered: the
-            // box is clipped to the tile's part of the target, so box_mask is also
-            // the tile's inside mask.
-            let coverage = LaneMask(covered) & box_mask(qx, qy, x1, y1);
+            let coverage = if INTERIOR {
+                LaneMask::ALL
+            } else {
+                let covered = if full {
+                    0xF
+                } else {
+                    coverage_bits(&e, &edges.bias)
+                };
+                // Pixels past the box (when the box ends mid-quad) are outside the
+                // triangle anyway; pixels past the target's edge are never covered: the
+                // box is clipped to the tile's part of the target, so box_mask is also
+                // the tile's inside mask.
+                LaneMask(covered) & box_mask(qx, qy, x1, y1)
+            };
+            debug_assert!(INTERIOR <= (coverage == box_mask(qx, qy, x1, y1)));
             debug_assert!((coverage & !tile.inside_mask(lx, ly)).is_empty());
             if !coverage.is_empty() {
                 // A held quad at this position must be written before this one's
@@ -166,16 +217,16 @@ fn rasterize_block<'v, FS: FragmentShader + ?Sized>(
                 if slots.holds_at(lx, ly) {
                     slots.flush(draw, tile, stats);
                 }
-                slots.push(draw, t, rows, tile, lx, ly, coverage, &e, stats);
+                slots.push(draw, t, tile, lx, ly, coverage, &e, stats);
             }
-            for (ek, &s) in e.iter_mut().zip(&step_x) {
+            for (ek, &s) in e.iter_mut().zip(&edges.step_x) {
                 for v in ek.iter_mut() {
                     *v += s;
                 }
             }
             qx += 2;
         }
-        for (rk, &s) in row.iter_mut().zip(&step_y) {
+        for (rk, &s) in row.iter_mut().zip(&edges.step_y) {
             for v in rk.iter_mut() {
                 *v += s;
             }
