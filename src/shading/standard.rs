@@ -531,15 +531,16 @@ impl StandardShader<'_> {
     }
 
     /// [`Self::radiance_general_fixed`] with the per-material setup `u` given, and for
-    /// a draw prepared ahead ([`StandardDraw`]) its lights' directions `pre`: a pair
-    /// kernel then reads them instead of recomputing them on every pair.
+    /// a draw prepared ahead ([`StandardDraw`]) its first directional lights at the
+    /// lanes `pre` ([`LaneLights`]): a pair kernel sets both up once a batch and reads
+    /// them instead of recomputing them on every pair.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn radiance_general_uniform<L: PerQuad>(
         &self,
         fixed: Branches<'_>,
         u: &LaneUniforms<L>,
-        pre: Option<&DrawUniforms>,
+        pre: Option<&LaneLights<L>>,
         s: &Surface<L>,
         t: V3<L>,
         b: V3<L>,
@@ -553,7 +554,7 @@ impl StandardShader<'_> {
             glints,
         } = fixed;
         let n = s.normal;
-        let v = normalize_or(V3::splat(self.eye) - s.position, n);
+        let v = normalize_or(u.eye - s.position, n);
         let m = &self.material;
         let (f0, diffuse, at2, ab2) = (u.f0, u.diffuse, u.at2, u.ab2);
         let ndv = n.dot(v).at_least(1e-4);
@@ -573,8 +574,11 @@ impl StandardShader<'_> {
         let mut c = u.ambient;
         for (i, light) in self.lights.iter().enumerate() {
             let (l, e) = match pre {
-                Some(p) => p.incident(i, light, s.position),
-                None => light.incident(s.position),
+                Some(LaneLights(p)) if i < PREPARED_LIGHTS => match p[i] {
+                    Some(le) => le,
+                    None => light.incident(s.position),
+                },
+                _ => light.incident(s.position),
             };
             let h = normalize_or(l + v, n);
             let ndl = n.dot(l).at_least(0.0);
@@ -877,6 +881,8 @@ struct LaneUniforms<L> {
     ambient: V3<L>,
     at2: L,
     ab2: L,
+    /// The eye position.
+    eye: V3<L>,
 }
 
 impl<L: Lanes> LaneUniforms<L> {
@@ -893,6 +899,7 @@ impl<L: Lanes> LaneUniforms<L> {
             ambient: base * V3::splat(sh.ambient),
             at2: L::splat(at2),
             ab2: L::splat(ab2),
+            eye: V3::splat(sh.eye),
         }
     }
 }
@@ -936,27 +943,37 @@ impl DrawUniforms {
     }
 
     #[inline(always)]
-    fn lanes<L: Lanes>(&self) -> LaneUniforms<L> {
+    fn lanes<L: Lanes>(&self, eye: Vec3) -> LaneUniforms<L> {
         LaneUniforms {
             f0: V3::splat(self.f0),
             diffuse: V3::splat(self.diffuse),
             ambient: V3::splat(self.ambient),
             at2: L::splat(self.at2),
             ab2: L::splat(self.ab2),
+            eye: V3::splat(eye),
         }
     }
 
-    /// [`ShaderLight::incident`] of light `i`, its direction read where it was prepared.
+    /// [`ShaderLight::incident`] of the first directional lights at the lanes, their
+    /// directions read where they were prepared (a directional light's is the same
+    /// at every point).
     #[inline(always)]
-    fn incident<L: Lanes>(&self, i: usize, light: &ShaderLight, p: V3<L>) -> (V3<L>, V3<L>) {
-        match *light {
-            ShaderLight::Directional { irradiance, .. } if i < PREPARED_LIGHTS => {
-                (V3::splat(self.directions[i]), V3::splat(irradiance))
+    fn lane_lights<L: Lanes>(&self, lights: &[ShaderLight]) -> LaneLights<L> {
+        let mut incident = [None; PREPARED_LIGHTS];
+        for (i, (le, light)) in incident.iter_mut().zip(lights).enumerate() {
+            if let ShaderLight::Directional { irradiance, .. } = *light {
+                *le = Some((V3::splat(self.directions[i]), V3::splat(irradiance)));
             }
-            _ => light.incident(p),
         }
+        LaneLights(incident)
     }
 }
+
+/// The incident direction and irradiance of a draw's first lights at the lanes,
+/// where a draw prepared them ([`DrawUniforms::lane_lights`]): a pair kernel reads
+/// them instead of computing them on every pair.
+#[derive(Clone, Copy)]
+struct LaneLights<L>([Option<(V3<L>, V3<L>)>; PREPARED_LIGHTS]);
 
 /// A [`StandardShader`] prepared for one draw: the specialised pair kernel its
 /// material takes and that kernel's uniform setup are chosen and computed once,
@@ -1222,7 +1239,7 @@ fn smooth_pair(
         type Output = [V4; 2];
         #[inline(always)]
         fn run(self) -> [V4; 2] {
-            self.pair.pair(self.a, self.b)
+            self.pair.pair(&self.pair.batch(), self.a, self.b)
         }
     }
     struct Run<'q, 'v> {
@@ -1273,7 +1290,11 @@ fn smooth_batch(
 /// AVX2 kernel).
 #[cfg(target_arch = "x86_64")]
 trait PairKernel {
-    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2];
+    /// What the kernel's pairs share, set up once a batch (in the kernel's lanes)
+    /// rather than once a pair.
+    type Batch;
+    fn batch(&self) -> Self::Batch;
+    fn pair(&self, batch: &Self::Batch, a: &Quad, b: &Quad) -> [V4; 2];
 }
 
 /// [`SmoothPairJob`] as a [`PairKernel`].
@@ -1285,12 +1306,33 @@ struct SmoothPairs<'s, 'a, const AA: u8, const BECKMANN: bool> {
 
 #[cfg(target_arch = "x86_64")]
 impl<const AA: u8, const BECKMANN: bool> PairKernel for SmoothPairs<'_, '_, AA, BECKMANN> {
+    /// The material's setup and the prepared lights at the lanes, and the filter
+    /// with its parameters.
+    type Batch = (LaneUniforms<F8>, Option<LaneLights<F8>>, SpecularAa);
     #[inline(always)]
-    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+    fn batch(&self) -> Self::Batch {
+        let sh = self.shader;
+        let u = match self.pre {
+            Some(p) => p.lanes(sh.eye),
+            None => LaneUniforms::new(sh, V3::splat(sh.material.base_color)),
+        };
+        // A match, not Option::map: no closure on lane values (see
+        // `radiance_general_uniform`).
+        #[allow(clippy::manual_map)]
+        let lights = match self.pre {
+            Some(p) => Some(p.lane_lights(sh.lights)),
+            None => None,
+        };
+        (u, lights, SmoothPairJob::<AA, BECKMANN>::specular_aa(sh))
+    }
+    #[inline(always)]
+    fn pair(&self, (u, lights, specular_aa): &Self::Batch, a: &Quad, b: &Quad) -> [V4; 2] {
         use crate::simd::Kernel;
         SmoothPairJob::<AA, BECKMANN> {
             shader: self.shader,
-            pre: self.pre,
+            lights: lights.as_ref(),
+            u,
+            specular_aa: *specular_aa,
             a,
             b,
         }
@@ -1306,8 +1348,11 @@ struct OriginalPairs<'s, 'a> {
 
 #[cfg(target_arch = "x86_64")]
 impl PairKernel for OriginalPairs<'_, '_> {
+    type Batch = ();
     #[inline(always)]
-    fn pair(&self, a: &Quad, b: &Quad) -> [V4; 2] {
+    fn batch(&self) {}
+    #[inline(always)]
+    fn pair(&self, _: &(), a: &Quad, b: &Quad) -> [V4; 2] {
         use crate::simd::Kernel;
         OriginalPairJob {
             shader: self.shader,
@@ -1335,15 +1380,16 @@ impl<P: PairKernel> crate::simd::Kernel for BatchJob<'_, '_, '_, P> {
     fn run(self) {
         let (quads, out) = (self.quads, self.out);
         let n = quads.len().min(out.len());
+        let batch = self.pair.batch();
         let mut i = 0;
         while i + 1 < n {
-            let [x, y] = self.pair.pair(&quads[i], &quads[i + 1]);
+            let [x, y] = self.pair.pair(&batch, &quads[i], &quads[i + 1]);
             out[i] = (x, LaneMask::ALL);
             out[i + 1] = (y, LaneMask::ALL);
             i += 2;
         }
         if i < n {
-            let [x, _] = self.pair.pair(&quads[i], &quads[i]);
+            let [x, _] = self.pair.pair(&batch, &quads[i], &quads[i]);
             out[i] = (x, LaneMask::ALL);
         }
     }
@@ -1385,23 +1431,25 @@ impl crate::simd::Kernel for OriginalPairJob<'_, '_, '_> {
 #[cfg(target_arch = "x86_64")]
 struct SmoothPairJob<'s, 'q, 'a, const AA: u8, const BECKMANN: bool> {
     shader: &'s StandardShader<'a>,
-    /// The draw's prepared setup, if it was prepared ([`StandardDraw`]).
-    pre: Option<&'s DrawUniforms>,
+    /// The draw's prepared lights, if it was prepared ([`StandardDraw`]).
+    lights: Option<&'s LaneLights<F8>>,
+    /// The material's setup at the lanes, from the draw's [`DrawUniforms`] where it
+    /// was prepared, else from the shader.
+    u: &'s LaneUniforms<F8>,
+    /// [`Self::specular_aa`].
+    specular_aa: SpecularAa,
     a: &'q Quad<'q>,
     b: &'q Quad<'q>,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
-    for SmoothPairJob<'_, '_, '_, AA, BECKMANN>
-{
-    type Output = [V4; 2];
+impl<const AA: u8, const BECKMANN: bool> SmoothPairJob<'_, '_, '_, AA, BECKMANN> {
+    /// The material's filter as the variant `AA` with its parameters: its
+    /// discriminant a constant.
     #[inline(always)]
-    fn run(self) -> [V4; 2] {
-        let (sh, qa, qb) = (self.shader, self.a, self.b);
+    fn specular_aa(sh: &StandardShader<'_>) -> SpecularAa {
         let aa = sh.material.specular_aa;
-        // The same variant with its parameters, its discriminant a constant.
-        let specular_aa = match AA {
+        match AA {
             0 => SpecularAa::None,
             1 => SpecularAa::Kaplanyan16 {
                 clamp: match aa {
@@ -1420,20 +1468,37 @@ impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
                 }
                 _ => SpecularAa::NORMAL_VARIANCE,
             },
-        };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<const AA: u8, const BECKMANN: bool> crate::simd::Kernel
+    for SmoothPairJob<'_, '_, '_, AA, BECKMANN>
+{
+    type Output = [V4; 2];
+    #[inline(always)]
+    fn run(self) -> [V4; 2] {
+        let (sh, qa, qb) = (self.shader, self.a, self.b);
         let fixed = Branches {
-            specular_aa,
+            specular_aa: self.specular_aa,
             ndf: if BECKMANN { Ndf::Beckmann } else { Ndf::Ggx },
             glints: None,
         };
         let s = Surface::from_pair(qa, qb);
         let (t, b) = quad_tangent_frame_pair(s.normal);
-        let u = match self.pre {
-            Some(p) => p.lanes(),
-            None => LaneUniforms::new(sh, V3::splat(sh.material.base_color)),
-        };
         let lanes = PairMask::join(qa.live, qb.live);
-        let c = sh.radiance_general_uniform(fixed, &u, self.pre, &s, t, b, None, Lobe::Quad, lanes);
+        let c = sh.radiance_general_uniform(
+            fixed,
+            self.u,
+            self.lights,
+            &s,
+            t,
+            b,
+            None,
+            Lobe::Quad,
+            lanes,
+        );
         let (ca, cb) = c.split();
         [ca.extend(F4::ONE), cb.extend(F4::ONE)]
     }
