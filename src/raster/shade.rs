@@ -19,11 +19,14 @@
 //! the submission order, as without batching.
 //!
 //! Per-triangle work stays out of the quad loop: the triangle's three vertex rows are
-//! cut once per triangle and tile ([`super::tile`]) and every quad only copies them. A
-//! quad whose four lanes are live and whose colour replaces the target's (nearly every
-//! quad inside a triangle) is written as two row slices of two pixels, the 4x4
-//! transpose from lanes to RGBA pixels in registers, with no branch per lane; the
-//! values are those of the per-lane loop the other quads take.
+//! cut once per triangle and tile ([`super::tile`]), and they, its facing and its
+//! primitive id are written into the batch's slots once a triangle, not once a quad.
+//! The quad's pixels are read and written through a view of the tile's buffers as
+//! whole tiles ([`TileView`]), so their indices need no bounds checks. A quad whose
+//! four lanes are live and whose colour replaces the target's (nearly every quad
+//! inside a triangle) is written as two row slices of two pixels, the 4x4 transpose
+//! from lanes to RGBA pixels in registers, with no branch per lane; the values are
+//! those of the per-lane loop the other quads take.
 
 use super::setup::SetupTriangle;
 use super::vertex::VertexBuffer;
@@ -185,8 +188,8 @@ impl<'v> TriangleFields<'v> {
 }
 
 /// The most quads the tile loop prepares before it shades them together
-/// ([`FragmentShader::shade_batch_kept`]): eight pairs.
-pub const BATCH: usize = 16;
+/// ([`FragmentShader::shade_batch_kept`]): sixteen pairs.
+pub const BATCH: usize = 32;
 
 /// Quads of a 64-pixel tile side.
 const QUADS_SIDE: u32 = crate::target::TILE_SIZE / 2;
@@ -194,7 +197,7 @@ const QUADS_SIDE: u32 = crate::target::TILE_SIZE / 2;
 /// The tile loop's batch: prepared quads wait here until [`BATCH`] are held, or a
 /// quad arrives at a position one of them holds, or the tile ends; then the shader
 /// runs on all of them at once ([`FragmentShader::shade_batch_kept`]: one entry into a
-/// specialised kernel for up to eight pairs, not one a pair) and they are written in
+/// specialised kernel for up to sixteen pairs, not one a pair) and they are written in
 /// the order they came. Quads are prepared in place: moving a `Quad` (192 bytes) in
 /// and out of an `Option` showed as store-forwarding stalls (its piecewise stores
 /// feeding the wide loads that copy it); in place they do not.
@@ -346,7 +349,10 @@ impl<'v> QuadSlots<'v> {
         e: &[[f64; 4]; 3],
         stats: &mut QuadStats,
     ) {
-        let i = self.held;
+        // `held` is below BATCH (a full batch is shaded at once): the mask changes
+        // nothing and spares the slot's bounds check.
+        const _: () = assert!(BATCH.is_power_of_two());
+        let i = self.held % BATCH;
         let (quad, place) = (&mut self.quads[i], &mut self.places[i]);
         if !prepare_quad(draw, t, tile, lx, ly, coverage, e, stats, quad, place) {
             return;
