@@ -20,7 +20,8 @@
 //!
 //! Per-triangle work stays out of the quad loop: the triangle's three vertex rows are
 //! cut once per triangle and tile ([`super::tile`]), and they, its facing and its
-//! primitive id are written into the batch's slots once a triangle, not once a quad.
+//! primitive id are written into a batch slot when the triangle first uses it, and
+//! kept there from batch to batch while the triangle lasts, not once a quad.
 //! The quad's pixels are read and written through a view of the tile's buffers as
 //! whole tiles ([`TileView`]), so their indices need no bounds checks. A quad whose
 //! four lanes are live and whose colour replaces the target's (nearly every quad
@@ -169,8 +170,8 @@ fn quad_index(lx: u32, ly: u32) -> usize {
 }
 
 /// What a `Quad` takes from its triangle: the same for all the triangle's quads, so
-/// written into the slots once a triangle ([`QuadSlots::begin_triangle`]) rather than
-/// once a quad.
+/// written into a slot once while the triangle lasts ([`QuadSlots::current`]) rather
+/// than once a quad.
 #[derive(Clone, Copy)]
 struct TriangleFields<'v> {
     front_facing: bool,
@@ -188,8 +189,8 @@ impl<'v> TriangleFields<'v> {
 }
 
 /// The most quads the tile loop prepares before it shades them together
-/// ([`FragmentShader::shade_batch_kept`]): sixteen pairs.
-pub const BATCH: usize = 32;
+/// ([`FragmentShader::shade_batch_kept`]): eight pairs.
+pub const BATCH: usize = 16;
 
 /// Quads of a 64-pixel tile side.
 const QUADS_SIDE: u32 = crate::target::TILE_SIZE / 2;
@@ -197,7 +198,7 @@ const QUADS_SIDE: u32 = crate::target::TILE_SIZE / 2;
 /// The tile loop's batch: prepared quads wait here until [`BATCH`] are held, or a
 /// quad arrives at a position one of them holds, or the tile ends; then the shader
 /// runs on all of them at once ([`FragmentShader::shade_batch_kept`]: one entry into a
-/// specialised kernel for up to sixteen pairs, not one a pair) and they are written in
+/// specialised kernel for up to eight pairs, not one a pair) and they are written in
 /// the order they came. Quads are prepared in place: moving a `Quad` (192 bytes) in
 /// and out of an `Option` showed as store-forwarding stalls (its piecewise stores
 /// feeding the wide loads that copy it); in place they do not.
@@ -216,10 +217,13 @@ pub(crate) struct QuadSlots<'v> {
     check: bool,
     /// The triangle whose quads arrive now.
     triangle: TriangleFields<'v>,
-    /// Slots below this one hold an earlier triangle's fields: the slots from `held`
-    /// on take the triangle's where it begins, these once they are shaded.
-    stale: usize,
+    /// One bit per slot that holds the triangle's fields: a slot takes them when the
+    /// triangle's first quad in it arrives, and keeps them from batch to batch while
+    /// the triangle lasts.
+    current: u64,
 }
+
+const _: () = assert!(BATCH <= 64);
 
 /// The bit of [`QuadSlots::occupied`] of the quad at tile-local `(lx, ly)`.
 #[inline(always)]
@@ -256,14 +260,14 @@ impl<'v> QuadSlots<'v> {
                 primitive_id: 0,
                 varyings: [&[]; 3],
             },
-            stale: 0,
+            current: 0,
         }
     }
 
     /// Marks the positions of the quads held (of earlier triangles) before a
-    /// triangle's quads arrive, so that [`Self::holds_at`] finds them, and gives the
-    /// free slots the triangle's fields (its vertex rows `rows`, cut once per triangle
-    /// and tile).
+    /// triangle's quads arrive, so that [`Self::holds_at`] finds them, and takes the
+    /// triangle's fields (its vertex rows `rows`, cut once per triangle and tile) for
+    /// the slots its quads will fill.
     #[inline(always)]
     pub fn begin_triangle(&mut self, t: &SetupTriangle, rows: [&'v [f32]; 3]) {
         for p in &self.places[..self.held] {
@@ -276,10 +280,7 @@ impl<'v> QuadSlots<'v> {
             primitive_id: t.primitive_id,
             varyings: rows,
         };
-        for q in &mut self.quads[self.held..] {
-            self.triangle.set(q);
-        }
-        self.stale = self.held;
+        self.current = 0;
     }
 
     /// Whether a quad is held at tile-local `(lx, ly)`: it must be written before
@@ -322,10 +323,6 @@ impl<'v> QuadSlots<'v> {
         stats.quads_shaded += n as u64;
         stats.live_lanes += 4 * whole;
         self.held = 0;
-        for q in &mut self.quads[..self.stale] {
-            self.triangle.set(q);
-        }
-        self.stale = 0;
         if self.check {
             self.occupied = [0; (QUADS_SIDE * QUADS_SIDE / 64) as usize];
             self.check = false;
@@ -354,6 +351,10 @@ impl<'v> QuadSlots<'v> {
         const _: () = assert!(BATCH.is_power_of_two());
         let i = self.held % BATCH;
         let (quad, place) = (&mut self.quads[i], &mut self.places[i]);
+        if self.current & 1 << i == 0 {
+            self.triangle.set(quad);
+            self.current |= 1 << i;
+        }
         if !prepare_quad(draw, t, tile, lx, ly, coverage, e, stats, quad, place) {
             return;
         }

@@ -10,7 +10,7 @@
 //! every quad with at least one covered pixel is handed to [`super::shade`]. The
 //! exact integer edge values of the quad's four pixel centres travel with it, since
 //! they are also the barycentric numerators (in `f64`, exactly). Quads are shaded in
-//! batches of up to 32, gathered across blocks and triangles of the bin (see
+//! batches of up to 16, gathered across blocks and triangles of the bin (see
 //! [`super::shade`] for why the order of depth tests is kept).
 //!
 //! The whole tile loop, down to the shader call, is `#[inline(always)]` and runs as a
