@@ -15,8 +15,8 @@
 //!   by the frame's last draw, each tile by the worker that drew it, as soon as it is
 //!   drawn and still in cache: no float image and no pass over the target after the
 //!   draws (what a PNG gets), so an 8-bit frame costs what a float one does
-//!   (`scenes/perf/charts/perf.md`, full-screen pass at 1080p: 39.8 ms to RGBA8,
-//!   43.1 ms to a float image);
+//!   (`scenes/perf/charts/perf.md`, full-screen pass at 1080p: 49.5 ms to RGBA8,
+//!   49.8 ms to a float image);
 //! - [`Renderer::render`]: any view as a [`Rendered`] (the debug views, legends); the
 //!   debug views draw into the same kept target and buffers, so a view switch
 //!   allocates no frame either.
