@@ -41,14 +41,14 @@ use super::published::{
 use super::vmath::Real;
 use super::MAX_EXPECTED;
 use crate::shading::glints::footprint::pow2_f64;
+use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
+use crate::simd::{self, Kernel, SimdLevel};
+use crate::wide::{LaneMask, F4};
 
 #[cfg(target_arch = "x86_64")]
 mod columns;
 #[cfg(target_arch = "x86_64")]
 mod plans;
-use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
-use crate::simd::{self, Kernel, SimdLevel};
-use crate::wide::{LaneMask, F4};
 
 /// Cells a quad visits at most: [`MAX_ITERATIONS`] a lane.
 const CAP: usize = 4 * MAX_ITERATIONS as usize;
