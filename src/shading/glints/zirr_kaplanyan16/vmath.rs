@@ -329,7 +329,7 @@ mod avx2 {
                 let k = _mm256_min_ps(_mm256_max_ps(i.0, _mm256_setzero_ps()), last);
                 // Eight row loads and a transpose, not four gathers: in a perf
                 // profile of a ZK16 frame on Zen 3 the gathers drew about 7% of the
-                // samples for 0.3% of the instructions.
+                // samples for 0.2% of the instructions.
                 let mut k8 = [0i32; 8];
                 _mm256_storeu_si256(k8.as_mut_ptr().cast(), _mm256_cvttps_epi32(k));
                 let row = |j: usize| _mm_loadu_ps(t.as_ptr().add(k8[j] as usize).cast());

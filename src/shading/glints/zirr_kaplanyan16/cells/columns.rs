@@ -24,26 +24,6 @@ use std::arch::x86_64::*;
 use super::super::published::MAX_COLUMNS;
 use super::{Batch, CAP};
 
-/// Per keep mask of four cells, the `vpermps` indices that move the kept cells'
-/// `f64`s (two `f32` halves each) to the front, in order.
-const PACK_F64: [[i32; 8]; 16] = {
-    let mut t = [[0i32; 8]; 16];
-    let mut m = 0;
-    while m < 16 {
-        let (mut k, mut i) = (0usize, 0i32);
-        while i < 4 {
-            if (m >> i) & 1 == 1 {
-                t[m][2 * k] = 2 * i;
-                t[m][2 * k + 1] = 2 * i + 1;
-                k += 1;
-            }
-            i += 1;
-        }
-        m += 1;
-    }
-    t
-};
-
 /// Per keep mask of four cells, the `vpermilps` indices that move the kept cells'
 /// `i32`s to the front, in order.
 const PACK_I32: [[i32; 4]; 16] = {
@@ -57,6 +37,23 @@ const PACK_I32: [[i32; 4]; 16] = {
                 k += 1;
             }
             i += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+/// [`PACK_I32`] for `f64`s: the kept cells' two `f32` halves each, as `vpermps`
+/// indices.
+const PACK_F64: [[i32; 8]; 16] = {
+    let mut t = [[0i32; 8]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let mut k = 0;
+        while k < 4 {
+            t[m][2 * k] = 2 * PACK_I32[m][k];
+            t[m][2 * k + 1] = 2 * PACK_I32[m][k] + 1;
+            k += 1;
         }
         m += 1;
     }
@@ -77,6 +74,17 @@ const SPREAD: [u32; 16] = {
     }
     t
 };
+
+/// `a` and `b` interleaved, `[a0 b0 a1 b1]` and `[a2 b2 a3 b3]`: per two lanes, the
+/// lane's two values (its two rows, or its two grids) side by side.
+#[inline(always)]
+pub(super) unsafe fn interleave(a: __m256d, b: __m256d) -> [__m256d; 2] {
+    let (lo, hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+    [
+        _mm256_permute2f128_pd::<0x20>(lo, hi),
+        _mm256_permute2f128_pd::<0x31>(lo, hi),
+    ]
+}
 
 /// Indices below this in magnitude truncate (`v + 0.5`) into an `i32`, `is0 + 1` too.
 const I32_SAFE: f64 = 2_147_483_645.0;
@@ -171,14 +179,7 @@ pub(super) unsafe fn walk_quad(b: &mut Batch) -> Option<[u32; 4]> {
             // long-axis index [l0 l0 l1 l1], short-axis [r0 r1 r0 r1], coverage.
             let long = [_mm_unpacklo_epi32(rl, rl), _mm_unpackhi_epi32(rl, rl)];
             let short = [_mm_unpacklo_epi32(r0, r1), _mm_unpackhi_epi32(r0, r1)];
-            let (ulo, uhi) = (
-                _mm256_unpacklo_pd(cov0, cov1),
-                _mm256_unpackhi_pd(cov0, cov1),
-            );
-            let cover = [
-                _mm256_permute2f128_pd::<0x20>(ulo, uhi),
-                _mm256_permute2f128_pd::<0x31>(ulo, uhi),
-            ];
+            let cover = interleave(cov0, cov1);
             let keep = SPREAD[_mm256_movemask_pd(row0) as usize]
                 | SPREAD[_mm256_movemask_pd(row1) as usize] << 1;
             for q in 0..2 {

@@ -16,6 +16,7 @@ use std::f64::consts::PI;
 
 use super::super::published::{MaterialPlan, UV_OFFSET};
 use super::super::{MAX_EXPECTED, MIN_COS};
+use super::columns::interleave;
 use super::Grids;
 use crate::shading::glints::footprint::{pow2_f64, MAX_LEVEL, MIN_LEVEL};
 use crate::shading::glints::{GlintInput, GlintParams};
@@ -34,12 +35,9 @@ unsafe fn lanewise(x: __m256d, f: fn(f64) -> f64) -> __m256d {
 /// and the same for lanes 2 and 3.
 #[inline(always)]
 unsafe fn by_slot(g0: __m256d, g1: __m256d, dst: &mut [f64; 8]) {
-    let (lo, hi) = (_mm256_unpacklo_pd(g0, g1), _mm256_unpackhi_pd(g0, g1));
-    _mm256_storeu_pd(dst.as_mut_ptr(), _mm256_permute2f128_pd::<0x20>(lo, hi));
-    _mm256_storeu_pd(
-        dst[4..].as_mut_ptr(),
-        _mm256_permute2f128_pd::<0x31>(lo, hi),
-    );
+    let [lo, hi] = interleave(g0, g1);
+    _mm256_storeu_pd(dst.as_mut_ptr(), lo);
+    _mm256_storeu_pd(dst[4..].as_mut_ptr(), hi);
 }
 
 /// Plans the lanes of `lanes` whose plan is a walk, as `lane_plan` and
