@@ -12,10 +12,12 @@
 //! `pcg4d`s and the cone index, [`uniforms_soa`]) run eight cells a step in `u32`
 //! lanes; the sizes (`erfinv`, trial count) [`Real::LANES`] at a time (eight with
 //! AVX2 and AVX-512: one register of eight `f32`, which pads a quad's last batch less
-//! than two would); the counts over the same batches of consecutive
-//! cells (`approx_binomial`: the normal approximation where any lane of the batch
-//! takes it, the inversion where any does not, with the normal lanes done from its
-//! start); then the `D`s times the coverage weights, summed per lane and grid in the
+//! than two would); the counts, each cell sorted by how its count is drawn: 0 where a
+//! bound shows that the inversion would give 0 (`draws::known_zero`, no logarithm or
+//! exponential: most cells of a sparse glint material), else packed with the cells of
+//! its branch (the normal approximation or the inversion), so that a batch computes
+//! one branch, where batches of consecutive cells often needed both; then the `D`s
+//! times the coverage weights, summed per lane and grid in the
 //! walk's order. The binomial's inversion loop runs until every lane of a batch has
 //! its count (a mask of the lanes still drawing), at most `EXACT_STEPS + 1` steps; the
 //! bracket's `ln(1 - p)` and odds come from a table of the quantised probabilities
@@ -33,7 +35,7 @@
 
 use std::marker::PhantomData;
 
-use super::draws::{approx_binomial, cell_d, sizes};
+use super::draws::{binomial_interp, cell_d, inverted, normal_count, sizes, takes_normal};
 use super::published::{
     lane_plan, rounded_index, uniforms_soa, LanePlan, MaterialPlan, ZirrKaplanyan16, MAX_COLUMNS,
     MAX_ITERATIONS,
@@ -84,17 +86,75 @@ struct Batch {
     pmf: [f32; LEN],
     clamp: [f32; LEN],
     to_d: [f32; LEN],
-    /// The draws' intermediates: trial and expected counts, the count, and the cells
-    /// of each branch.
-    trials: [f32; LEN],
+    /// The draws' intermediates: the expected count and the count.
     expected: [f32; LEN],
     count: [f32; LEN],
+    /// The cells whose count takes the normal approximation, and those whose count
+    /// is inverted, packed.
+    normal: Draws,
+    inverted: Draws,
     len: usize,
     /// The quad's grids, set before the walk.
     grids: Grids,
     /// Per slot, the sum of its cells' coverage weights in the order they are walked
     /// (summed by the walk).
     weight: [f64; 8],
+}
+
+/// Cells whose counts are drawn the same way, packed: their uniform, trial count and
+/// probability, and where each came from in the walk's order (as the bits of an
+/// `f32`: [`Real::indices`]).
+struct Draws {
+    u: [f32; LEN],
+    n: [f32; LEN],
+    p: [f32; LEN],
+    at: [f32; LEN],
+    len: usize,
+}
+
+impl Draws {
+    fn new() -> Draws {
+        Draws {
+            u: [0.0; LEN],
+            n: [0.0; LEN],
+            p: [0.0; LEN],
+            at: [0.0; LEN],
+            len: 0,
+        }
+    }
+
+    /// Appends the lanes of `keep`.
+    #[inline(always)]
+    fn push<R: Real>(&mut self, keep: R::Mask, u: R, n: R, p: R, at: R) {
+        let (pack, kept) = R::pack_of(keep);
+        // len + LANES <= LEN: at most CAP cells are pushed.
+        let j = self.len.min(CAP);
+        u.packed(pack).store(&mut self.u, j);
+        n.packed(pack).store(&mut self.n, j);
+        p.packed(pack).store(&mut self.p, j);
+        at.packed(pack).store(&mut self.at, j);
+        self.len = j + kept;
+    }
+
+    /// Pads the last batch with draws that take no branch of note (`p = 0`: no
+    /// draw) and returns the end of the batches.
+    #[inline(always)]
+    fn pad<R: Real>(&mut self) -> usize {
+        let n = self.len.min(CAP);
+        self.u[n..n + PAD].fill(0.5);
+        self.n[n..n + PAD].fill(0.0);
+        self.p[n..n + PAD].fill(0.0);
+        n.div_ceil(R::LANES) * R::LANES
+    }
+
+    /// Writes each packed cell's count (in `u`, its uniform's place) to `count`.
+    #[inline(always)]
+    fn scatter(&self, count: &mut [f32; LEN]) {
+        let n = self.len.min(CAP);
+        for (&at, &k) in self.at[..n].iter().zip(&self.u[..n]) {
+            count[(at.to_bits() as usize).min(CAP)] = k;
+        }
+    }
 }
 
 /// The quad's grids by `2 lane + grid` (the example's per-grid walk constants)
@@ -234,9 +294,10 @@ impl Batch {
             pmf: [0.0; LEN],
             clamp: [0.0; LEN],
             to_d: [0.0; LEN],
-            trials: [0.0; LEN],
             expected: [0.0; LEN],
             count: [0.0; LEN],
+            normal: Draws::new(),
+            inverted: Draws::new(),
             len: 0,
             grids: Grids::new(),
             weight: [0.0; 8],
@@ -374,9 +435,11 @@ impl Batch {
 
     /// Runs the buffered draws, [`Real::LANES`] at a time, and returns each slot's sum
     /// of `coverage D`, added in the order the cells were walked. The sizes run over
-    /// all cells; the counts over the cells of each branch apart (the normal
-    /// approximation's, then the inversion's), so that a batch computes one branch,
-    /// not both: each lane's operations are those of `draw`, so the bits are.
+    /// all cells, which are then sorted by how their count is drawn: 0 where
+    /// [`known_zero`](super::draws::known_zero) says so, and the others packed into the normal approximation's
+    /// and the inversion's cells, so that a batch computes one branch, not both, and
+    /// the inversion only where it is needed. Each lane's operations are those of
+    /// `draw`, so the bits are.
     #[inline(always)]
     fn flush<R: Real>(&mut self, variation: f32) -> ([f64; 8], [f64; 8]) {
         let n = self.len.min(CAP);
@@ -389,25 +452,36 @@ impl Batch {
         self.clamp[n..n + PAD].fill(0.0);
         self.to_d[n..n + PAD].fill(0.0);
         let variation = R::splat(variation);
+        self.normal.len = 0;
+        self.inverted.len = 0;
         for i in (0..end).step_by(R::LANES) {
             let (_, t, e) = sizes(
                 R::load(&self.var_u, i),
                 R::load(&self.expected0, i),
                 variation,
             );
-            t.store(&mut self.trials, i);
             e.store(&mut self.expected, i);
+            let (u, p) = (R::load(&self.u, i), R::load(&self.pmf, i));
+            let normal = takes_normal(t, p);
+            let at = R::indices(i as u32);
+            self.normal.push(normal, u, t, p, at);
+            self.inverted.push(inverted(normal, u, t, p), u, t, p, at);
+            // The known zeros keep this; the others are scattered below.
+            R::splat(0.0).store(&mut self.count, i);
         }
-        // The counts, a batch of consecutive cells at a time: each branch where any
-        // lane takes it (the inversion with the normal lanes done from the start).
-        for i in (0..end).step_by(R::LANES) {
-            approx_binomial(
-                R::load(&self.u, i),
-                R::load(&self.trials, i),
-                R::load(&self.pmf, i),
-            )
-            .store(&mut self.count, i);
+        let d = &mut self.normal;
+        for i in (0..d.pad::<R>()).step_by(R::LANES) {
+            let (u, t, p) = (R::load(&d.u, i), R::load(&d.n, i), R::load(&d.p, i));
+            normal_count(u, t, p).store(&mut d.u, i);
         }
+        d.scatter(&mut self.count);
+        let d = &mut self.inverted;
+        for i in (0..d.pad::<R>()).step_by(R::LANES) {
+            let (u, t, p) = (R::load(&d.u, i), R::load(&d.n, i), R::load(&d.p, i));
+            let none = R::splat(1.0).lt(R::splat(0.0));
+            binomial_interp(u, t, p, none).store(&mut d.u, i);
+        }
+        d.scatter(&mut self.count);
         let mut reflection = [0.0f64; 8];
         let mut d = [0.0f32; 16];
         // The padding adds `0 * 0` to slot 0 (its `D` is 0: nothing is expected).

@@ -62,18 +62,52 @@ pub(super) fn erfinv<R: Real>(x: R) -> R {
 }
 
 /// The count among `n` trials with probability `p` for the uniform `u`: the normal
-/// approximation above `N p = 5` where a lane has it, else [`binomial_interp`].
+/// approximation above `N p = 5` where a lane has it, 0 where [`known_zero`] says
+/// so, else [`binomial_interp`].
 #[inline(always)]
 pub(super) fn approx_binomial<R: Real>(u: R, n: R, p: R) -> R {
     let normal = takes_normal(n, p);
     let mut k = R::splat(0.0);
     if R::any(normal) {
-        k = normal_count(u, n, p);
+        k = R::select(normal, normal_count(u, n, p), k);
     }
-    if !R::all(normal) {
-        k = R::select(normal, k, binomial_interp(u, n, p, normal));
+    let drawn = inverted(normal, u, n, p);
+    if R::any(drawn) {
+        k = R::select(drawn, binomial_interp(u, n, p, R::not(drawn)), k);
     }
     k
+}
+
+/// The lanes whose count [`binomial_interp`] must invert: neither `normal` nor
+/// [`known_zero`].
+#[inline(always)]
+pub(super) fn inverted<R: Real>(normal: R::Mask, u: R, n: R, p: R) -> R::Mask {
+    R::not(R::or(normal, known_zero(u, n, p)))
+}
+
+/// The lanes (not taking the normal approximation) whose [`binomial_interp`] is
+/// `+0` for a reason that needs no logarithm or exponential:
+/// - no draw: `p` NaN or at most `1e-30`, or `N` NaN or at most 0 (and `p < 1`);
+/// - `u` below both zero-count probabilities. The inversion's first test is
+///   `u < (1 - p_k)^ceil(N)` for the bracket `p_0 < p_1 = 0.9^floor(log_0.9 p')`,
+///   `p' = p N / ceil(N)`. Since `p_1 <= p' / 0.9` (up to rounding) and
+///   `(1 - x)^c >= 1 - c x` (Bernoulli), both exceed `1 - N p / 0.9`; the test
+///   takes `1 - 1.25 N p - 2^-16`, whose slack covers the `f32` rounding of the
+///   bracket, the logarithms and the exponentials many times over (`N >= 2^-20`
+///   keeps `p'` a normal float, so the bracket's mix weight is finite and the count
+///   `0 + 0 f` is `+0`). The test `known_zero_lanes_invert_to_zero` holds it.
+#[inline(always)]
+pub(super) fn known_zero<R: Real>(u: R, n: R, p: R) -> R::Mask {
+    let zero = R::splat(0.0);
+    let one = R::splat(1.0);
+    let drawing = R::and(R::splat(1e-30).lt(p), zero.lt(n));
+    let no_draw = R::and_not(R::not(drawing), one.le(p));
+    let bound = one - R::splat(1.25) * (n * p) - R::splat(1.0 / 65536.0);
+    let below = R::and(
+        R::and(p.lt(one), R::splat(1.0 / 1_048_576.0).le(n)),
+        u.lt(bound),
+    );
+    R::or(no_draw, R::and(drawing, below))
 }
 
 /// The lanes whose count comes from the normal approximation: `N p` above
@@ -275,6 +309,76 @@ mod tests {
                 want,
                 "lookup {k}"
             );
+        }
+    }
+
+    /// `known_zero` against the inversion it skips: wherever it holds, the
+    /// inversion's count is `+0`, at the lanes closest to its bound (`u` a few ulps
+    /// below it) over `p` and `N` across their ranges, on the quanta's edges and at
+    /// integer `N`; and it holds for most lanes well below the bound.
+    #[test]
+    fn known_zero_lanes_invert_to_zero() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut f = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut known, mut tried) = (0u32, 0u32);
+        for k in 0..400_000 {
+            let mut p = 10f64.powf(-31.0 * f()) as f32;
+            if k % 4 == 1 {
+                // On and next to a quantum 0.9^j.
+                let q = (0.9f64.powi((f() * 600.0) as i32) as f32).to_bits();
+                p = f32::from_bits(q + (f() * 5.0) as u32 - 2);
+            }
+            let mut n = 2f64.powf(-21.0 + 45.0 * f()) as f32;
+            if k % 3 == 1 {
+                let m = n.round().max(1.0).to_bits();
+                n = f32::from_bits(m + (f() * 5.0) as u32 - 2);
+            }
+            // The band around the zero-count probability `~ 1 - N p'` where a looser
+            // bound would fail, the ulps below this one, and anywhere.
+            let bound = 1.0 - 1.25 * (n * p) - 1.0 / 65536.0;
+            let u = match k % 3 {
+                0 => 1.0 - (n * p) * (0.8 + 0.6 * f() as f32),
+                1 => f32::from_bits(bound.to_bits().saturating_sub((f() * 4.0) as u32)),
+                _ => f() as f32,
+            };
+            if !(0.0..1.0).contains(&u) || !known_zero(u, n, p) {
+                continue;
+            }
+            let count = binomial_interp(u, n, p, false);
+            assert_eq!(count.to_bits(), 0, "u {u:e}, n {n:e}, p {p:e}: {count}");
+            known += 1;
+            tried += (k % 3 == 1) as u32;
+        }
+        assert!(
+            known > 100_000 && tried > 50_000,
+            "{known} known, {tried} at the bound"
+        );
+        // No draw: the inversion's own zero.
+        let no_draw = [
+            (1.0, f32::NAN),
+            (1.0, 0.0),
+            (1.0, 1e-31),
+            (0.0, 0.5),
+            (-1.0, 0.5),
+            (f32::NAN, 0.5),
+        ];
+        for (n, p) in no_draw {
+            assert!(known_zero(0.5, n, p), "n {n}, p {p}");
+            assert_eq!(binomial_interp(0.5, n, p, false).to_bits(), 0);
+        }
+        // Where the inversion may count, or its answer is not 0: not known.
+        for (u, n, p) in [
+            (0.9, 100.0, 0.01),
+            (0.5, 1.0, 1.0),
+            (0.5, 1e-7, 0.5),
+            (0.5, 0.0, 1.0),
+        ] {
+            assert!(!known_zero(u, n, p), "u {u}, n {n}, p {p}");
         }
     }
 

@@ -49,8 +49,19 @@ pub(crate) trait Real:
     fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// `a` and not `b`.
     fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    fn not(m: Self::Mask) -> Self::Mask;
     fn any(m: Self::Mask) -> bool;
     fn all(m: Self::Mask) -> bool;
+    /// A permutation that packs lanes to the front (see [`Real::packed`]).
+    type Pack: Copy;
+    /// The permutation that moves the lanes of `m` to the front, in order, and
+    /// their count.
+    fn pack_of(m: Self::Mask) -> (Self::Pack, usize);
+    /// The lanes permuted by `p` (the packed lanes first; the rest unspecified).
+    fn packed(self, p: Self::Pack) -> Self;
+    /// Lanes whose bit patterns are the integers `i, i + 1, .., i + LANES - 1` (an
+    /// index carried through the lanes' moves and permutations).
+    fn indices(i: u32) -> Self;
     fn to_bits(self) -> Self::Bits;
     fn from_bits(b: Self::Bits) -> Self;
     fn bits_add(b: Self::Bits, c: u32) -> Self::Bits;
@@ -144,8 +155,25 @@ impl Real for f32 {
         a & !b
     }
     #[inline(always)]
+    fn not(m: bool) -> bool {
+        !m
+    }
+    #[inline(always)]
     fn any(m: bool) -> bool {
         m
+    }
+    type Pack = ();
+    #[inline(always)]
+    fn pack_of(m: bool) -> ((), usize) {
+        ((), m as usize)
+    }
+    #[inline(always)]
+    fn packed(self, _: ()) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn indices(i: u32) -> f32 {
+        f32::from_bits(i)
     }
     #[inline(always)]
     fn all(m: bool) -> bool {
@@ -197,6 +225,25 @@ mod avx2 {
     use super::Real;
     use std::arch::x86_64::*;
     use std::ops::{Add, Div, Mul, Sub};
+
+    /// Per 8-bit lane mask, the indices of its set lanes in order, a nibble each
+    /// (nibble `k`: the `k`-th set lane).
+    const PACK8: [u32; 256] = {
+        let mut t = [0u32; 256];
+        let mut m = 0;
+        while m < 256 {
+            let (mut k, mut i) = (0, 0);
+            while i < 8 {
+                if (m >> i) & 1 == 1 {
+                    t[m] |= (i as u32) << (4 * k);
+                    k += 1;
+                }
+                i += 1;
+            }
+            m += 1;
+        }
+        t
+    };
 
     /// Eight `f32` lanes in one AVX register.
     #[derive(Clone, Copy)]
@@ -279,8 +326,37 @@ mod avx2 {
             unsafe { _mm256_andnot_ps(b, a) }
         }
         #[inline(always)]
+        fn not(m: __m256) -> __m256 {
+            unsafe { _mm256_xor_ps(m, _mm256_castsi256_ps(_mm256_set1_epi32(-1))) }
+        }
+        #[inline(always)]
         fn any(m: __m256) -> bool {
             unsafe { _mm256_movemask_ps(m) != 0 }
+        }
+        type Pack = __m256i;
+        #[inline(always)]
+        fn pack_of(m: __m256) -> (__m256i, usize) {
+            let bits = unsafe { _mm256_movemask_ps(m) } as usize & 0xFF;
+            // `vpermps` reads the low three bits of each index: nibble `k` of the
+            // entry, shifted down to lane `k`.
+            let nibbles = unsafe { _mm256_set1_epi32(PACK8[bits] as i32) };
+            let shifts = unsafe { _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28) };
+            (
+                unsafe { _mm256_srlv_epi32(nibbles, shifts) },
+                bits.count_ones() as usize,
+            )
+        }
+        #[inline(always)]
+        fn packed(self, p: __m256i) -> V8 {
+            unsafe { V8(_mm256_permutevar8x32_ps(self.0, p)) }
+        }
+        #[inline(always)]
+        fn indices(i: u32) -> V8 {
+            unsafe {
+                let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+                let i = _mm256_set1_epi32(i as i32);
+                V8(_mm256_castsi256_ps(_mm256_add_epi32(iota, i)))
+            }
         }
         #[inline(always)]
         fn all(m: __m256) -> bool {
