@@ -40,7 +40,7 @@ use super::published::{
     lane_plan, rounded_index, uniforms_soa, LanePlan, MaterialPlan, ZirrKaplanyan16, MAX_COLUMNS,
     MAX_ITERATIONS,
 };
-use super::vmath::Real;
+use super::vmath::{Pack, Pair, Real};
 use super::MAX_EXPECTED;
 use crate::shading::glints::footprint::pow2_f64;
 use crate::shading::glints::{GlintInput, GlintNdf, GlintOutput, GlintParams};
@@ -86,7 +86,8 @@ struct Batch {
     pmf: [f32; LEN],
     clamp: [f32; LEN],
     to_d: [f32; LEN],
-    /// The draws' intermediates: the expected count and the count.
+    /// The draws' intermediates: the expected count and the count (the trial count
+    /// between the sizes and the classes).
     expected: [f32; LEN],
     count: [f32; LEN],
     /// The cells whose count takes the normal approximation, and those whose count
@@ -125,7 +126,7 @@ impl Draws {
 
     /// Appends the lanes of `keep`.
     #[inline(always)]
-    fn push<R: Real>(&mut self, keep: R::Mask, u: R, n: R, p: R, at: R) {
+    fn push<R: Pack>(&mut self, keep: R::Mask, u: R, n: R, p: R, at: R) {
         let (pack, kept) = R::pack_of(keep);
         // len + LANES <= LEN: at most CAP cells are pushed.
         let j = self.len.min(CAP);
@@ -441,7 +442,7 @@ impl Batch {
     /// the inversion only where it is needed. Each lane's operations are those of
     /// `draw`, so the bits are.
     #[inline(always)]
-    fn flush<R: Real>(&mut self, variation: f32) -> ([f64; 8], [f64; 8]) {
+    fn flush<R: Pack>(&mut self, variation: f32) -> ([f64; 8], [f64; 8]) {
         let n = self.len.min(CAP);
         let end = n.div_ceil(R::LANES) * R::LANES;
         // Pad the last batch with draws that take no branch of note (p = 0).
@@ -454,13 +455,31 @@ impl Batch {
         let variation = R::splat(variation);
         self.normal.len = 0;
         self.inverted.len = 0;
-        for i in (0..end).step_by(R::LANES) {
+        // The sizes two batches a step (`Pair`: their long chains of dependent
+        // operations, the `ln` and the polynomial, interleaved), then the classes.
+        let mut i = 0;
+        while i + 2 * R::LANES <= end {
+            let (_, t, e) = sizes(
+                Pair::<R>::load(&self.var_u, i),
+                Pair::<R>::load(&self.expected0, i),
+                Pair(variation, variation),
+            );
+            e.store(&mut self.expected, i);
+            t.store(&mut self.count, i);
+            i += 2 * R::LANES;
+        }
+        if i < end {
             let (_, t, e) = sizes(
                 R::load(&self.var_u, i),
                 R::load(&self.expected0, i),
                 variation,
             );
             e.store(&mut self.expected, i);
+            t.store(&mut self.count, i);
+        }
+        for i in (0..end).step_by(R::LANES) {
+            // `count` holds the trial count until here.
+            let t = R::load(&self.count, i);
             let (u, p) = (R::load(&self.u, i), R::load(&self.pmf, i));
             let normal = takes_normal(t, p);
             let at = R::indices(i as u32);
@@ -475,8 +494,20 @@ impl Batch {
             normal_count(u, t, p).store(&mut d.u, i);
         }
         d.scatter(&mut self.count);
+        // The inversions two batches a step (`Pair`), the last alone.
         let d = &mut self.inverted;
-        for i in (0..d.pad::<R>()).step_by(R::LANES) {
+        let batches = d.pad::<R>();
+        let mut i = 0;
+        while i + 2 * R::LANES <= batches {
+            let load = |s: &[f32; LEN]| Pair::<R>::load(s, i);
+            let none = (
+                R::splat(1.0).lt(R::splat(0.0)),
+                R::splat(1.0).lt(R::splat(0.0)),
+            );
+            binomial_interp(load(&d.u), load(&d.n), load(&d.p), none).store(&mut d.u, i);
+            i += 2 * R::LANES;
+        }
+        if i < batches {
             let (u, t, p) = (R::load(&d.u, i), R::load(&d.n, i), R::load(&d.p, i));
             let none = R::splat(1.0).lt(R::splat(0.0));
             binomial_interp(u, t, p, none).store(&mut d.u, i);
@@ -513,7 +544,7 @@ struct QuadJob<'a, R> {
     lanes_type: PhantomData<R>,
 }
 
-impl<R: Real> Kernel for QuadJob<'_, R> {
+impl<R: Pack> Kernel for QuadJob<'_, R> {
     type Output = GlintOutput;
     #[inline(always)]
     fn run(self) -> GlintOutput {
@@ -564,7 +595,7 @@ pub(super) fn evaluate_quad_at(
 }
 
 #[inline(always)]
-fn evaluate_quad_batched<R: Real>(
+fn evaluate_quad_batched<R: Pack>(
     params: &GlintParams,
     input: &GlintInput,
     smooth: Option<F4>,
@@ -580,7 +611,7 @@ fn evaluate_quad_batched<R: Real>(
 }
 
 #[inline(always)]
-fn evaluate_in<R: Real>(
+fn evaluate_in<R: Pack>(
     b: &mut Batch,
     params: &GlintParams,
     input: &GlintInput,

@@ -22,6 +22,160 @@ use std::ops::{Add, Div, Mul, Sub};
 
 use crate::shading::glints::footprint::{floor_f32, floor_f64};
 
+/// Lanes that pack: one register's, whose lanes move to the front by one
+/// permutation.
+pub(crate) trait Pack: Real {
+    /// A permutation that packs lanes to the front (see [`Pack::packed`]).
+    type Perm: Copy;
+    /// The permutation that moves the lanes of `m` to the front, in order, and
+    /// their count.
+    fn pack_of(m: Self::Mask) -> (Self::Perm, usize);
+    /// The lanes permuted by `p` (the packed lanes first; the rest unspecified).
+    fn packed(self, p: Self::Perm) -> Self;
+    /// Lanes whose bit patterns are the integers `i, i + 1, .., i + LANES - 1` (an
+    /// index carried through the lanes' moves and permutations).
+    fn indices(i: u32) -> Self;
+}
+
+/// Two of `R`'s lane sets side by side, each operation on both halves in turn: two
+/// independent dependency chains interleaved, for loops whose chain is long next to
+/// their work (the sizes' `ln` and polynomial). Lane `k` of the pair is lane `k` of
+/// the first half, then of the second.
+#[derive(Clone, Copy)]
+pub(crate) struct Pair<R>(pub R, pub R);
+
+macro_rules! pair_op {
+    ($tr:ident, $f:ident) => {
+        impl<R: Real> $tr for Pair<R> {
+            type Output = Pair<R>;
+            #[inline(always)]
+            fn $f(self, o: Pair<R>) -> Pair<R> {
+                Pair(self.0.$f(o.0), self.1.$f(o.1))
+            }
+        }
+    };
+}
+pair_op!(Add, add);
+pair_op!(Sub, sub);
+pair_op!(Mul, mul);
+pair_op!(Div, div);
+
+impl<R: Real> Real for Pair<R> {
+    type Mask = (R::Mask, R::Mask);
+    type Bits = (R::Bits, R::Bits);
+    const LANES: usize = 2 * R::LANES;
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        Pair(R::splat(x), R::splat(x))
+    }
+    #[inline(always)]
+    fn load(s: &[f32], i: usize) -> Self {
+        Pair(R::load(s, i), R::load(s, i + R::LANES))
+    }
+    #[inline(always)]
+    fn store(self, s: &mut [f32], i: usize) {
+        self.0.store(s, i);
+        self.1.store(s, i + R::LANES);
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        Pair(self.0.floor(), self.1.floor())
+    }
+    #[inline(always)]
+    fn ceil(self) -> Self {
+        Pair(self.0.ceil(), self.1.ceil())
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        (self.0.lt(o.0), self.1.lt(o.1))
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self::Mask {
+        (self.0.le(o.0), self.1.le(o.1))
+    }
+    #[inline(always)]
+    fn is_nan(self) -> Self::Mask {
+        (self.0.is_nan(), self.1.is_nan())
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(R::select(m.0, a.0, b.0), R::select(m.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask {
+        (R::and(a.0, b.0), R::and(a.1, b.1))
+    }
+    #[inline(always)]
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask {
+        (R::or(a.0, b.0), R::or(a.1, b.1))
+    }
+    #[inline(always)]
+    fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask {
+        (R::and_not(a.0, b.0), R::and_not(a.1, b.1))
+    }
+    #[inline(always)]
+    fn not(m: Self::Mask) -> Self::Mask {
+        (R::not(m.0), R::not(m.1))
+    }
+    #[inline(always)]
+    fn any(m: Self::Mask) -> bool {
+        R::any(m.0) || R::any(m.1)
+    }
+    #[inline(always)]
+    fn all(m: Self::Mask) -> bool {
+        R::all(m.0) && R::all(m.1)
+    }
+    #[inline(always)]
+    fn to_bits(self) -> Self::Bits {
+        (self.0.to_bits(), self.1.to_bits())
+    }
+    #[inline(always)]
+    fn from_bits(b: Self::Bits) -> Self {
+        Pair(R::from_bits(b.0), R::from_bits(b.1))
+    }
+    #[inline(always)]
+    fn bits_add(b: Self::Bits, c: u32) -> Self::Bits {
+        (R::bits_add(b.0, c), R::bits_add(b.1, c))
+    }
+    #[inline(always)]
+    fn bits_and(b: Self::Bits, c: u32) -> Self::Bits {
+        (R::bits_and(b.0, c), R::bits_and(b.1, c))
+    }
+    #[inline(always)]
+    fn bits_or(b: Self::Bits, c: u32) -> Self::Bits {
+        (R::bits_or(b.0, c), R::bits_or(b.1, c))
+    }
+    #[inline(always)]
+    fn bits_shl23(b: Self::Bits) -> Self::Bits {
+        (R::bits_shl23(b.0), R::bits_shl23(b.1))
+    }
+    #[inline(always)]
+    fn bits_shr23(b: Self::Bits) -> Self::Bits {
+        (R::bits_shr23(b.0), R::bits_shr23(b.1))
+    }
+    #[inline(always)]
+    fn gather_rows(t: &[[f32; 4]], i: Self) -> [Self; 4] {
+        let (a, b) = (R::gather_rows(t, i.0), R::gather_rows(t, i.1));
+        std::array::from_fn(|c| Pair(a[c], b[c]))
+    }
+    #[inline(always)]
+    fn floor1(x: f64) -> f64 {
+        R::floor1(x)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Pair(self.0.min(o.0), self.1.min(o.1))
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Pair(self.0.max(o.0), self.1.max(o.1))
+    }
+}
+
 /// `f32` lanes: what the cell draws compute with.
 pub(crate) trait Real:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
@@ -52,16 +206,6 @@ pub(crate) trait Real:
     fn not(m: Self::Mask) -> Self::Mask;
     fn any(m: Self::Mask) -> bool;
     fn all(m: Self::Mask) -> bool;
-    /// A permutation that packs lanes to the front (see [`Real::packed`]).
-    type Pack: Copy;
-    /// The permutation that moves the lanes of `m` to the front, in order, and
-    /// their count.
-    fn pack_of(m: Self::Mask) -> (Self::Pack, usize);
-    /// The lanes permuted by `p` (the packed lanes first; the rest unspecified).
-    fn packed(self, p: Self::Pack) -> Self;
-    /// Lanes whose bit patterns are the integers `i, i + 1, .., i + LANES - 1` (an
-    /// index carried through the lanes' moves and permutations).
-    fn indices(i: u32) -> Self;
     fn to_bits(self) -> Self::Bits;
     fn from_bits(b: Self::Bits) -> Self;
     fn bits_add(b: Self::Bits, c: u32) -> Self::Bits;
@@ -162,19 +306,6 @@ impl Real for f32 {
     fn any(m: bool) -> bool {
         m
     }
-    type Pack = ();
-    #[inline(always)]
-    fn pack_of(m: bool) -> ((), usize) {
-        ((), m as usize)
-    }
-    #[inline(always)]
-    fn packed(self, _: ()) -> f32 {
-        self
-    }
-    #[inline(always)]
-    fn indices(i: u32) -> f32 {
-        f32::from_bits(i)
-    }
     #[inline(always)]
     fn all(m: bool) -> bool {
         m
@@ -210,6 +341,22 @@ impl Real for f32 {
     #[inline(always)]
     fn gather_rows(t: &[[f32; 4]], i: f32) -> [f32; 4] {
         t.get(i as usize).copied().unwrap_or([0.0; 4])
+    }
+}
+
+impl Pack for f32 {
+    type Perm = ();
+    #[inline(always)]
+    fn pack_of(m: bool) -> ((), usize) {
+        ((), m as usize)
+    }
+    #[inline(always)]
+    fn packed(self, _: ()) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn indices(i: u32) -> f32 {
+        f32::from_bits(i)
     }
 }
 
@@ -333,31 +480,6 @@ mod avx2 {
         fn any(m: __m256) -> bool {
             unsafe { _mm256_movemask_ps(m) != 0 }
         }
-        type Pack = __m256i;
-        #[inline(always)]
-        fn pack_of(m: __m256) -> (__m256i, usize) {
-            let bits = unsafe { _mm256_movemask_ps(m) } as usize & 0xFF;
-            // `vpermps` reads the low three bits of each index: nibble `k` of the
-            // entry, shifted down to lane `k`.
-            let nibbles = unsafe { _mm256_set1_epi32(PACK8[bits] as i32) };
-            let shifts = unsafe { _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28) };
-            (
-                unsafe { _mm256_srlv_epi32(nibbles, shifts) },
-                bits.count_ones() as usize,
-            )
-        }
-        #[inline(always)]
-        fn packed(self, p: __m256i) -> V8 {
-            unsafe { V8(_mm256_permutevar8x32_ps(self.0, p)) }
-        }
-        #[inline(always)]
-        fn indices(i: u32) -> V8 {
-            unsafe {
-                let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-                let i = _mm256_set1_epi32(i as i32);
-                V8(_mm256_castsi256_ps(_mm256_add_epi32(iota, i)))
-            }
-        }
         #[inline(always)]
         fn all(m: __m256) -> bool {
             unsafe { _mm256_movemask_ps(m) == 0xFF }
@@ -429,6 +551,35 @@ mod avx2 {
                     col(ab_hi, cd_hi, false),
                     col(ab_hi, cd_hi, true),
                 ]
+            }
+        }
+    }
+
+    // SAFETY (every `unsafe` below): module docs.
+    impl super::Pack for V8 {
+        type Perm = __m256i;
+        #[inline(always)]
+        fn pack_of(m: __m256) -> (__m256i, usize) {
+            let bits = unsafe { _mm256_movemask_ps(m) } as usize & 0xFF;
+            // `vpermps` reads the low three bits of each index: nibble `k` of the
+            // entry, shifted down to lane `k`.
+            let nibbles = unsafe { _mm256_set1_epi32(PACK8[bits] as i32) };
+            let shifts = unsafe { _mm256_setr_epi32(0, 4, 8, 12, 16, 20, 24, 28) };
+            (
+                unsafe { _mm256_srlv_epi32(nibbles, shifts) },
+                bits.count_ones() as usize,
+            )
+        }
+        #[inline(always)]
+        fn packed(self, p: __m256i) -> V8 {
+            unsafe { V8(_mm256_permutevar8x32_ps(self.0, p)) }
+        }
+        #[inline(always)]
+        fn indices(i: u32) -> V8 {
+            unsafe {
+                let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+                let i = _mm256_set1_epi32(i as i32);
+                V8(_mm256_castsi256_ps(_mm256_add_epi32(iota, i)))
             }
         }
     }
