@@ -420,7 +420,11 @@ impl Batch {
         self.ry[n..n + PAD].fill(0);
         self.hg0[n..n + PAD].fill(0.0);
         self.hg1[n..n + PAD].fill(0.0);
-        for i in (0..end).step_by(HASH_LANES) {
+        // Two batches a step where there are two (their chains interleave), written
+        // out rather than in a closure, which would be compiled without the caller's
+        // SIMD level.
+        let mut i = 0;
+        while i < end {
             let r = i..i + HASH_LANES;
             let (var_u, u) = uniforms_soa::<HASH_LANES>(
                 seed,
@@ -429,8 +433,25 @@ impl Batch {
                 self.hg0[r.clone()].try_into().unwrap_or(&[0.0; HASH_LANES]),
                 self.hg1[r.clone()].try_into().unwrap_or(&[0.0; HASH_LANES]),
             );
+            if i + HASH_LANES < end {
+                let r2 = i + HASH_LANES..i + 2 * HASH_LANES;
+                let (var_u2, u2) = uniforms_soa::<HASH_LANES>(
+                    seed,
+                    self.rx[r2.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
+                    self.ry[r2.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
+                    self.hg0[r2.clone()]
+                        .try_into()
+                        .unwrap_or(&[0.0; HASH_LANES]),
+                    self.hg1[r2.clone()]
+                        .try_into()
+                        .unwrap_or(&[0.0; HASH_LANES]),
+                );
+                self.var_u[r2.clone()].copy_from_slice(&var_u2);
+                self.u[r2].copy_from_slice(&u2);
+            }
             self.var_u[r.clone()].copy_from_slice(&var_u);
             self.u[r].copy_from_slice(&u);
+            i += 2 * HASH_LANES;
         }
     }
 
