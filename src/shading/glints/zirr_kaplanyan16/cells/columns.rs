@@ -183,10 +183,9 @@ pub(super) unsafe fn walk_quad(b: &mut Batch) -> Option<[u32; 4]> {
             let keep = SPREAD[_mm256_movemask_pd(row0) as usize]
                 | SPREAD[_mm256_movemask_pd(row1) as usize] << 1;
             for q in 0..2 {
+                // A lane without cells in this column stores too, all of it past
+                // `len` (no branch: whether it has cells is data, not a pattern).
                 let m = ((keep >> (4 * q)) & 0xF) as usize;
-                if m == 0 {
-                    continue;
-                }
                 let l = 2 * h + q;
                 let t = &b.grids;
                 let (rx, ry) = if t.long_axis[l] == 0 {
