@@ -31,7 +31,7 @@
 //! Measured (`scenes/glints/charts/zk16_cells.md`, `bash scenes/regenerate.sh
 //! zk16-cells`: the glint full-screen scene at 1920x1080 on both cores): without its
 //! glints, every pixel through the standard shader's default path, a frame takes
-//! 105.0 ms on the portable level and 30.6 ms on AVX2 (under the load the file
+//! 75.0 ms on the portable level and 23.5 ms on AVX2 (under the load the file
 //! states), where quads run in pairs
 //! (`F8` needs AVX). Callgrind, one thread, on the default scene's draw at 1920x1080:
 //! 2532 M instructions portable and 1557 M AVX2 (the texture filter's floors become
