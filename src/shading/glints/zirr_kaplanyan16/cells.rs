@@ -520,12 +520,13 @@ impl Batch {
         let batches = d.pad::<R>();
         let mut i = 0;
         while i + 2 * R::LANES <= batches {
-            let load = |s: &[f32; LEN]| Pair::<R>::load(s, i);
-            let none = (
-                R::splat(1.0).lt(R::splat(0.0)),
-                R::splat(1.0).lt(R::splat(0.0)),
+            let (u, t, p) = (
+                Pair::<R>::load(&d.u, i),
+                Pair::<R>::load(&d.n, i),
+                Pair::<R>::load(&d.p, i),
             );
-            binomial_interp(load(&d.u), load(&d.n), load(&d.p), none).store(&mut d.u, i);
+            let none = R::splat(1.0).lt(R::splat(0.0));
+            binomial_interp(u, t, p, (none, none)).store(&mut d.u, i);
             i += 2 * R::LANES;
         }
         if i < batches {
