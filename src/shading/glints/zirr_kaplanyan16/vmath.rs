@@ -3,7 +3,9 @@
 //! (`V8`, eight lanes), and the transcendental
 //! functions the draws need (`ln`, `exp`, `ln_1p`, `powf`) written once over it, so
 //! that every lane width performs the same IEEE operations in the same order and
-//! rounds to the same bits.
+//! rounds to the same bits. [`Pair`] is two of a form side by side (each operation on
+//! both halves in turn, so that two dependency chains overlap), and [`Pack`] moves a
+//! lane set to the front (the sort of the cells by how their count is drawn).
 //!
 //! Only IEEE basic operations are used (`+ - * /`, `sqrt`, compares, selects, exact
 //! `floor`/`ceil`, integer operations on the bits): no fused multiply-add (LLVM never
