@@ -421,8 +421,7 @@ impl Batch {
         self.hg0[n..n + PAD].fill(0.0);
         self.hg1[n..n + PAD].fill(0.0);
         // Two batches a step where there are two (their chains interleave), written
-        // out rather than in a closure, which would be compiled without the caller's
-        // SIMD level.
+        // out: through a closure, the same loop compiled to much slower code.
         let mut i = 0;
         while i < end {
             let r = i..i + HASH_LANES;
@@ -458,9 +457,9 @@ impl Batch {
     /// Runs the buffered draws, [`Real::LANES`] at a time, and returns each slot's sum
     /// of `coverage D`, added in the order the cells were walked. The sizes run over
     /// all cells, which are then sorted by how their count is drawn: 0 where
-    /// [`known_zero`](super::draws::known_zero) says so, and the others packed into the normal approximation's
-    /// and the inversion's cells, so that a batch computes one branch, not both, and
-    /// the inversion only where it is needed. Each lane's operations are those of
+    /// [`known_zero`](super::draws::known_zero) says so, and the others packed into
+    /// the normal approximation's and the inversion's cells, so that a batch computes
+    /// one branch, not both, and the inversion only where it is needed. Each lane's operations are those of
     /// `draw`, so the bits are.
     #[inline(always)]
     fn flush<R: Pack>(&mut self, variation: f32) -> ([f64; 8], [f64; 8]) {
