@@ -139,6 +139,26 @@ mod cells;
 mod draws;
 pub mod published;
 mod vmath;
+
+/// The kernel's unit tests' random numbers: a 64-bit LCG (Knuth's MMIX constants),
+/// uniform `f64` in `[0, 1)` from its top 53 bits.
+#[cfg(test)]
+struct TestRng(u64);
+
+#[cfg(test)]
+impl TestRng {
+    fn f(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.f()
+    }
+}
 pub use published::ZirrKaplanyan16;
 
 /// The `zirr-kaplanyan16-stable` variant, a unit struct: everything it reads is in

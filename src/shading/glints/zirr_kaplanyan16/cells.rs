@@ -420,38 +420,38 @@ impl Batch {
         self.ry[n..n + PAD].fill(0);
         self.hg0[n..n + PAD].fill(0.0);
         self.hg1[n..n + PAD].fill(0.0);
-        // Two batches a step where there are two (their chains interleave), written
-        // out: through a closure, the same loop compiled to much slower code.
+        // Two batches a step where there are two (their chains interleave); through a
+        // closure rather than these methods, the same loop compiled to much slower code.
         let mut i = 0;
         while i < end {
-            let r = i..i + HASH_LANES;
-            let (var_u, u) = uniforms_soa::<HASH_LANES>(
-                seed,
-                self.rx[r.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
-                self.ry[r.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
-                self.hg0[r.clone()].try_into().unwrap_or(&[0.0; HASH_LANES]),
-                self.hg1[r.clone()].try_into().unwrap_or(&[0.0; HASH_LANES]),
-            );
+            let (var_u, u) = self.uniforms(seed, i);
             if i + HASH_LANES < end {
-                let r2 = i + HASH_LANES..i + 2 * HASH_LANES;
-                let (var_u2, u2) = uniforms_soa::<HASH_LANES>(
-                    seed,
-                    self.rx[r2.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
-                    self.ry[r2.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
-                    self.hg0[r2.clone()]
-                        .try_into()
-                        .unwrap_or(&[0.0; HASH_LANES]),
-                    self.hg1[r2.clone()]
-                        .try_into()
-                        .unwrap_or(&[0.0; HASH_LANES]),
-                );
-                self.var_u[r2.clone()].copy_from_slice(&var_u2);
-                self.u[r2].copy_from_slice(&u2);
+                let (var_u, u) = self.uniforms(seed, i + HASH_LANES);
+                self.store_uniforms(i + HASH_LANES, &var_u, &u);
             }
-            self.var_u[r.clone()].copy_from_slice(&var_u);
-            self.u[r].copy_from_slice(&u);
+            self.store_uniforms(i, &var_u, &u);
             i += 2 * HASH_LANES;
         }
+    }
+
+    /// The uniforms of the [`HASH_LANES`] cells from `i` (`i + HASH_LANES <= LEN`).
+    #[inline(always)]
+    fn uniforms(&self, seed: u32, i: usize) -> ([f32; HASH_LANES], [f32; HASH_LANES]) {
+        let r = i..i + HASH_LANES;
+        uniforms_soa::<HASH_LANES>(
+            seed,
+            self.rx[r.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
+            self.ry[r.clone()].try_into().unwrap_or(&[0; HASH_LANES]),
+            self.hg0[r.clone()].try_into().unwrap_or(&[0.0; HASH_LANES]),
+            self.hg1[r].try_into().unwrap_or(&[0.0; HASH_LANES]),
+        )
+    }
+
+    /// Stores the uniforms of the cells from `i`.
+    #[inline(always)]
+    fn store_uniforms(&mut self, i: usize, var_u: &[f32; HASH_LANES], u: &[f32; HASH_LANES]) {
+        self.var_u[i..i + HASH_LANES].copy_from_slice(var_u);
+        self.u[i..i + HASH_LANES].copy_from_slice(u);
     }
 
     /// Runs the buffered draws, [`Real::LANES`] at a time, and returns each slot's sum
@@ -741,19 +741,7 @@ mod tests {
     use crate::shading::glints::zirr_kaplanyan16::{BRUSHED_METAL, GLITTER, SAND, SNOW};
     use glam::{Vec2, Vec3};
 
-    struct Rng(u64);
-    impl Rng {
-        fn f(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn range(&mut self, a: f64, b: f64) -> f64 {
-            a + (b - a) * self.f()
-        }
-    }
+    use super::super::TestRng as Rng;
 
     /// Draw inputs that reach every branch: the normal one, the inversion with and
     /// without its geometric tail, `p` at and above 1, `p` and `N` at 0, NaN and tiny.

@@ -318,13 +318,8 @@ mod tests {
     /// integer `N`; and it holds for most lanes well below the bound.
     #[test]
     fn known_zero_lanes_invert_to_zero() {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut f = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = super::super::TestRng(0x9E37_79B9_7F4A_7C15);
+        let mut f = || rng.f();
         let (mut known, mut tried) = (0u32, 0u32);
         for k in 0..400_000 {
             let mut p = 10f64.powf(-31.0 * f()) as f32;

@@ -168,14 +168,6 @@ impl<R: Real> Real for Pair<R> {
     fn floor1(x: f64) -> f64 {
         R::floor1(x)
     }
-    #[inline(always)]
-    fn min(self, o: Self) -> Self {
-        Pair(self.0.min(o.0), self.1.min(o.1))
-    }
-    #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        Pair(self.0.max(o.0), self.1.max(o.1))
-    }
 }
 
 /// `f32` lanes: what the cell draws compute with.
